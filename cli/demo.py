@@ -1,0 +1,43 @@
+"""`grounding demo`: the demonstrator performs words, and we see what moved."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("words", nargs="+", metavar="WORD",
+                        help="words of the lexicon (basic or composite), e.g. GRAB CARRY")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("--lexicon", metavar="FILE", help="lexicon TOML (default: the paper's)")
+    parser.add_argument("--config", metavar="FILE",
+                        help="experiment config TOML whose [sim] table sets the world")
+    parser.add_argument("--gui", action="store_true",
+                        help="open pybullet's window (needs a display)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from grounding.learner.config import load_config
+    from grounding.learner.lexicon import Lexicon
+    from grounding.sim.demonstrator import combined_program
+    from grounding.sim.perform import perform
+    from grounding.sim.world import World
+
+    lexicon = Lexicon.load(args.lexicon)
+    config = load_config(args.config)
+    plans = {w.upper(): lexicon.basic_parts(w) for w in args.words}  # fails before the world
+    results = {}
+    with World(config.sim, gui=args.gui) as world:
+        for word, parts in plans.items():
+            results[word] = perform(world, 0, combined_program(parts)).to_json()
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return 0
+    for word, r in results.items():
+        moved = ", ".join(f"{k} {v:+.2f}" for k, v in r["angle_change"].items() if abs(v) > 0.05)
+        touch = "+".join(k for k, v in r["forearms_touch_object"].items() if v) or "none"
+        print(f"{word}: {moved or 'no joint moved'}; base {r['base_forward_m']:+.3f} m, "
+              f"object {r['object_forward_m']:+.3f} m, tilt <= {r['max_base_tilt_deg']:.1f} deg, "
+              f"forearms touching object: {touch}")
+    return 0

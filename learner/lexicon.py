@@ -1,0 +1,200 @@
+"""The lexicon and the pidgin-English parser (section 2.3.2).
+
+Two kinds of utterance exist: a *command* names one known word; a *description* names a new
+word and two known ones ("GRAB [is] CLOSE_LEFT_ARM [and] CLOSE_RIGHT_ARM"), the filler words
+being dropped by the parser (note 2 of the paper), brackets or not.  The lexicon is data (a TOML
+file), so the training curriculum, the demonstrator's composite actions and the operator's
+prompt all read the same definitions.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+LEVEL_NAMES = ("BG", "HG1", "HG2")
+
+
+class LexiconError(ValueError):
+    """A bad utterance or lexicon file; the message is one line meant for the user."""
+
+
+@dataclass(frozen=True)
+class Word:
+    name: str
+    unit: int  # localist input unit
+    level: int  # 0 basic, 1 first order, 2 second order, ...
+    parts: tuple[str, ...] = ()  # defining words; empty for a basic word
+
+    @property
+    def level_name(self) -> str:
+        return LEVEL_NAMES[self.level] if self.level < len(LEVEL_NAMES) else f"HG{self.level}"
+
+    @property
+    def definition(self) -> str:
+        return " and ".join(self.parts) if self.parts else "basic (imitation)"
+
+
+@dataclass(frozen=True)
+class Command:
+    word: str
+
+
+@dataclass(frozen=True)
+class Description:
+    new: str
+    parts: tuple[str, str]
+
+
+@dataclass
+class Lexicon:
+    input_units: int = 26
+    filler_words: tuple[str, ...] = ("is", "and")
+    words: dict[str, Word] = field(default_factory=dict)
+
+    # ----------------------------------------------------------------- building
+    @classmethod
+    def from_toml(cls, text: str) -> Lexicon:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise LexiconError(f"lexicon is not valid TOML: {e}") from None
+        lex = cls(input_units=int(data.get("input_units", 26)),
+                  filler_words=tuple(w.lower() for w in data.get("filler_words", ["is", "and"])))
+        for name in data.get("basic", []):
+            lex.add_basic(name)
+        for text_ in data.get("descriptions", []):
+            utterance = lex.parse(text_)
+            if not isinstance(utterance, Description):
+                raise LexiconError(f"lexicon: {text_!r} is not a description")
+            lex.define(utterance)
+        return lex
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> Lexicon:
+        """The lexicon at ``path``, or the paper's (``configs/lexicon.toml``)."""
+        if path is None:
+            return cls.from_toml(resources.files("grounding.configs")
+                                 .joinpath("lexicon.toml").read_text())
+        try:
+            return cls.from_toml(Path(path).read_text())
+        except OSError as e:
+            raise LexiconError(f"cannot read lexicon {path}: {e.strerror}") from None
+
+    def _check_room(self, name: str) -> None:
+        if name in self.words:
+            raise LexiconError(f"{name} is already defined ({self.words[name].definition}); "
+                               "a word is defined once")
+        if len(self.words) >= self.input_units:
+            raise LexiconError(f"the lexicon is full: all {self.input_units} input units are "
+                               f"taken, so {name} cannot be added")
+
+    def add_basic(self, name: str) -> Word:
+        name = self._normalise(name)
+        self._check_word_name(name)
+        self._check_room(name)
+        word = Word(name, len(self.words), 0)
+        self.words[name] = word
+        return word
+
+    def define(self, d: Description) -> Word:
+        """Add the word a description defines (its level follows from its parts)."""
+        self._check_word_name(d.new)
+        if d.new in d.parts:
+            raise LexiconError(f"{d.new} cannot be defined from itself")
+        self._check_room(d.new)
+        for part in d.parts:
+            self.require(part)
+        if d.parts[0] == d.parts[1]:
+            raise LexiconError(f"{d.new} needs two different words, got {d.parts[0]} twice")
+        level = 1 + max(self.words[p].level for p in d.parts)
+        word = Word(d.new, len(self.words), level, tuple(d.parts))
+        self.words[d.new] = word
+        return word
+
+    # ----------------------------------------------------------------- parsing
+    def _normalise(self, token: str) -> str:
+        return token.strip().strip("[]").upper()
+
+    def _is_filler(self, token: str) -> bool:
+        return token.strip("[]").lower() in self.filler_words
+
+    def _check_word_name(self, name: str) -> None:
+        if not name or self._is_filler(name):
+            raise LexiconError(f"{name or 'an empty name'!r} is a filler word and cannot name "
+                               "an action")
+        if not all(c.isalnum() or c == "_" for c in name):
+            raise LexiconError(f"{name!r} is not a word: use letters, digits and '_'")
+
+    def parse(self, text: str) -> Command | Description:
+        """Split an utterance into a command or a description (words not checked yet).
+
+        The expected shapes are ``WORD`` and ``NEW [is] KNOWN [and] KNOWN``; a filler where a
+        word must stand ("GRAB is and MOVE_FORWARD") is an error, as is any other count.
+        """
+        tokens = text.replace("[", " [").replace("]", "] ").split()
+        tokens = [t for t in tokens if t.strip("[]")]
+        if not tokens:
+            raise LexiconError("empty line: type a command (a word) or a description "
+                               "(NEW is WORD and WORD)")
+        content = [t for t in tokens if not self._is_filler(t)]
+        fillers = [t for t in tokens if self._is_filler(t)]
+        if len(content) == 1 and not fillers:
+            return Command(self._normalise(content[0]))
+        if len(content) == 3:
+            # fillers may only stand between the words, at most one in each gap
+            positions = [i for i, t in enumerate(tokens) if not self._is_filler(t)]
+            gaps = (positions[0], positions[1] - positions[0] - 1,
+                    positions[2] - positions[1] - 1, len(tokens) - positions[2] - 1)
+            if gaps[0] or gaps[3] or gaps[1] > 1 or gaps[2] > 1:
+                raise LexiconError(f"misplaced filler word in {text.strip()!r}: write "
+                                   "NEW is WORD and WORD")
+            new, a, b = (self._normalise(t) for t in content)
+            return Description(new, (a, b))
+        if len(content) == 1:
+            raise LexiconError(f"a filler word stands where a word should in {text.strip()!r}: "
+                               "a command is one word, a description NEW is WORD and WORD")
+        raise LexiconError(f"{text.strip()!r} has {len(content)} words: a command is one word, "
+                           "a description three (NEW is WORD and WORD)")
+
+    # ----------------------------------------------------------------- queries
+    def require(self, name: str) -> Word:
+        try:
+            return self.words[name]
+        except KeyError:
+            near = difflib.get_close_matches(name, list(self.words), n=3, cutoff=0.5)
+            hint = f"; did you mean {', '.join(near)}?" if near else ""
+            raise LexiconError(f"unknown word {name}{hint}") from None
+
+    def basic_parts(self, name: str) -> list[str]:
+        """The basic words a word is made of, in definition order (CARRY: the GRAB arms and
+        MOVE_FORWARD) — what the demonstrator performs for it."""
+        word = self.require(self._normalise(name))
+        if not word.parts:
+            return [word.name]
+        return [b for part in word.parts for b in self.basic_parts(part)]
+
+    def by_level(self, level: int) -> list[Word]:
+        return [w for w in self.words.values() if w.level == level]
+
+    def by_unit(self) -> list[str]:
+        return [w.name for w in sorted(self.words.values(), key=lambda w: w.unit)]
+
+    @property
+    def max_level(self) -> int:
+        return max((w.level for w in self.words.values()), default=0)
+
+    def to_toml(self) -> str:
+        """The lexicon back as TOML, in unit order, so a checkpoint or log carries the words
+        taught after training too."""
+        basic = [w.name for w in self.words.values() if not w.parts]
+        desc = [f"{w.name} [is] {w.parts[0]} [and] {w.parts[1]}"
+                for w in sorted(self.words.values(), key=lambda w: w.unit) if w.parts]
+        lines = [f"input_units = {self.input_units}",
+                 f"filler_words = [{', '.join(repr(f) for f in self.filler_words)}]",
+                 "basic = [" + ", ".join(f'"{b}"' for b in basic) + "]",
+                 "descriptions = [" + ", ".join(f'"{d}"' for d in desc) + "]"]
+        return "\n".join(lines) + "\n"

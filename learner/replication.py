@@ -1,0 +1,127 @@
+"""One replication of the experiment: a fresh world, a fresh network, the whole curriculum.
+
+A replication is what one process runs.  Its seed is derived from the run's seed and its index
+(so replications differ, and any one can be re-run alone), and it is the only source of chance:
+the initial weights and the trial order are drawn from it, and the physics has none.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from grounding.logging.sink import StepSink
+from grounding.sim.world import World
+
+from .config import ExperimentConfig
+from .curriculum import trials
+from .lexicon import LEVEL_NAMES, Lexicon
+from .network import Network
+from .session import ActionScore, Session, TrialContext
+
+
+def replication_seed(run_seed: int, index: int) -> int:
+    return int(np.random.SeedSequence([run_seed, index]).generate_state(1)[0])
+
+
+def new_network(config: ExperimentConfig, rng: np.random.Generator) -> Network:
+    n = config.network
+    return Network.initial(rng, n.input_units, n.hidden_units, n.output_units, n.architecture,
+                           n.init_range, n.module_size)
+
+
+@dataclass
+class WordResult:
+    level: str
+    final_rms: float
+    average_rms: float
+    success: bool
+    final_joint_errors: list[float]
+
+
+@dataclass
+class ReplicationResult:
+    index: int
+    seed: int
+    completed: bool  # the whole curriculum and the test ran
+    steps: int
+    words: dict[str, WordResult] = field(default_factory=dict)  # at test
+    levels: dict[str, dict[str, float]] = field(default_factory=dict)  # at test
+    stopped_at: str = ""  # where an interrupted run stopped
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+class Stop(Exception):
+    """Raised between trials when the run was asked to stop (Ctrl-C)."""
+
+
+def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink: StepSink,
+                    log_steps: bool = True,
+                    progress: Callable[[int], None] | None = None,
+                    should_stop: Callable[[], bool] | None = None,
+                    on_stage_end: Callable[[str, Network, np.random.Generator], None]
+                    | None = None) -> tuple[ReplicationResult, Network]:
+    seed = replication_seed(config.seed, index)
+    rng = np.random.default_rng(seed)
+    network = new_network(config, rng)
+    result = ReplicationResult(index=index, seed=seed, completed=False, steps=0)
+    cur = config.curriculum
+    with World(config.sim) as world:
+        session = Session(world, network, lexicon, config, sink, log_steps=log_steps)
+        stage = None
+        last = 0
+        for trial in trials(lexicon, cur, rng):
+            if trial.stage != stage:
+                if stage is not None and on_stage_end:
+                    on_stage_end(stage, network, rng)
+                stage = trial.stage
+            if should_stop and should_stop():
+                result.stopped_at = f"{trial.stage} epoch {trial.epoch}"
+                break
+            ctx = TrialContext(trial.stage, trial.epoch, trial.index, trial.word)
+            lr = cur.bg_learning_rate if trial.stage == "BG" else cur.hg_learning_rate
+            if trial.kind == "imitate":
+                session.imitate(ctx, lr)
+            elif trial.kind == "transfer":
+                session.transfer(ctx, lr)
+            else:
+                score = session.test(ctx)
+                result.words[trial.word] = _word_result(score, lexicon, trial.word, config)
+            if progress:
+                progress(session.step - last)
+                last = session.step
+        else:
+            result.completed = True
+            if on_stage_end:
+                on_stage_end("TEST", network, rng)
+        result.steps = session.step
+    result.levels = level_means(result.words)
+    return result, network
+
+
+def _word_result(score: ActionScore, lexicon: Lexicon, word: str,
+                 config: ExperimentConfig) -> WordResult:
+    tol = config.scoring.success_tolerance
+    return WordResult(
+        level=lexicon.words[word].level_name,
+        final_rms=score.final,
+        average_rms=score.average,
+        success=all(abs(e) <= tol for e in score.final_joint_errors),
+        final_joint_errors=score.final_joint_errors,
+    )
+
+
+def level_means(words: dict[str, WordResult]) -> dict[str, dict[str, float]]:
+    """Per level, the mean over its words of the test errors (the paper's Fig. 4 bars)."""
+    out = {}
+    for level in LEVEL_NAMES:
+        ws = [w for w in words.values() if w.level == level]
+        if ws:
+            out[level] = {"final_rms": statistics.fmean(w.final_rms for w in ws),
+                          "average_rms": statistics.fmean(w.average_rms for w in ws)}
+    return out

@@ -1,0 +1,64 @@
+"""The simulator's choices where the paper (section 2.1) is silent, as one dataclass.
+
+Each field is a reading of a silence, named so that a config file can change it and a log
+records it.  The experiment config carries it as its ``[sim]`` table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    # One control step = one physics step.  The paper gives 100 steps an action but no duration;
+    # 0.02 s makes an action 2 s long, slow enough for contacts to stay stable and quick enough
+    # for an arm to reach its limit inside the action.
+    time_step: float = 0.01
+    solver_iterations: int = 10
+    # Physics steps the world takes once, at build, to let the bodies come to rest on the
+    # floor before the start state is saved.
+    settle_steps: int = 100
+    gravity: float = -9.81
+    # Wheel contact shape: "cylinder" (the paper's wheel) or "sphere" (cheaper; see bench/).
+    wheel_collision: str = "sphere"
+
+    # "Force" (section 2.2: an output is the force applied to a joint) is read as a velocity
+    # motor: an output in [-1, 1] sets the joint's target speed to output * max speed, pushed by
+    # at most max_force.  So an output of zero holds the joint where it is against gravity,
+    # which is what a network that outputs ~0 for an idle joint needs.
+    arm_max_speed: float = 3.0  # rad/s, shoulder-upper-arm and upper-arm-forearm
+    lift_max_speed: float = 3.0  # rad/s, torso-shoulder
+    wheel_max_speed: float = 4.0  # rad/s
+    arm_max_force: float = 10.0  # N m
+    lift_max_force: float = 25.0  # N m
+    wheel_max_force: float = 40.0  # N m
+    hold_force: float = 80.0  # N m that keeps the undriven neck and head still
+    # Commands smaller than this in magnitude are exactly zero (hold), so a network's residue
+    # of ~0.01 on an idle joint does not drift it (DESIGN.md: posture error residue).
+    deadband: float = 0.02
+    # Position gain of the hold (pybullet's positionGain) for joints whose command is zero.
+    hold_gain: float = 1.0
+
+    # Friction: rubbery wheels on the floor; a smooth object, so the robot slides it rather
+    # than tipping it over when it pushes or drags it.
+    wheel_friction: float = 1.0
+    ground_friction: float = 1.0
+    object_friction: float = 0.15
+
+    # Layout: the two robots side by side along y, far enough apart never to touch (an arm
+    # swung fully out reaches ~1.9 m from the centre line).
+    robot_spacing: float = 5.0
+    # The graspable object: a box on the floor in front of the robot, between its forearms.
+    object_size: tuple[float, float, float] = (0.35, 0.5, 1.1)  # x (depth), y (width), z
+    object_mass: float = 1.0
+    object_distance: float = 0.62  # from the robot's centre to the object's centre, along x
+
+    def __post_init__(self) -> None:
+        if self.wheel_collision not in ("cylinder", "sphere"):
+            raise ValueError(f"sim.wheel_collision must be 'cylinder' or 'sphere', "
+                             f"not {self.wheel_collision!r}")
+        if not self.time_step > 0:
+            raise ValueError("sim.time_step must be > 0")
+        if not 0 <= self.deadband < 1:
+            raise ValueError("sim.deadband must be in [0, 1)")

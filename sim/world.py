@@ -1,0 +1,246 @@
+"""One pybullet world: the demonstrator and the imitator side by side, each with its object.
+
+Every action starts from an exact reset (section 2.3.1: "the robot always starts from a default
+position"), so that an action's trajectory depends on its commands alone: the same commands
+give the same trajectory bit for bit, in a fresh client, after any number of earlier actions,
+and in another process.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import numpy as np
+import pybullet as p
+
+from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
+from .config import SimConfig
+from .motor import Motor
+from .urdf import UrdfOptions, robot_urdf
+
+ROLES = ("demonstrator", "imitator")
+
+
+class DisplayError(RuntimeError):
+    """The GUI was asked for where no display exists."""
+
+
+class World:
+    def __init__(self, config: SimConfig | None = None, body: BodySpec = PAPER_BODY,
+                 gui: bool = False):
+        self.config = config = config or SimConfig()
+        self.body = body
+        if gui and not os.environ.get("DISPLAY"):
+            raise DisplayError("the GUI needs a display, and DISPLAY is not set "
+                               "(run without --gui, or under xvfb-run)")
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client < 0:
+            raise DisplayError("pybullet could not open its GUI window")
+        self.urdf = robot_urdf(body, UrdfOptions(wheel_collision=config.wheel_collision))
+        self._build()
+
+    # ------------------------------------------------------------------ setup
+    def _build(self) -> None:
+        c, cfg = self.client, self.config
+        p.resetSimulation(physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step,
+                                    numSolverIterations=cfg.solver_iterations,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setGravity(0, 0, cfg.gravity, physicsClientId=c)
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self.ground = p.createMultiBody(0, plane, physicsClientId=c)
+        p.changeDynamics(self.ground, -1, lateralFriction=cfg.ground_friction,
+                         physicsClientId=c)
+
+        with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
+            f.write(self.urdf)
+            urdf_path = f.name
+        try:
+            self.robots = []
+            self.start_positions = []
+            for k in range(2):
+                y = (0.5 - k) * cfg.robot_spacing  # demonstrator at +y, imitator at -y
+                pos = (0.0, y, self.body.base_height_above_ground)
+                rid = p.loadURDF(urdf_path, pos, (0, 0, 0, 1), useFixedBase=False,
+                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+                self.robots.append(rid)
+                self.start_positions.append(pos)
+        finally:
+            os.unlink(urdf_path)
+
+        names = {p.getJointInfo(self.robots[0], j, physicsClientId=c)[1].decode(): j
+                 for j in range(p.getNumJoints(self.robots[0], physicsClientId=c))}
+        self.joint_index = {info.name: names[info.name] for info in JOINTS}
+        # Driven joints in output order, each output spread over the joints it drives.
+        self.driven = [names[n] for group in OUTPUT_JOINTS for n in group]
+        spread = np.array([i for i, group in enumerate(OUTPUT_JOINTS) for _ in group])
+        self.motor = Motor(cfg, spread)
+        self._velocity_gains = [1.0] * len(self.driven)
+        # Reading the 8 angles: columns of the driven-joint states averaged per output.
+        self._readout = np.zeros((len(OUTPUT_JOINTS), len(self.driven)))
+        for col, out in enumerate(spread):
+            self._readout[out, col] = 1.0 / len(OUTPUT_JOINTS[out])
+        self._wheel_outputs = np.array([i for i, g in enumerate(OUTPUT_JOINTS)
+                                        if g[0].startswith("wheel")])
+        self.undriven = [names[n] for n in ("torso_neck", "neck_head")]
+        for rid in self.robots:
+            for j in range(p.getNumJoints(rid, physicsClientId=c)):
+                p.changeDynamics(rid, j, linearDamping=0, angularDamping=0,
+                                 physicsClientId=c)
+            for wheel in (n for n in names if n.startswith("wheel")):
+                p.changeDynamics(rid, names[wheel], lateralFriction=cfg.wheel_friction,
+                                 physicsClientId=c)
+
+        sx, sy, sz = cfg.object_size
+        box = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2),
+                                     physicsClientId=c)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2),
+                                  rgbaColor=(0.85, 0.3, 0.25, 1), physicsClientId=c)
+        self.objects = []
+        self.object_starts = []
+        for pos in self.start_positions:
+            opos = (pos[0] + cfg.object_distance, pos[1], sz / 2)
+            oid = p.createMultiBody(cfg.object_mass, box, vis, opos, physicsClientId=c)
+            p.changeDynamics(oid, -1, lateralFriction=cfg.object_friction, physicsClientId=c)
+            self.objects.append(oid)
+            self.object_starts.append(opos)
+        self._pose_bodies = (self.robots[0], self.robots[1], self.objects[0], self.objects[1])
+        self._posture = default_posture(self.body)
+        self._state = None
+        self._settle()
+        # Restoring this one state makes every later reset exact, contact caches included, so
+        # an action never depends on the ones before it.
+        self._state = p.saveState(physicsClientId=c)
+        self.reset()
+
+    def _settle(self) -> None:
+        """Let the robots sink onto their wheels, then put the joints back at the posture.
+
+        Starting every action from a body that has already come to rest on the floor is what
+        keeps an idle robot idle: without it the first steps of each action roll the wheels a
+        few millimetres while the contacts settle.
+        """
+        c = self.client
+        self.reset()
+        for _ in range(self.config.settle_steps):
+            p.stepSimulation(physicsClientId=c)
+        for rid in self.robots:
+            pos, orn = p.getBasePositionAndOrientation(rid, physicsClientId=c)
+            p.resetBasePositionAndOrientation(rid, pos, orn, physicsClientId=c)
+            p.resetBaseVelocity(rid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+            for info in JOINTS:
+                p.resetJointState(rid, self.joint_index[info.name],
+                                  self._posture.get(info.name, 0.0), 0.0, physicsClientId=c)
+        for oid in self.objects:
+            pos, orn = p.getBasePositionAndOrientation(oid, physicsClientId=c)
+            p.resetBasePositionAndOrientation(oid, pos, orn, physicsClientId=c)
+            p.resetBaseVelocity(oid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+
+    # ------------------------------------------------------------------ per action
+    def reset(self) -> None:
+        """Both robots and objects back to their start pose, default posture, at rest."""
+        c = self.client
+        if self._state is not None:
+            p.restoreState(self._state, physicsClientId=c)
+        else:
+            for rid, pos in zip(self.robots, self.start_positions, strict=True):
+                p.resetBasePositionAndOrientation(rid, pos, (0, 0, 0, 1), physicsClientId=c)
+                p.resetBaseVelocity(rid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+                for info in JOINTS:
+                    p.resetJointState(rid, self.joint_index[info.name],
+                                      self._posture.get(info.name, 0.0), 0.0,
+                                      physicsClientId=c)
+            for oid, pos in zip(self.objects, self.object_starts, strict=True):
+                p.resetBasePositionAndOrientation(oid, pos, (0, 0, 0, 1), physicsClientId=c)
+                p.resetBaseVelocity(oid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        for rid in self.robots:
+            p.setJointMotorControlArray(rid, self.undriven, p.POSITION_CONTROL,
+                                        targetPositions=[0.0, 0.0],
+                                        forces=[self.config.hold_force] * 2,
+                                        physicsClientId=c)
+        self._joint_pos = [self._joint_positions(rid) for rid in self.robots]
+        self._hold = [q.copy() for q in self._joint_pos]
+        for role in range(2):
+            self.command(role, np.zeros(len(OUTPUT_JOINTS)))
+        self._wheel_start = [(self._readout @ q)[self._wheel_outputs] for q in self._joint_pos]
+
+    def command(self, role: int, output: np.ndarray) -> None:
+        """Set one robot's 8 motor commands; they act from the next physics step on.
+
+        Uses the joint positions of the last readout (``angles``), which the
+        control loop takes every step anyway.
+        """
+        vel, hold, gains = self.motor.targets(output, self._hold[role], self._joint_pos[role])
+        p.setJointMotorControlArray(self.robots[role], self.driven, p.POSITION_CONTROL,
+                                    targetPositions=hold, targetVelocities=vel,
+                                    positionGains=gains, velocityGains=self._velocity_gains,
+                                    forces=self.motor.forces, physicsClientId=self.client)
+
+    def step(self) -> None:
+        p.stepSimulation(physicsClientId=self.client)
+
+    # ------------------------------------------------------------------ readout
+    def _joint_positions(self, rid: int) -> np.ndarray:
+        states = p.getJointStates(rid, self.driven, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def angles(self, role: int) -> np.ndarray:
+        """The 8 driven angles in output order; a wheel side's angle counts from the reset."""
+        q = self._joint_positions(self.robots[role])
+        self._joint_pos[role] = q
+        a = self._readout @ q
+        a[self._wheel_outputs] -= self._wheel_start[role]
+        return a
+
+    def all_angles(self, role: int) -> dict[str, float]:
+        """All 12 joint angles by URDF joint name (wheels: absolute)."""
+        rid = self.robots[role]
+        return {info.name: p.getJointState(rid, self.joint_index[info.name],
+                                           physicsClientId=self.client)[0] for info in JOINTS}
+
+    def pose(self, body_id: int) -> np.ndarray:
+        pos, orn = p.getBasePositionAndOrientation(body_id, physicsClientId=self.client)
+        return np.array(pos + orn)
+
+    def poses(self) -> list[tuple[float, ...]]:
+        """Base and object poses (x y z qx qy qz qw): demonstrator, imitator, their objects."""
+        c = self.client
+        out = []
+        for b in self._pose_bodies:
+            pos, orn = p.getBasePositionAndOrientation(b, physicsClientId=c)
+            out.append(pos + orn)
+        return out
+
+    def base_tilt(self, role: int) -> float:
+        """Angle between the base's up axis and the world's, in radians."""
+        _, orn = p.getBasePositionAndOrientation(self.robots[role], physicsClientId=self.client)
+        up_z = p.getMatrixFromQuaternion(orn)[8]
+        return math.acos(max(-1.0, min(1.0, up_z)))
+
+    def contact(self, role: int, link_name: str) -> bool:
+        """Whether the named link of a robot touches that robot's object."""
+        rid = self.robots[role]
+        link = self.joint_index[_JOINT_OF_LINK[link_name]]
+        return bool(p.getContactPoints(rid, self.objects[role], linkIndexA=link,
+                                       physicsClientId=self.client))
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+# A link's index in pybullet is the index of the joint that has it as child.
+_JOINT_OF_LINK = {
+    "forearm_left": "upper_arm_forearm_left",
+    "forearm_right": "upper_arm_forearm_right",
+    "upper_arm_left": "shoulder_upper_arm_left",
+    "upper_arm_right": "shoulder_upper_arm_right",
+}
