@@ -33,3 +33,9 @@ class NullSink:
 
     def close(self) -> None:
         pass
+
+    def __enter__(self) -> NullSink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass

@@ -1,0 +1,365 @@
+"""A chunked, indexed MCAP file written block-wise with numpy instead of one call per message.
+
+``mcap.Writer.add_message`` builds a Python record per message (~7 µs), which alone would use half
+of the logging budget of a ~110 µs step.  Our messages come in blocks of equal-length payloads,
+so a block's Message records are one numpy structured array (fixed 31-byte record header + the
+payload) and a chunk's Message Index records are two numpy columns.  The rarer records (header,
+schemas, channels, metadata, chunk, summary, footer) are serialised by ``mcap.records`` so their
+layout is the library's, not ours.
+
+Crash safety is a matter of write order: schemas, channels and metadata go to the data section
+before any chunk, each chunk is written whole and flushed to the OS before the next one is
+started, so a SIGKILLed process leaves a valid prefix that loses only the chunk being filled.  If
+a write is interrupted (Ctrl-C inside ``write``, a full disk), the file is cut back to the last
+record written whole before anything else is appended.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+from grounding.logging.errors import LogExistsError, LogWriteError
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+MAGIC = b"\x89MCAP0\r\n"
+RECORD_PREFIX = 9  # opcode u8 + record length u64
+MESSAGE_HEADER = RECORD_PREFIX + 2 + 4 + 8 + 8  # + channel id, sequence, log time, publish time
+COMPRESSIONS = ("zstd", "lz4", "")
+
+
+def message_record_dtype(payload_size: int) -> np.dtype:
+    """One Message record with a ``payload_size``-byte payload, as a packed structured dtype."""
+    return np.dtype(
+        {
+            "names": [
+                "opcode",
+                "record_length",
+                "channel_id",
+                "sequence",
+                "log_time",
+                "publish_time",
+                "payload",
+            ],
+            "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8", f"V{payload_size}"],
+            "offsets": [0, 1, 9, 11, 15, 23, MESSAGE_HEADER],
+            "itemsize": MESSAGE_HEADER + payload_size,
+        }
+    )
+
+
+def _record(rec) -> bytes:
+    builder = RecordBuilder()
+    rec.write(builder)
+    return builder.end()
+
+
+class _Compressor:
+    def __init__(self, name: str, level: int | None):
+        if name not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {COMPRESSIONS}, not {name!r}")
+        self.name = name
+        if name == "zstd":
+            import zstandard
+
+            # the frame checksum (xxhash, ~free) makes a damaged chunk fail to decompress
+            self._zstd = zstandard.ZstdCompressor(
+                level=3 if level is None else level, write_checksum=True
+            )
+        elif name == "lz4":
+            import lz4.frame
+
+            self._lz4 = lz4.frame
+            self._level = 0 if level is None else level
+
+    def __call__(self, data: bytes) -> bytes:
+        if self.name == "zstd":
+            return self._zstd.compress(data)
+        if self.name == "lz4":
+            return self._lz4.compress(data, compression_level=self._level)
+        return data
+
+
+class McapContainer:
+    """Appends MCAP records to a new file; knows records and chunks, nothing about steps."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        library: str,
+        profile: str = "ros2",
+        chunk_size: int = 1 << 20,
+        compression: str = "zstd",
+        compression_level: int | None = None,
+    ):
+        self.path = Path(path)
+        self.chunk_size = int(chunk_size)
+        self._compress = _Compressor(compression, compression_level)
+        try:
+            # unbuffered: every record reaches the OS whole when _append returns, and nothing
+            # half-written lingers in a Python buffer to be flushed after an error
+            self._file = open(self.path, "xb", buffering=0)  # noqa: SIM115
+        except FileExistsError:
+            raise LogExistsError(f"refusing to overwrite existing log {self.path}") from None
+        except OSError as exc:
+            raise self._error("cannot create", exc) from None
+        self._end = 0  # file offset after the last record written whole
+        self._torn = False  # a write stopped part-way: cut back to _end before the next one
+        self._closed = False
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        self._channel_counts: dict[int, int] = {}
+        self._metadata_index: list[MetadataIndex] = []
+        self._chunk_index: list[ChunkIndex] = []
+        self._message_count = 0
+        self._start_time: int | None = None
+        self._end_time = 0
+        self._reset_chunk()
+        self._append(MAGIC + _record(Header(profile=profile, library=library)))
+
+    # -- records outside chunks -------------------------------------------------------------
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=data)
+        self._schemas.append(schema)
+        self._append(_record(schema))
+        return schema.id
+
+    def add_channel(
+        self, topic: str, schema_id: int, message_encoding: str, metadata: dict | None = None
+    ) -> int:
+        channel = Channel(
+            id=len(self._channels) + 1,
+            topic=topic,
+            message_encoding=message_encoding,
+            schema_id=schema_id,
+            metadata=dict(metadata or {}),
+        )
+        self._channels.append(channel)
+        self._channel_counts[channel.id] = 0
+        self._append(_record(channel))
+        return channel.id
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self.flush_chunk()  # keeps every record of the data section in file order
+        rec = _record(Metadata(name=name, metadata=dict(data)))
+        offset = self._end
+        self._append(rec)
+        self._metadata_index.append(MetadataIndex(offset=offset, length=len(rec), name=name))
+
+    # -- messages ---------------------------------------------------------------------------
+
+    def add_messages(self, channel_id: int, payloads: np.ndarray, log_time: np.ndarray) -> None:
+        """Equal-length payloads ``(n, size)`` uint8 with their log times, into the open chunk.
+
+        Times must not decrease within or across calls; the caller checks (it knows why).
+        """
+        n, size = payloads.shape
+        if n == 0:
+            return
+        recs = np.empty(n, dtype=message_record_dtype(size))
+        recs["opcode"] = Opcode.MESSAGE
+        recs["record_length"] = MESSAGE_HEADER - RECORD_PREFIX + size
+        recs["channel_id"] = channel_id
+        first = self._channel_counts[channel_id]
+        recs["sequence"] = np.arange(first, first + n, dtype=np.uint64) & 0xFFFFFFFF
+        recs["log_time"] = log_time
+        recs["publish_time"] = log_time
+        recs["payload"] = np.ascontiguousarray(payloads).view(f"V{size}").reshape(n)
+        self._channel_counts[channel_id] = first + n
+
+        offsets = self._pending_size + np.arange(n, dtype=np.uint64) * np.uint64(recs.itemsize)
+        self._pending.append(recs)
+        self._pending_size += recs.nbytes
+        self._index.setdefault(channel_id, []).append((np.asarray(log_time, np.uint64), offsets))
+        t0, t1 = int(log_time[0]), int(log_time[-1])
+        if self._chunk_start is None:
+            self._chunk_start = t0
+        self._chunk_end = max(self._chunk_end, t1)
+        self._message_count += n
+        if self._start_time is None:
+            self._start_time = t0
+        self._end_time = max(self._end_time, t1)
+        if self._pending_size >= self.chunk_size:
+            self.flush_chunk()
+
+    def flush_chunk(self) -> None:
+        """Close the open chunk (if any message is in it) and hand it to the OS."""
+        if not self._pending:
+            return
+        data = b"".join(self._pending)
+        compressed = self._compress(data)
+        start = self._chunk_start or 0
+        chunk = _record(
+            Chunk(
+                compression=self._compress.name,
+                data=compressed,
+                message_start_time=start,
+                message_end_time=self._chunk_end,
+                uncompressed_crc=zlib.crc32(data),
+                uncompressed_size=len(data),
+            )
+        )
+        chunk_offset = self._end
+        index_offset = chunk_offset + len(chunk)
+        offsets: dict[int, int] = {}
+        parts = [chunk]
+        pos = index_offset
+        for cid in sorted(self._index):
+            times = np.concatenate([t for t, _ in self._index[cid]])
+            locs = np.concatenate([o for _, o in self._index[cid]])
+            pairs = np.empty((len(times), 2), dtype="<u8")
+            pairs[:, 0] = times
+            pairs[:, 1] = locs
+            body = pairs.tobytes()
+            rec = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(body), cid, len(body)) + body
+            offsets[cid] = pos
+            pos += len(rec)
+            parts.append(rec)
+        self._append(b"".join(parts))
+        self._chunk_index.append(
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=self._chunk_end,
+                chunk_start_offset=chunk_offset,
+                chunk_length=len(chunk),
+                message_index_offsets=offsets,
+                message_index_length=pos - index_offset,
+                compression=self._compress.name,
+                compressed_size=len(compressed),
+                uncompressed_size=len(data),
+            )
+        )
+        self._reset_chunk()
+
+    # -- end of file ------------------------------------------------------------------------
+
+    def finish(self) -> None:
+        """Last chunk, Data End, summary, footer; then close.  Safe to call twice."""
+        if self._closed:
+            return
+        try:
+            self.flush_chunk()
+            self._append(_record(DataEnd(data_section_crc=0)))
+            self._append(self._summary())
+            os.fsync(self._file.fileno())
+        finally:
+            self.abandon()
+
+    def abandon(self) -> None:
+        """Close without writing anything more: the file stays a readable, unfinished prefix."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._file.close()
+        except OSError:
+            pass
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def bytes_written(self) -> int:
+        return self._end
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _summary(self) -> bytes:
+        start = self._end
+        groups: list[tuple[int, bytes]] = [
+            (Opcode.SCHEMA, b"".join(_record(s) for s in self._schemas)),
+            (Opcode.CHANNEL, b"".join(_record(c) for c in self._channels)),
+            (
+                Opcode.STATISTICS,
+                _record(
+                    Statistics(
+                        message_count=self._message_count,
+                        schema_count=len(self._schemas),
+                        channel_count=len(self._channels),
+                        attachment_count=0,
+                        metadata_count=len(self._metadata_index),
+                        chunk_count=len(self._chunk_index),
+                        message_start_time=self._start_time or 0,
+                        message_end_time=self._end_time,
+                        channel_message_counts=dict(self._channel_counts),
+                    )
+                ),
+            ),
+            (Opcode.CHUNK_INDEX, b"".join(_record(c) for c in self._chunk_index)),
+            (Opcode.METADATA_INDEX, b"".join(_record(m) for m in self._metadata_index)),
+        ]
+        summary, offsets, pos = [], [], start
+        for opcode, data in groups:
+            if data:
+                offsets.append(
+                    _record(
+                        SummaryOffset(group_opcode=opcode, group_start=pos, group_length=len(data))
+                    )
+                )
+                summary.append(data)
+                pos += len(data)
+        offset_start = pos
+        body = b"".join(summary) + b"".join(offsets)
+        footer_head = struct.pack("<BQQQ", Opcode.FOOTER, 20, start, offset_start)
+        crc = zlib.crc32(footer_head, zlib.crc32(body))
+        footer = _record(
+            Footer(summary_start=start, summary_offset_start=offset_start, summary_crc=crc)
+        )
+        return body + footer + MAGIC
+
+    def _reset_chunk(self) -> None:
+        self._pending: list[np.ndarray] = []
+        self._pending_size = 0
+        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self._chunk_start: int | None = None
+        self._chunk_end = 0
+
+    def _append(self, data: bytes) -> None:
+        if self._closed:
+            raise LogWriteError(f"log {self.path} is already closed")
+        try:
+            if self._torn:
+                self._cut_back()
+            self._torn = True
+            view = memoryview(data)
+            while view:
+                view = view[self._file.write(view) :]
+            self._torn = False
+        except OSError as exc:
+            try:
+                self._cut_back()
+            except OSError:
+                pass
+            self.abandon()
+            raise self._error("cannot write", exc) from None
+        self._end += len(data)
+
+    def _cut_back(self) -> None:
+        # leave a clean prefix rather than half a record; seek/truncate raise on failure
+        os.ftruncate(self._file.fileno(), self._end)
+        self._file.seek(self._end)
+        self._torn = False
+
+    def _error(self, what: str, exc: OSError) -> LogWriteError:
+        reason = exc.strerror or str(exc)
+        return LogWriteError(f"{what} log {self.path}: {reason}")

@@ -1,0 +1,28 @@
+"""The log's exception types, so a CLI can catch one base class and print one line.
+
+Each message is complete on its own (path and cause), because ``grounding`` prints
+``str(exc)`` and exits non-zero rather than showing a traceback for an ordinary failure such as a
+full disk or a file that is not a log.
+"""
+
+from __future__ import annotations
+
+
+class LogError(Exception):
+    """Base of every error the logging layer raises on purpose."""
+
+
+class LogWriteError(LogError):
+    """The log could not be written: unwritable folder, full disk, file too large, …"""
+
+
+class LogExistsError(LogWriteError):
+    """The log file already exists; logs are never overwritten."""
+
+
+class LogFormatError(LogError):
+    """The file is not a log this version of the project can read."""
+
+
+class IncompleteLogWarning(UserWarning):
+    """The log was never finished (a killed run): only its complete chunks were read."""

@@ -1,0 +1,206 @@
+"""The MCAP step sink: what the experiment runner writes one replication's log through.
+
+It owns the log's contract (DESIGN.md "Data contract"): the three channels, the metadata records
+a reader needs to interpret codes without the project's source (``schema``: version, word,
+stage and phase names), the log level, and the rule that log time never goes backwards.  Bytes
+and chunks are ``container``'s job, field layout is ``cdr``'s.
+
+Nothing here reads a clock or the environment, so identical calls give an identical file.
+"""
+
+from __future__ import annotations
+
+import os
+import weakref
+from collections.abc import Mapping
+from importlib.metadata import PackageNotFoundError, version
+
+import numpy as np
+from grounding.logging import cdr, schema
+from grounding.logging.container import McapContainer
+from grounding.logging.errors import LogWriteError
+from grounding.logging.sink import NullSink, StepSink
+
+LEVELS = ("steps", "trials", "off")
+STEP_TOPIC = "/step"
+TRIAL_TOPIC = "/trial"
+ROBOT_TOPIC = "/robot_description"
+SCHEMA_RECORD = "schema"  # the metadata record this module writes itself
+STRING_SCHEMA = "std_msgs/msg/String"
+
+# Uncompressed bytes per chunk: a killed run loses at most one chunk.  1 MiB of steps is ~2900
+# steps (a fraction of a second of a run); trials are rare, so a smaller chunk keeps the loss
+# of a trials-only log to a few hundred trials.
+DEFAULT_CHUNK_SIZE = {"steps": 1 << 20, "trials": 1 << 14}
+
+
+def _package_version() -> str:
+    try:
+        return version("grounding-transfer")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def schema_metadata(words: list[str]) -> dict[str, str]:
+    """The ``schema`` metadata record: everything needed to read the codes in /step and /trial."""
+    record = {
+        "version": str(schema.SCHEMA_VERSION),
+        "step_schema": schema.SCHEMA_NAME,
+        "trial_schema": schema.TRIAL_SCHEMA_NAME,
+        "step_cdr_size": str(cdr.STEP_LAYOUT.size),
+        "trial_cdr_size": str(cdr.TRIAL_LAYOUT.size),
+        "n_words": str(len(words)),
+    }
+    record.update({f"word.{i}": w for i, w in enumerate(words)})
+    record.update({f"stage.{i}": s for i, s in enumerate(schema.STAGES)})
+    record.update({f"phase.{i}": p for i, p in enumerate(schema.PHASES)})
+    return record
+
+
+def _check_metadata(metadata: Mapping[str, Mapping[str, str]]) -> None:
+    for name, record in metadata.items():
+        if name == SCHEMA_RECORD:
+            raise ValueError(f"metadata record name {SCHEMA_RECORD!r} is reserved for the writer")
+        if not isinstance(name, str) or not isinstance(record, Mapping):
+            raise TypeError(f"metadata must be dict[str, dict[str, str]]; bad record {name!r}")
+        for key, value in record.items():
+            if not isinstance(key, str) or not isinstance(value, str):
+                raise TypeError(
+                    f"metadata record {name!r}: key {key!r} and value {value!r} must both be str"
+                )
+
+
+class McapLogWriter:
+    """A StepSink writing one MCAP file.  Use as a context manager, or call ``close()``.
+
+    ``level="steps"`` logs every step; ``"trials"`` only /trial (and the URDF and metadata).
+    ``"off"`` is not a file at all: ``open_sink`` gives a NullSink for it.
+    Log times are sim time in ns and must never decrease (equal times are fine: a recall cycle
+    that does not step the physics).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        urdf: str,
+        words: list[str],
+        metadata: Mapping[str, Mapping[str, str]],
+        level: str = "steps",
+        chunk_size: int | None = None,
+        compression: str = "zstd",
+        compression_level: int | None = None,
+    ):
+        if level not in ("steps", "trials"):
+            raise ValueError(f"McapLogWriter level must be 'steps' or 'trials', not {level!r}")
+        if len(words) > 256:
+            raise ValueError("word codes are uint8: at most 256 words")
+        _check_metadata(metadata)
+        self.level = level
+        self._log_steps = level == "steps"
+        self._last_time = 0
+        self._file = McapContainer(
+            path,
+            library=f"grounding-transfer {_package_version()}",
+            chunk_size=DEFAULT_CHUNK_SIZE[level] if chunk_size is None else chunk_size,
+            compression=compression,
+            compression_level=compression_level,
+        )
+        # finishes the file at interpreter exit or garbage collection if nobody closed it
+        self._finalizer = weakref.finalize(self, _finish, self._file, os.getpid())
+        try:
+            self._open(urdf, list(words), metadata)
+        except BaseException:
+            self._finalizer.detach()
+            self._file.abandon()
+            raise
+
+    def _open(self, urdf: str, words: list[str], metadata: Mapping) -> None:
+        f = self._file
+        step_schema = f.add_schema(
+            schema.SCHEMA_NAME, "ros2msg", schema.ros2msg_text(schema.STEP_FIELDS).encode()
+        )
+        trial_schema = f.add_schema(
+            schema.TRIAL_SCHEMA_NAME, "ros2msg", schema.ros2msg_text(schema.TRIAL_FIELDS).encode()
+        )
+        string_schema = f.add_schema(STRING_SCHEMA, "ros2msg", b"string data\n")
+        self._step_channel = f.add_channel(STEP_TOPIC, step_schema, "cdr")
+        self._trial_channel = f.add_channel(TRIAL_TOPIC, trial_schema, "cdr")
+        robot_channel = f.add_channel(ROBOT_TOPIC, string_schema, "cdr")
+        f.add_metadata(SCHEMA_RECORD, schema_metadata(words))
+        for name in sorted(metadata):
+            f.add_metadata(name, dict(metadata[name]))
+        urdf_payload = np.frombuffer(cdr.encode_string(urdf), dtype=np.uint8)[None, :]
+        f.add_messages(robot_channel, urdf_payload, np.zeros(1, np.uint64))
+        f.flush_chunk()  # the robot is in the file before the first step
+
+    # -- StepSink ---------------------------------------------------------------------------
+
+    def write_steps(self, steps: np.ndarray, log_time_ns: np.ndarray) -> None:
+        times = self._times(log_time_ns, len(steps))
+        if self._log_steps and len(steps):
+            self._file.add_messages(self._step_channel, cdr.encode(steps, cdr.STEP_LAYOUT), times)
+
+    def write_trial(self, trial: np.ndarray, log_time_ns: int) -> None:
+        if np.ndim(trial) > 1 or np.size(trial) != 1:
+            raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {np.shape(trial)}")
+        times = self._times(np.asarray([log_time_ns]), 1)
+        self._file.add_messages(self._trial_channel, cdr.encode(trial, cdr.TRIAL_LAYOUT), times)
+
+    def flush(self) -> None:
+        """Close the open chunk now (e.g. at a stage's end) so a crash cannot lose it."""
+        self._file.flush_chunk()
+
+    def close(self) -> None:
+        """Finish the file: last chunk, summary, footer.  Idempotent."""
+        self._finalizer()
+
+    @property
+    def path(self):
+        return self._file.path
+
+    @property
+    def closed(self) -> bool:
+        return self._file.closed
+
+    def __enter__(self) -> McapLogWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _times(self, log_time_ns, n: int) -> np.ndarray:
+        if self._file.closed:
+            raise LogWriteError(f"log {self._file.path} is closed")
+        times = np.asarray(log_time_ns)
+        if times.shape != (n,):
+            raise ValueError(f"need one log time per row: {n} rows, times of shape {times.shape}")
+        if n == 0:
+            return times.astype(np.uint64)
+        if times.dtype.kind not in "iu":
+            raise TypeError(f"log times must be integer ns, not {times.dtype}")
+        if int(times[0]) < self._last_time or (n > 1 and (np.diff(times) < 0).any()):
+            raise ValueError(
+                f"log time went backwards (last {self._last_time} ns, block starts at "
+                f"{int(times[0])} ns): sim time must not decrease through the file"
+            )
+        self._last_time = int(times[-1])
+        return times.astype(np.uint64, copy=False)
+
+
+def _finish(container: McapContainer, owner_pid: int) -> None:
+    if os.getpid() == owner_pid:
+        container.finish()
+    else:  # a forked child must not append a second summary to its parent's file
+        container.abandon()
+
+
+def open_sink(path: str | os.PathLike, level: str = "steps", **kwargs) -> StepSink:
+    """The sink for a ``--log`` level: a NullSink for ``"off"``, else an McapLogWriter."""
+    if level not in LEVELS:
+        raise ValueError(f"log level must be one of {LEVELS}, not {level!r}")
+    if level == "off":
+        return NullSink()
+    return McapLogWriter(path, level=level, **kwargs)
