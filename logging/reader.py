@@ -104,7 +104,6 @@ class _Walk:
         self.path = path
         self.verify_crc = verify_crc
         self.schemas: dict[int, str] = {}
-        self.topics: dict[int, tuple[str, str]] = {}  # channel id -> (topic, schema name)
         self.step_channel = -1
         self.trial_channel = -1
         self.robot_channel = -1
@@ -130,7 +129,6 @@ class _Walk:
         topic, p = _string(buf, pos + 4)
         encoding, _ = _string(buf, p)
         name = self.schemas.get(sid, "")
-        self.topics[cid] = (topic, name)
         expected = {
             STEP_TOPIC: schema.SCHEMA_NAME,
             TRIAL_TOPIC: schema.TRIAL_SCHEMA_NAME,
@@ -318,7 +316,8 @@ def _gather_steps(walk: _Walk) -> tuple[np.ndarray, np.ndarray]:
 def read_log(path: str | os.PathLike, *, verify_crc: bool = False) -> LogData:
     """Read one log into arrays.  Warns (IncompleteLogWarning) and sets ``complete=False`` for a
     file that was never finished; raises LogFormatError for anything that is not a log of this
-    schema version.
+    schema version, or is damaged (zstd chunks carry a checksum, so damage is caught anyway;
+    ``verify_crc`` also checks each chunk's CRC32, ~+10 % time).
     """
     path = Path(path)
     walk = _Walk(path, verify_crc)

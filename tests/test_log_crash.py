@@ -164,3 +164,16 @@ def test_full_disk_is_one_line_and_leaves_a_readable_prefix(tmp_path):
         log = read_log(path)
     assert len(log.steps) > 0
     assert (log.steps["step"] == np.arange(len(log.steps))).all()
+
+
+def test_rerun_recovers_the_same_steps_as_read_log(whole, tmp_path):
+    from rerun.chunk import McapReader
+
+    path, steps, _, chunks = whole
+    c = chunks[len(chunks) // 2]
+    cut = _cut(path, tmp_path / "cut.mcap", c.chunk_start_offset + c.chunk_length // 2)
+    with pytest.warns(IncompleteLogWarning):
+        ours = len(read_log(cut).steps)
+    reader = McapReader(cut, recover=True, include_topic_regex=["^/step$"])
+    theirs = sum(ch.num_rows for ch in reader.stream() if not ch.is_static)
+    assert theirs == ours == _expected_steps(steps, chunks, cut.stat().st_size)
