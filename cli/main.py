@@ -32,10 +32,12 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         ("grounding.learner.lexicon", ["LexiconError"]),
         ("grounding.learner.config", ["ConfigError"]),
         ("grounding.learner.errors", ["TrainingError"]),
+        ("grounding.learner.runner", ["RunFolderError"]),
+        ("grounding.learner.checkpoint", ["CheckpointError"]),
         ("grounding.sim.motor", ["MotorCommandError"]),
         ("grounding.sim.world", ["DisplayError"]),
         ("grounding.sim.demonstrator", ["UnknownWordError"]),
-        ("grounding.logging.errors", ["LogWriteError", "LogFormatError"]),
+        ("grounding.logging.errors", ["LogError"]),
         ("grounding.analysis.errors", ["AnalysisError"]),
     ):
         try:

@@ -28,7 +28,7 @@ class SimConfig:
     # at most max_force.  So an output of zero holds the joint where it is against gravity,
     # which is what a network that outputs ~0 for an idle joint needs.
     arm_max_speed: float = 3.0  # rad/s, shoulder-upper-arm and upper-arm-forearm
-    lift_max_speed: float = 3.0  # rad/s, torso-shoulder
+    lift_max_speed: float = 4.0  # rad/s, torso-shoulder
     wheel_max_speed: float = 4.0  # rad/s
     arm_max_force: float = 10.0  # N m
     lift_max_force: float = 25.0  # N m
@@ -50,9 +50,9 @@ class SimConfig:
     # swung fully out reaches ~1.9 m from the centre line).
     robot_spacing: float = 5.0
     # The graspable object: a box on the floor in front of the robot, between its forearms.
-    object_size: tuple[float, float, float] = (0.35, 0.5, 1.1)  # x (depth), y (width), z
-    object_mass: float = 1.0
-    object_distance: float = 0.62  # from the robot's centre to the object's centre, along x
+    object_size: tuple[float, float, float] = (0.4, 0.24, 1.1)  # x (depth), y (width), z
+    object_mass: float = 0.5
+    object_distance: float = 0.595  # from the robot's centre to the object's centre, along x
 
     def __post_init__(self) -> None:
         if self.wheel_collision not in ("cylinder", "sphere"):
