@@ -165,8 +165,8 @@ class Session:
         changed[1:] = np.any(program[1:] != program[:-1], axis=1)
         rec = _Recorder(poses=self.log_steps)
         world.reset()
-        x = world.angles(0).tolist()
-        y = world.angles(1).tolist()
+        x = world.angles_list(0)
+        y = world.angles_list(1)
         learn = teacher is not None and lr > 0
         for t in range(len(program)):
             h, o = net.forward(unit)
@@ -182,8 +182,8 @@ class Session:
             if learn:
                 net.backward(unit, h, o, target, lr)
             world.step()
-            x = world.angles(0).tolist()
-            y = world.angles(1).tolist()
+            x = world.angles_list(0)
+            y = world.angles_list(1)
             rec.add(x, y, o, target, h, _rms(x, y),
                     world.poses() if self.log_steps else None)
         self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
@@ -199,8 +199,8 @@ class Session:
         n = self.steps_per_action
         if self.log_steps:
             self.world.reset()
-            x = self.world.angles(0).tolist()
-            y = self.world.angles(1).tolist()
+            x = self.world.angles_list(0)
+            y = self.world.angles_list(1)
             pose = self.world.poses()
             rec = _Recorder(poses=True)
             for _ in range(n):

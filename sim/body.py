@@ -47,7 +47,7 @@ class BodySpec:
     neck_head_range: tuple[float, float] = (-90 * DEG, 90 * DEG)  # 180 deg, horizontal plane
 
     # --- not in the paper: masses (kg), chosen so the base stays flat under any arm posture ---
-    base_mass: float = 8.0
+    base_mass: float = 12.0
     wheel_mass: float = 0.5
     torso_mass: float = 2.0
     neck_mass: float = 0.2

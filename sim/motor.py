@@ -28,30 +28,33 @@ class Motor:
                  "lift": config.lift_max_speed, "wheel": config.wheel_max_speed}
         force = {"shoulder": config.arm_max_force, "elbow": config.arm_max_force,
                  "lift": config.lift_max_force, "wheel": config.wheel_max_force}
-        self.spread = spread
-        self.max_speed = np.array([speed[OUTPUT_KINDS[i]] for i in spread])
-        self.forces = [force[OUTPUT_KINDS[i]] for i in spread]
+        self.spread = [int(i) for i in spread]
+        self.max_speed = [speed[OUTPUT_KINDS[i]] for i in self.spread]
+        self.forces = [force[OUTPUT_KINDS[i]] for i in self.spread]
         self.deadband = config.deadband
-
         self.hold_gain = config.hold_gain
 
-    def targets(self, output: np.ndarray, hold: np.ndarray, current: np.ndarray):
+    def targets(self, output, hold: list[float], current: list[float]):
         """Velocity targets, position targets and position gains for one control step.
 
         A joint whose command is outside the deadband follows the commanded speed (position
         gain 0).  A joint inside it is held, as a servo with its brake on, at the angle it had
         when its command went to zero (``hold``, updated in place): pure velocity motors at
         zero let a joint creep under gravity and solver slack by ~0.01 rad an action.
+        Plain Python: this runs twice per physics step, on 10 numbers.
         """
-        output = np.asarray(output, dtype=np.float64)
-        lo, hi = output.min(), output.max()
-        if not (lo >= -1.0 and hi <= 1.0):  # also false for NaN
-            raise MotorCommandError(
-                f"joint commands must be numbers in [-1, 1], got {output.tolist()}")
-        o = output[self.spread]
-        idle = np.abs(o) < self.deadband if self.deadband > 0 else o == 0.0
-        moving = ~idle
-        hold[moving] = current[moving]
-        velocity = np.where(idle, 0.0, o * self.max_speed)
-        gains = np.where(idle, self.hold_gain, 0.0)
-        return velocity.tolist(), hold.tolist(), gains.tolist()
+        out = [float(v) for v in output]
+        if not (min(out) >= -1.0 and max(out) <= 1.0):  # also false for NaN
+            raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
+        band, gain = self.deadband, self.hold_gain
+        velocity, gains = [], []
+        for j, i in enumerate(self.spread):
+            o = out[i]
+            if -band < o < band or o == 0.0:
+                velocity.append(0.0)
+                gains.append(gain)
+            else:
+                hold[j] = current[j]
+                velocity.append(o * self.max_speed[j])
+                gains.append(0.0)
+        return velocity, hold, gains

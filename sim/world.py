@@ -78,12 +78,10 @@ class World:
         spread = np.array([i for i, group in enumerate(OUTPUT_JOINTS) for _ in group])
         self.motor = Motor(cfg, spread)
         self._velocity_gains = [1.0] * len(self.driven)
-        # Reading the 8 angles: columns of the driven-joint states averaged per output.
-        self._readout = np.zeros((len(OUTPUT_JOINTS), len(self.driven)))
-        for col, out in enumerate(spread):
-            self._readout[out, col] = 1.0 / len(OUTPUT_JOINTS[out])
-        self._wheel_outputs = np.array([i for i, g in enumerate(OUTPUT_JOINTS)
-                                        if g[0].startswith("wheel")])
+        # Reading the 8 angles: per output, the driven-joint columns averaged into it.
+        self._columns = [[c for c, o in enumerate(spread) if o == out]
+                         for out in range(len(OUTPUT_JOINTS))]
+        self._wheel_outputs = [i for i, g in enumerate(OUTPUT_JOINTS) if g[0].startswith("wheel")]
         self.undriven = [names[n] for n in ("torso_neck", "neck_head")]
         for rid in self.robots:
             for j in range(p.getNumJoints(rid, physicsClientId=c)):
@@ -161,10 +159,13 @@ class World:
                                         forces=[self.config.hold_force] * 2,
                                         physicsClientId=c)
         self._joint_pos = [self._joint_positions(rid) for rid in self.robots]
-        self._hold = [q.copy() for q in self._joint_pos]
+        self._hold = [list(q) for q in self._joint_pos]
+        self._wheel_start = [[0.0] * len(OUTPUT_JOINTS) for _ in self.robots]
         for role in range(2):
-            self.command(role, np.zeros(len(OUTPUT_JOINTS)))
-        self._wheel_start = [(self._readout @ q)[self._wheel_outputs] for q in self._joint_pos]
+            self.command(role, [0.0] * len(OUTPUT_JOINTS))
+            start = self._combine(self._joint_pos[role])
+            self._wheel_start[role] = [start[i] if i in self._wheel_outputs else 0.0
+                                       for i in range(len(OUTPUT_JOINTS))]
 
     def command(self, role: int, output: np.ndarray) -> None:
         """Set one robot's 8 motor commands; they act from the next physics step on.
@@ -182,17 +183,25 @@ class World:
         p.stepSimulation(physicsClientId=self.client)
 
     # ------------------------------------------------------------------ readout
-    def _joint_positions(self, rid: int) -> np.ndarray:
-        states = p.getJointStates(rid, self.driven, physicsClientId=self.client)
-        return np.array([s[0] for s in states])
+    def _joint_positions(self, rid: int) -> list[float]:
+        return [s[0] for s in p.getJointStates(rid, self.driven, physicsClientId=self.client)]
 
-    def angles(self, role: int) -> np.ndarray:
-        """The 8 driven angles in output order; a wheel side's angle counts from the reset."""
+    def _combine(self, q: list[float]) -> list[float]:
+        return [q[c[0]] if len(c) == 1 else sum(q[k] for k in c) / len(c)
+                for c in self._columns]
+
+    def angles_list(self, role: int) -> list[float]:
+        """The 8 driven angles in output order; a wheel side's angle counts from the reset.
+
+        Also what ``command`` uses for its holds, so the loop reads each robot once a step.
+        """
         q = self._joint_positions(self.robots[role])
         self._joint_pos[role] = q
-        a = self._readout @ q
-        a[self._wheel_outputs] -= self._wheel_start[role]
-        return a
+        start = self._wheel_start[role]
+        return [a - s for a, s in zip(self._combine(q), start, strict=True)]
+
+    def angles(self, role: int) -> np.ndarray:
+        return np.array(self.angles_list(role))
 
     def all_angles(self, role: int) -> dict[str, float]:
         """All 12 joint angles by URDF joint name (wheels: absolute)."""

@@ -73,6 +73,9 @@ def test_bad_commands_are_refused(bad):
 
 
 def test_composite_programs_combine_basic_ones():
+    left, right = (combined_program([w]) for w in ("CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"))
     grab = combined_program(["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"])
     assert grab.shape == (100, 8)
-    np.testing.assert_array_equal(grab[0], [-1, 1, -1, 1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(grab, left + right)
+    np.testing.assert_array_equal(np.sign(grab[10]), [-1, 1, -1, 1, 0, 0, 0, 0])
+    assert np.all(grab[-1] == 0)  # arm pushes end before the action does: then they hold
