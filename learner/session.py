@@ -17,9 +17,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
 from grounding.sim.demonstrator import combined_program
+from grounding.sim.motor import MotorCommandError
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
@@ -168,24 +170,33 @@ class Session:
         x = world.angles_list(0)
         y = world.angles_list(1)
         learn = teacher is not None and lr > 0
-        for t in range(len(program)):
-            h, o = net.forward(unit)
-            if teacher is None:
-                target = NAN8
-            elif teacher == "imitate":
-                target = imitation_target(o, x, y, alpha, beta)
-            else:
-                target = teacher[t]
-            world.command(1, o)
-            if changed[t]:
-                world.command(0, program[t])
-            if learn:
-                net.backward(unit, h, o, target, lr)
-            world.step()
-            x = world.angles_list(0)
-            y = world.angles_list(1)
-            rec.add(x, y, o, target, h, _rms(x, y),
-                    world.poses() if self.log_steps else None)
+        try:
+            for t in range(len(program)):
+                h, o = net.forward(unit)
+                if teacher is None:
+                    target = NAN8
+                elif teacher == "imitate":
+                    target = imitation_target(o, x, y, alpha, beta)
+                else:
+                    target = teacher[t]
+                try:
+                    world.command(1, o)
+                except MotorCommandError:
+                    self._check_finite(ctx)  # a NaN weight is the only way to get here
+                    raise
+                if changed[t]:
+                    world.command(0, program[t])
+                if learn:
+                    net.backward(unit, h, o, target, lr)
+                world.step()
+                x = world.angles_list(0)
+                y = world.angles_list(1)
+                rec.add(x, y, o, target, h, _rms(x, y),
+                        world.poses() if self.log_steps else None)
+        except Exception:
+            if rec.x:  # keep the steps that did happen, for whoever debugs this
+                self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
+            raise
         self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
         pe = rec.pe
         final_err = [a - b for a, b in zip(rec.x[-1], rec.y[-1], strict=True)]
