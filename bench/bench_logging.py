@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from grounding.logging import cdr
 from grounding.logging.reader import read_log
 from grounding.logging.sink import NullSink

@@ -19,6 +19,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+
 from grounding.logging.schema import (
     SCHEMA_NAME,
     STEP_DTYPE,

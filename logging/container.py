@@ -22,7 +22,6 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-from grounding.logging.errors import LogExistsError, LogWriteError
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -38,6 +37,8 @@ from mcap.records import (
     Statistics,
     SummaryOffset,
 )
+
+from grounding.logging.errors import LogExistsError, LogWriteError
 
 MAGIC = b"\x89MCAP0\r\n"
 RECORD_PREFIX = 9  # opcode u8 + record length u64

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from grounding.logging import cdr, schema
 from grounding.logging.container import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError

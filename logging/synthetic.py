@@ -8,6 +8,7 @@ bases, resting objects), so bytes per step and write cost measured on them mean 
 from __future__ import annotations
 
 import numpy as np
+
 from grounding.logging import schema
 
 SIM_DT_NS = 10_000_000  # ns of sim time per step used by the fake blocks (any value works)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyarrow as pa
+
 from grounding.logging import schema
 from grounding.logging.reader import LogData
 

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
+
 from grounding.logging import cdr, schema
 from grounding.logging.container import McapContainer
 from grounding.logging.errors import LogWriteError

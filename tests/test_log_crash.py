@@ -7,6 +7,7 @@ import textwrap
 
 import numpy as np
 import pytest
+
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.reader import read_log
 from grounding.logging.synthetic import write_fake_log

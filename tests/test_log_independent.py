@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from grounding.logging import schema
 from grounding.logging.synthetic import FAKE_URDF, block_times, write_fake_log
 

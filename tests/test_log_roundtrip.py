@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from grounding.logging import schema
 from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
 from grounding.logging.reader import read_log

@@ -3,6 +3,7 @@
 import numpy as np
 import polars as pl
 import pyarrow as pa
+
 from grounding.logging.reader import read_log
 from grounding.logging.synthetic import write_fake_log
 from grounding.logging.tables import steps_arrow, trials_arrow
