@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     results = {}
     with World(config.sim, gui=args.gui) as world:
         for word, parts in plans.items():
-            results[word] = perform(world, 0, combined_program(parts)).to_json()
+            results[word] = perform(world, 0, combined_program(parts, config=config.sim)).to_json()
     if args.json:
         print(json.dumps(results, indent=2))
         return 0

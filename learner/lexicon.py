@@ -154,7 +154,7 @@ class Lexicon:
                                    "NEW is WORD and WORD")
             new, a, b = (self._normalise(t) for t in content)
             return Description(new, (a, b))
-        if len(content) == 1:
+        if len(content) <= 1:
             raise LexiconError(f"a filler word stands where a word should in {text.strip()!r}: "
                                "a command is one word, a description NEW is WORD and WORD")
         raise LexiconError(f"{text.strip()!r} has {len(content)} words: a command is one word, "

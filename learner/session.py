@@ -123,7 +123,7 @@ class Session:
         """The demonstrator's program for any word of the lexicon (composites combine)."""
         if word not in self._programs:
             self._programs[word] = combined_program(self.lexicon.basic_parts(word),
-                                                    self.steps_per_action)
+                                                    self.steps_per_action, self.config.sim)
         return self._programs[word]
 
     def _emit(self, rec: _Recorder, ctx: TrialContext, phase: str, unit: int, cycle: int,

@@ -40,6 +40,16 @@ class SimConfig:
     # Position gain of the hold (pybullet's positionGain) for joints whose command is zero.
     hold_gain: float = 1.0
 
+    # The demonstrator's programs (section 2.1 "prespecified forces"; see demonstrator.py):
+    # each basic word is one half-sine push of its joints.  Arm and lift words push over the
+    # first 70 % of the action, hard enough to reach the joint limit, then hold; wheel words
+    # roll one stroke of ~0.5 m over the whole action.
+    push_peak_arm: float = 0.8
+    push_peak_lift: float = 1.0
+    push_peak_wheel: float = 0.8
+    push_length_arm: float = 0.7
+    push_length_wheel: float = 1.0
+
     # Friction: rubbery wheels on the floor; a smooth object, so the robot slides it rather
     # than tipping it over when it pushes or drags it.
     wheel_friction: float = 1.0
@@ -62,3 +72,9 @@ class SimConfig:
             raise ValueError("sim.time_step must be > 0")
         if not 0 <= self.deadband < 1:
             raise ValueError("sim.deadband must be in [0, 1)")
+        for name in ("push_peak_arm", "push_peak_lift", "push_peak_wheel"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"sim.{name} must be in [0, 1] (a motor command)")
+        for name in ("push_length_arm", "push_length_wheel"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"sim.{name} must be in (0, 1] (a fraction of the action)")

@@ -18,23 +18,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from .body import OUTPUT_NAMES
+from .body import OUTPUT_KINDS, OUTPUT_NAMES
+from .config import SimConfig
 
 STEPS_PER_ACTION = 100  # section 2.3.1
 
-# Basic word -> peak command per output.  Outputs not named stay at 0 (hold).
+# Basic word -> direction of the push per output (closing swings the upper arm in and bends
+# the forearm in).  Outputs not named stay at 0 (hold).  How hard and how long each kind of
+# joint is pushed is SimConfig's push_* fields.
 BASIC_PROGRAMS: dict[str, dict[str, float]] = {
-    "CLOSE_LEFT_ARM": {"left_shoulder_upper_arm": -0.8, "left_upper_arm_forearm": 0.8},
-    "CLOSE_RIGHT_ARM": {"right_shoulder_upper_arm": -0.8, "right_upper_arm_forearm": 0.8},
-    "OPEN_LEFT_ARM": {"left_shoulder_upper_arm": 0.8, "left_upper_arm_forearm": -0.8},
-    "OPEN_RIGHT_ARM": {"right_shoulder_upper_arm": 0.8, "right_upper_arm_forearm": -0.8},
-    "LIFT_LEFT_ARM": {"left_torso_shoulder": 1.0},
-    "LIFT_RIGHT_ARM": {"right_torso_shoulder": 1.0},
-    "MOVE_FORWARD": {"left_wheels": 0.8, "right_wheels": 0.8},
-    "MOVE_BACKWARD": {"left_wheels": -0.8, "right_wheels": -0.8},
+    "CLOSE_LEFT_ARM": {"left_shoulder_upper_arm": -1, "left_upper_arm_forearm": 1},
+    "CLOSE_RIGHT_ARM": {"right_shoulder_upper_arm": -1, "right_upper_arm_forearm": 1},
+    "OPEN_LEFT_ARM": {"left_shoulder_upper_arm": 1, "left_upper_arm_forearm": -1},
+    "OPEN_RIGHT_ARM": {"right_shoulder_upper_arm": 1, "right_upper_arm_forearm": -1},
+    "LIFT_LEFT_ARM": {"left_torso_shoulder": 1},
+    "LIFT_RIGHT_ARM": {"right_torso_shoulder": 1},
+    "MOVE_FORWARD": {"left_wheels": 1, "right_wheels": 1},
+    "MOVE_BACKWARD": {"left_wheels": -1, "right_wheels": -1},
 }
-# Fraction of the action over which each kind of word pushes (the rest holds).
-PUSH_LENGTH = {"wheels": 1.0, "default": 0.7}
+
+
+def _shape(kind: str, config: SimConfig) -> tuple[float, float]:
+    """(peak command, fraction of the action pushed) for a kind of joint."""
+    if kind == "wheel":
+        return config.push_peak_wheel, config.push_length_wheel
+    if kind == "lift":
+        return config.push_peak_lift, config.push_length_arm
+    return config.push_peak_arm, config.push_length_arm
 
 
 def _push(steps: int, fraction: float) -> np.ndarray:
@@ -49,7 +59,9 @@ class UnknownWordError(KeyError):
         return str(self.args[0])
 
 
-def basic_program(word: str, steps: int = STEPS_PER_ACTION) -> np.ndarray:
+def basic_program(word: str, steps: int = STEPS_PER_ACTION,
+                  config: SimConfig | None = None) -> np.ndarray:
+    config = config or SimConfig()
     try:
         spec = BASIC_PROGRAMS[word]
     except KeyError:
@@ -57,15 +69,17 @@ def basic_program(word: str, steps: int = STEPS_PER_ACTION) -> np.ndarray:
             f"the demonstrator has no program for {word!r}; "
             f"basic words: {', '.join(BASIC_PROGRAMS)}") from None
     program = np.zeros((steps, len(OUTPUT_NAMES)))
-    for name, peak in spec.items():
-        kind = "wheels" if name.endswith("wheels") else "default"
-        program[:, OUTPUT_NAMES.index(name)] = peak * _push(steps, PUSH_LENGTH[kind])
+    for name, sign in spec.items():
+        i = OUTPUT_NAMES.index(name)
+        peak, fraction = _shape(OUTPUT_KINDS[i], config)
+        program[:, i] = sign * peak * _push(steps, fraction)
     return program
 
 
-def combined_program(basic_words: list[str], steps: int = STEPS_PER_ACTION) -> np.ndarray:
+def combined_program(basic_words: list[str], steps: int = STEPS_PER_ACTION,
+                     config: SimConfig | None = None) -> np.ndarray:
     """The programs of several basic words performed at once: summed, kept in [-1, 1]."""
     total = np.zeros((steps, len(OUTPUT_NAMES)))
     for word in basic_words:
-        total += basic_program(word, steps)
+        total += basic_program(word, steps, config)
     return np.clip(total, -1.0, 1.0)

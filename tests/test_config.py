@@ -1,0 +1,50 @@
+"""The paper's numbers are the defaults, and configs are checked before anything runs."""
+
+import pytest
+
+from grounding.learner.config import (ConfigError, ExperimentConfig, load_config,
+                                      parse_override, to_toml)
+
+
+def test_paper_toml_is_the_defaults():
+    from importlib import resources
+
+    path = resources.files("grounding.configs").joinpath("paper.toml")
+    assert load_config(str(path)) == ExperimentConfig()
+
+
+def test_the_papers_numbers():
+    c = ExperimentConfig()
+    assert (c.network.input_units, c.network.hidden_units, c.network.output_units) == (26, 8, 8)
+    assert c.network.architecture == "modular" and c.network.init_range == 1.0
+    assert (c.imitation.alpha, c.imitation.beta) == (0.5, 0.5)
+    cur = c.curriculum
+    assert (cur.steps_per_action, cur.bg_epochs, cur.hg1_epochs, cur.hg2_epochs) == \
+        (100, 50, 100, 150)
+    assert (cur.bg_learning_rate, cur.hg_learning_rate) == (0.05, 0.01)
+
+
+def test_resolved_config_round_trips_through_toml(tmp_path):
+    c = load_config(overrides=parse_override("curriculum.transfer=sequential"))
+    path = tmp_path / "c.toml"
+    path.write_text(to_toml(c))
+    assert load_config(path) == c
+
+
+@pytest.mark.parametrize("override, message", [
+    ("nope=1", "unknown config key nope"),
+    ("sim.time_step=0", "sim.time_step must be > 0"),
+    ("sim.wheel_collision=\"square\"", "sim.wheel_collision must be one of"),
+    ("network.hidden_units=2.5", "must be an integer"),
+    ("curriculum.shuffle_trials=1", "must be true or false"),
+    ("sim.object_size=[1, 2]", "must have 3 elements"),
+    ("sim.push_peak_arm=1.5", "sim.push_peak_arm must be in [0, 1]"),
+])
+def test_bad_values_are_refused_with_the_key(override, message):
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_config(overrides=parse_override(override))
+
+
+def test_smoke_preset_is_short():
+    c = load_config(preset="smoke")
+    assert c.curriculum.bg_epochs <= 2 and c.curriculum.steps_per_action <= 20
