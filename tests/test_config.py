@@ -2,8 +2,13 @@
 
 import pytest
 
-from grounding.learner.config import (ConfigError, ExperimentConfig, load_config,
-                                      parse_override, to_toml)
+from grounding.learner.config import (
+    ConfigError,
+    ExperimentConfig,
+    load_config,
+    parse_override,
+    to_toml,
+)
 
 
 def test_paper_toml_is_the_defaults():
