@@ -2,7 +2,9 @@
 
 A checkpoint holds everything needed to go on from it without the run folder: the weights
 (float64, exactly as trained), the lexicon (with any words taught since), the config and the
-replication's random-generator state.
+replication's random-generator state.  ``step`` is the global control step the network had
+reached, so a later session's log goes on counting from there; the runner's stage-end checkpoints
+leave it unset (it follows from the curriculum), `grounding talk`'s ``:save`` sets it.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ class Checkpoint:
     stage: str
     replication: int
     replication_seed: int
+    step: int | None = None
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
@@ -43,7 +46,8 @@ class Checkpoint:
                      meta=np.array(json.dumps({"rng_state": self.rng_state,
                                                "stage": self.stage,
                                                "replication": self.replication,
-                                               "replication_seed": self.replication_seed})))
+                                               "replication_seed": self.replication_seed,
+                                               "step": self.step})))
         tmp.replace(path)  # a checkpoint is either whole or absent
         return path
 
@@ -58,7 +62,7 @@ class Checkpoint:
         except (OSError, KeyError, ValueError) as e:
             raise CheckpointError(f"{path} is not a grounding checkpoint: {e}") from None
         return cls(Network(weights), lexicon, config, meta["rng_state"], meta["stage"],
-                   meta["replication"], meta["replication_seed"])
+                   meta["replication"], meta["replication_seed"], meta.get("step"))
 
     def rng(self) -> np.random.Generator:
         g = np.random.default_rng()

@@ -186,6 +186,16 @@ def load_config(path: str | Path | None = None, preset: str | None = None,
     return config
 
 
+def config_from_toml(text: str) -> ExperimentConfig:
+    """The config a run folder, a log or a checkpoint carries (``to_toml``'s text), back as an
+    ExperimentConfig over the defaults, checked like any config file."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"stored config is not valid TOML: {e}") from None
+    return _merge(ExperimentConfig(), data)
+
+
 def parse_override(text: str) -> dict[str, Any]:
     """``curriculum.transfer=sequential`` as a nested dict, the value read as TOML."""
     if "=" not in text:

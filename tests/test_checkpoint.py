@@ -1,0 +1,83 @@
+"""A checkpoint restores the imitator exactly: weights and outputs bit for bit."""
+
+import numpy as np
+import pytest
+
+from grounding.learner.checkpoint import Checkpoint, CheckpointError, checkpoint_path
+from grounding.learner.config import config_from_toml, load_config, to_toml
+from grounding.learner.lexicon import Lexicon
+from grounding.learner.network import Network
+from grounding.learner.replication import run_replication
+from grounding.learner.runner import Job, load_lexicon, replicate
+from grounding.logging.sink import NullSink
+
+FIELDS = ("w_in", "b_hidden", "w_out", "b_out", "mask")
+
+
+def _trained(architecture: str) -> tuple[Network, np.random.Generator]:
+    rng = np.random.default_rng(7)
+    net = Network.initial(rng, architecture=architecture)
+    for _ in range(300):  # weights far from their float32-representable initial values
+        unit = int(rng.integers(26))
+        h, o = net.forward(unit)
+        net.backward(unit, h, o, list(rng.uniform(-1, 1, 8)), 0.05)
+    return net, rng
+
+
+def _same_network(a: Network, b: Network) -> None:
+    wa, wb = a.weights(), b.weights()
+    for name in FIELDS:
+        x, y = getattr(wa, name), getattr(wb, name)
+        assert x.dtype == y.dtype == np.float64 and x.shape == y.shape
+        assert x.tobytes() == y.tobytes(), name
+    for unit in range(a.n_in):
+        ha, oa = a.forward(unit)
+        hb, ob = b.forward(unit)
+        assert np.array(ha).tobytes() == np.array(hb).tobytes()
+        assert np.array(oa).tobytes() == np.array(ob).tobytes()
+
+
+@pytest.mark.parametrize("architecture", ["modular", "full"])
+def test_save_and_load_restore_weights_and_outputs_bit_for_bit(tmp_path, architecture):
+    net, rng = _trained(architecture)
+    lexicon = Lexicon.load()
+    lexicon.define(lexicon.parse("WAVE is ARMS_UP and MOVE_BACKWARD"))
+    config = load_config(overrides={"seed": 3, "network": {"architecture": architecture}})
+    cp = Checkpoint(net, lexicon, to_toml(config), rng.bit_generator.state, "HG1", 2, 12345,
+                    step=4321)
+    back = Checkpoint.load(cp.save(tmp_path / "cp.npz"))
+
+    _same_network(net, back.network)
+    assert back.lexicon.to_toml() == lexicon.to_toml()
+    assert back.lexicon.words["WAVE"].level == 2 and back.lexicon.words["WAVE"].unit == 16
+    assert config_from_toml(back.config_toml) == config
+    assert (back.stage, back.replication, back.replication_seed, back.step) == ("HG1", 2, 12345,
+                                                                                4321)
+    assert back.rng().random(5).tolist() == rng.random(5).tolist()
+
+    # and both copies go on learning identically
+    for a in (net, back.network):
+        h, o = a.forward(16)
+        a.backward(16, h, o, [0.5] * 8, 0.01)
+    _same_network(net, back.network)
+
+
+def test_the_runner_checkpoint_is_the_network_the_run_ended_with(tmp_path):
+    config = load_config(preset="smoke", overrides={"seed": 5})
+    lexicon = load_lexicon(config)
+    replicate(Job(config, lexicon.to_toml(), 0, str(tmp_path), "off"))
+    stages = [s for s in ("BG", "HG1", "HG2", "TEST")
+              if checkpoint_path(tmp_path, 0, s).exists()]
+    assert stages == ["BG", "HG1", "HG2", "TEST"]
+
+    _, network = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
+    back = Checkpoint.load(checkpoint_path(tmp_path, 0, "TEST"))
+    _same_network(network, back.network)
+    assert back.step is None  # the runner leaves it to the curriculum (operator.steps_through)
+
+
+def test_a_file_that_is_not_a_checkpoint_is_one_clear_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a grounding checkpoint"):
+        Checkpoint.load(bad)
