@@ -34,11 +34,14 @@ class SimConfig:
     lift_max_force: float = 25.0  # N m
     wheel_max_force: float = 40.0  # N m
     hold_force: float = 80.0  # N m that keeps the undriven neck and head still
-    # Commands smaller than this in magnitude are exactly zero (hold), so a network's residue
-    # of ~0.01 on an idle joint does not drift it (DESIGN.md: posture error residue).
-    deadband: float = 0.02
-    # Position gain of the hold (pybullet's positionGain) for joints whose command is zero.
+    # Commands smaller than this in magnitude are exactly zero (hold), and speed grows from 0
+    # at the band's edge, so a network's residue of a few hundredths on an idle joint does not
+    # drift it (DESIGN.md: posture error residue).
+    deadband: float = 0.05
+    # Position gains (pybullet's positionGain) of the servo: holding a joint whose command is
+    # zero, and tracking the reference of a moving one (0 = a plain velocity motor).
     hold_gain: float = 1.0
+    track_gain: float = 0.2
 
     # The demonstrator's programs (section 2.1 "prespecified forces"; see demonstrator.py):
     # each basic word is one half-sine push of its joints.  Arm and lift words push over the

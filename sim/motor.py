@@ -23,7 +23,8 @@ class Motor:
     order of ``joint_indices``.
     """
 
-    def __init__(self, config: SimConfig, spread: np.ndarray):
+    def __init__(self, config: SimConfig, spread: np.ndarray,
+                 limits: list[tuple[float, float]]):
         speed = {"shoulder": config.arm_max_speed, "elbow": config.arm_max_speed,
                  "lift": config.lift_max_speed, "wheel": config.wheel_max_speed}
         force = {"shoulder": config.arm_max_force, "elbow": config.arm_max_force,
@@ -31,30 +32,53 @@ class Motor:
         self.spread = [int(i) for i in spread]
         self.max_speed = [speed[OUTPUT_KINDS[i]] for i in self.spread]
         self.forces = [force[OUTPUT_KINDS[i]] for i in self.spread]
+        self.limits = limits  # (lower, upper) per driven joint; lower > upper: no limit
         self.deadband = config.deadband
+        self.scale = 1.0 / (1.0 - config.deadband)
         self.hold_gain = config.hold_gain
+        self.track_gain = config.track_gain
+        self.dt = config.time_step
 
-    def targets(self, output, hold: list[float], current: list[float]):
+    def targets(self, output, reference: list[float], moving: list[bool],
+                current: list[float]):
         """Velocity targets, position targets and position gains for one control step.
 
-        A joint whose command is outside the deadband follows the commanded speed (position
-        gain 0).  A joint inside it is held, as a servo with its brake on, at the angle it had
-        when its command went to zero (``hold``, updated in place): pure velocity motors at
-        zero let a joint creep under gravity and solver slack by ~0.01 rad an action.
-        Plain Python: this runs twice per physics step, on 10 numbers.
+        The servo keeps a reference angle per joint (``reference``, ``moving``: updated in
+        place).  A joint commanded outside the deadband moves at a speed that grows from 0 at
+        the band's edge to max speed at output 1 (no jump at the edge, so a network's small
+        residue on an idle joint cannot kick it into motion), and its
+        reference advances by the same amount each step (kept inside the joint's range), which
+        the servo tracks with ``track_gain``: so a joint turns by what it was told, whatever
+        the load, as a servo with an encoder does (a plain velocity motor lets one wheel of a
+        pair slip ahead under a sideways load).  A joint inside the deadband is braked at the
+        angle it had when its command went to zero: a velocity motor at zero would let it
+        creep under gravity by ~0.01 rad an action.  Plain Python: it runs twice per physics
+        step, on 10 numbers.
         """
         out = [float(v) for v in output]
         if not (min(out) >= -1.0 and max(out) <= 1.0):  # also false for NaN
             raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
-        band, gain = self.deadband, self.hold_gain
+        band, dt = self.deadband, self.dt
         velocity, gains = [], []
         for j, i in enumerate(self.spread):
             o = out[i]
             if -band < o < band or o == 0.0:
+                if moving[j]:
+                    reference[j] = current[j]
+                    moving[j] = False
                 velocity.append(0.0)
-                gains.append(gain)
+                gains.append(self.hold_gain)
             else:
-                hold[j] = current[j]
-                velocity.append(o * self.max_speed[j])
-                gains.append(0.0)
-        return velocity, hold, gains
+                if not moving[j]:
+                    reference[j] = current[j]
+                    moving[j] = True
+                # continuous at the band's edge: a residue just past it barely moves
+                v = (o - band if o > 0 else o + band) * self.scale * self.max_speed[j]
+                r = reference[j] + v * dt
+                lo, hi = self.limits[j]
+                if lo <= hi:
+                    r = lo if r < lo else hi if r > hi else r
+                reference[j] = r
+                velocity.append(v)
+                gains.append(self.track_gain)
+        return velocity, reference, gains

@@ -76,7 +76,11 @@ class World:
         # Driven joints in output order, each output spread over the joints it drives.
         self.driven = [names[n] for group in OUTPUT_JOINTS for n in group]
         spread = np.array([i for i, group in enumerate(OUTPUT_JOINTS) for _ in group])
-        self.motor = Motor(cfg, spread)
+        limits = []
+        for j in self.driven:
+            info = p.getJointInfo(self.robots[0], j, physicsClientId=c)
+            limits.append((info[8], info[9]))
+        self.motor = Motor(cfg, spread, limits)
         self._velocity_gains = [1.0] * len(self.driven)
         # Reading the 8 angles: per output, the driven-joint columns averaged into it.
         self._columns = [[c for c, o in enumerate(spread) if o == out]
@@ -159,7 +163,8 @@ class World:
                                         forces=[self.config.hold_force] * 2,
                                         physicsClientId=c)
         self._joint_pos = [self._joint_positions(rid) for rid in self.robots]
-        self._hold = [list(q) for q in self._joint_pos]
+        self._reference = [list(q) for q in self._joint_pos]
+        self._moving = [[False] * len(self.driven) for _ in self.robots]
         self._wheel_start = [[0.0] * len(OUTPUT_JOINTS) for _ in self.robots]
         for role in range(2):
             self.command(role, [0.0] * len(OUTPUT_JOINTS))
@@ -173,7 +178,8 @@ class World:
         Uses the joint positions of the last readout (``angles``), which the
         control loop takes every step anyway.
         """
-        vel, hold, gains = self.motor.targets(output, self._hold[role], self._joint_pos[role])
+        vel, hold, gains = self.motor.targets(output, self._reference[role], self._moving[role],
+                                              self._joint_pos[role])
         p.setJointMotorControlArray(self.robots[role], self.driven, p.POSITION_CONTROL,
                                     targetPositions=hold, targetVelocities=vel,
                                     positionGains=gains, velocityGains=self._velocity_gains,
