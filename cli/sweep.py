@@ -1,0 +1,80 @@
+"""`grounding sweep`: a grid of configurations x seeds on a local process pool or on Ray."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+
+def add(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = """\
+examples:
+  grounding sweep --grid network.architecture=modular,full --seeds 10 --out runs/arch
+  grounding sweep --preset smoke --grid imitation.alpha=0.4,0.5,0.6 --seeds 2 --out runs/a
+  grounding sweep --grid curriculum.transfer=merge,sequential --engine ray --out runs/t
+  grounding sweep ... --engine ray --address HEAD:6379      join a running Ray cluster
+
+Every combination of the --grid values is run --seeds times: task (combination, s) is
+replication s of that combination's config (seed SeedSequence([config.seed, s]), as in
+`grounding run --replications N`), so its results are the same on any engine.  DIR holds
+sweep.json, one run folder per combination (DIR/<key=value,...>/rep-XXX.mcap, rep-XXX.json),
+results.parquet (one row per task) and report.md.  Running the same command again skips the
+finished tasks.  A failing task is reported with its combination and the others go on."""
+    parser.add_argument("--config", metavar="FILE",
+                        help="experiment config TOML under the grid (default: the paper's)")
+    parser.add_argument("--preset", metavar="NAME",
+                        help="a built-in preset applied before --config (e.g. smoke)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one config value for every combination (repeatable)")
+    parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="a config key and the values to sweep, read as TOML "
+                             "(repeatable: the grid is the product)")
+    parser.add_argument("--seeds", type=int, metavar="N",
+                        help="replications per combination, s = 0..N-1 "
+                             "(default: the config's replications, 1)")
+    parser.add_argument("--engine", choices=("local", "ray"), default="local",
+                        help="local process pool (default) or Ray (extra: "
+                             "pip install 'grounding-transfer[ray]')")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="with --engine ray: a running cluster, HOST:PORT or "
+                             "ray://HOST:PORT (default: start a local Ray instance)")
+    parser.add_argument("--jobs", type=int, default=0, metavar="J",
+                        help="worker processes (local pool or local Ray; default: all cores)")
+    parser.add_argument("--log", choices=("steps", "trials", "off"), default="steps",
+                        help="what each task writes to MCAP (default: every step)")
+    parser.add_argument("--out", metavar="DIR", required=True,
+                        help="the sweep folder (created, or an earlier sweep's to resume)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from grounding.analysis.sweep_table import write_sweep_results
+    from grounding.learner.config import parse_override
+    from grounding.learner.sweep import SweepError, deep_update, parse_grid, plan_sweep, run_sweep
+
+    # bad input raises SweepError, a ConfigError: the CLI prints it as one line, exit 2
+    if args.jobs < 0:
+        raise SweepError("--jobs must be >= 0")
+    if args.address and args.engine != "ray":
+        raise SweepError("--address needs --engine ray")
+    overrides: dict = {}
+    for item in args.set:
+        deep_update(overrides, parse_override(item))
+    plan = plan_sweep(parse_grid(args.grid), args.out, seeds=args.seeds,
+                      config_path=args.config, preset=args.preset, overrides=overrides)
+    outcome = run_sweep(plan, engine=args.engine, address=args.address, jobs=args.jobs,
+                        log_level=args.log, show_progress=not args.quiet,
+                        command=shlex.join(["grounding", *sys.argv[1:]]))
+    for line in outcome.errors:
+        print(f"grounding sweep: error: {line}", file=sys.stderr)
+    table, report = write_sweep_results(outcome.out)
+    print(f"sweep folder: {outcome.out} ({outcome.status}; {outcome.ran} task"
+          f"{'s' if outcome.ran != 1 else ''} run, {outcome.skipped} already finished, "
+          f"{len(outcome.errors)} failed; {outcome.elapsed_s:.0f} s)")
+    print(f"table: {table}")
+    print(f"report: {report}")
+    if outcome.errors:
+        return 1
+    return 130 if outcome.status == "interrupted" else 0
