@@ -1,0 +1,106 @@
+"""Scaling of independent replications: 1 process, 2 processes, Ray workers, in one run.
+
+    python bench/bench_scaling.py [--replications 4] [--bg-epochs 10] [--hg-epochs 4]
+                                  [--steps-per-action 100] [--no-ray] [--quick]
+
+The same replications (the paper's config cut to a few epochs, every step logged, as a sweep
+runs them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
+local Ray instance with num_cpus=2.  Each wall time counts everything a sweep pays per task
+(worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
+Speed-ups are against the 1-process time of this same run, and the results of every engine are
+checked to be identical (DESIGN.md: 2 cores give ~1.95x).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from grounding.learner.config import load_config
+from grounding.learner.runner import Job, load_lexicon
+from grounding.learner.sweep import SweepError, connect_ray, ray_module, run_local, run_ray
+
+
+def jobs_for(config, n: int, folder: Path) -> list[tuple[int, Job]]:
+    lexicon = load_lexicon(config).to_toml()
+    return [(i, Job(config, lexicon, i, str(folder), "steps")) for i in range(n)]
+
+
+def timed(engine, items, width) -> tuple[float, dict[int, dict]]:
+    results: dict[int, dict] = {}
+
+    def keep(key, job, result):
+        results[key] = result
+
+    t = time.perf_counter()
+    (run_ray if engine == "ray" else run_local)(items, width if engine != "ray" else 0, keep)
+    return time.perf_counter() - t, results
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--replications", type=int, default=4)
+    ap.add_argument("--bg-epochs", type=int, default=10)
+    ap.add_argument("--hg-epochs", type=int, default=4, help="HG1 and HG2 epochs")
+    ap.add_argument("--steps-per-action", type=int, default=100)
+    ap.add_argument("--no-ray", action="store_true", help="skip the Ray measurement")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes: checks that it runs")
+    args = ap.parse_args()
+    if args.quick:
+        args.replications, args.bg_epochs, args.hg_epochs, args.steps_per_action = 2, 1, 1, 10
+    config = load_config(overrides={"curriculum": {
+        "bg_epochs": args.bg_epochs, "hg1_epochs": args.hg_epochs, "hg2_epochs": args.hg_epochs,
+        "steps_per_action": args.steps_per_action}})
+    n = args.replications
+    rows, results = [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, engine, width in (("local pool", "local", 1), ("local pool", "local", 2)):
+            folder = Path(tmp) / f"{engine}-{width}"
+            folder.mkdir()
+            wall, res = timed(engine, jobs_for(config, n, folder), width)
+            rows.append((name, width, wall, ""))
+            results[(engine, width)] = res
+        if not args.no_ray:
+            try:
+                t = time.perf_counter()
+                connect_ray(None, 2)
+                init = time.perf_counter() - t
+            except SweepError as e:
+                rows.append(("Ray, local instance", 2, float("nan"), str(e)))
+            else:
+                try:
+                    folder = Path(tmp) / "ray-2"
+                    folder.mkdir()
+                    wall, res = timed("ray", jobs_for(config, n, folder), 2)
+                    rows.append(("Ray, local instance", 2, wall,
+                                 f"ray.init {init:.1f} s not counted"))
+                    results[("ray", 2)] = res
+                finally:
+                    ray_module().shutdown()
+    steps = results[("local", 1)][0]["steps"]
+    base = rows[0][2]
+    print(f"{n} replications of {steps} steps each (logged); cores: {os.cpu_count()}")
+    print(f"{'engine':22s} {'workers':>7s} {'wall s':>8s} {'reps/min':>9s} {'speed-up':>9s}"
+          f"  note")
+    for name, width, wall, note in rows:
+        if wall != wall:  # nan
+            print(f"{name:22s} {width:7d} {'-':>8s} {'-':>9s} {'-':>9s}  {note}")
+            continue
+        print(f"{name:22s} {width:7d} {wall:8.2f} {60 * n / wall:9.1f} {base / wall:8.2f}x"
+              f"  {note}")
+    ref = results[("local", 1)]
+    same = all(json.dumps(r, sort_keys=True) == json.dumps(ref, sort_keys=True)
+               for r in results.values())
+    print(f"identical results on every engine: {'yes' if same else 'NO'}")
+    for res in results.values():
+        for r in res.values():
+            if r.get("error"):
+                print(f"error: replication {r['index']}: {r['error']}")
+
+
+if __name__ == "__main__":
+    main()

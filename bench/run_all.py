@@ -1,0 +1,176 @@
+"""Run every benchmark and rewrite bench/RESULTS.md with their figures and the machine.
+
+    python bench/run_all.py [--quick] [--only NAME ...] [--output FILE] [--timeout S]
+
+Runs each ``bench/bench_*.py`` (bare physics and the control loop, logged vs unlogged, MCAP
+writing and reading against ``iter_messages``, analysis, replay, and ``bench_scaling.py``: 1
+vs 2 processes and Ray workers on this machine) one after the other, each in its own process
+with its default sizes, so each script's ratios are measured within one run.  Each script
+prints its own figures; this collects them under the machine they ran on (CPU model, cores,
+memory, Python, load average at the start, date) into ``bench/RESULTS.md``.
+
+``--quick`` gives every script tiny sizes (a script's ``--quick`` flag if its ``--help`` shows
+one, else the small flags below) and only checks that the suite runs: its figures mean nothing,
+and it writes to ``--output`` (default: a temporary file, never RESULTS.md unless asked).
+The machine should be quiet: a busy one shows in the load average and in every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent
+RESULTS = BENCH / "RESULTS.md"
+# small sizes for the scripts that have no --quick flag of their own
+QUICK_ARGS = {
+    "bench_sim.py": ["--steps", "300", "--repeat", "1"],
+    "bench_logged.py": ["--repeat", "1", "--bg-epochs", "1"],
+    "bench_live.py": ["--repeat", "1", "--bg-epochs", "1"],
+    "bench_logging.py": ["--trials", "50", "--repeat", "1"],
+}
+
+
+def scripts(only: list[str]) -> list[Path]:
+    found = sorted(BENCH.glob("bench_*.py"))
+    if only:
+        wanted = {n if n.endswith(".py") else f"{n}.py" for n in only}
+        wanted |= {f"bench_{n}" for n in list(wanted) if not n.startswith("bench_")}
+        found = [p for p in found if p.name in wanted]
+    return found
+
+
+def quick_args(script: Path) -> list[str]:
+    try:
+        helptext = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
+                                  text=True, timeout=120).stdout
+    except subprocess.TimeoutExpired:
+        helptext = ""
+    if "--quick" in helptext:
+        return ["--quick"]
+    return QUICK_ARGS.get(script.name, [])
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith(("model name", "hardware", "cpu model")):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def memory() -> str:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal:"):
+                return f"{int(line.split()[1]) / 2**20:.0f} GiB"
+    except (OSError, ValueError):
+        pass
+    return "unknown"
+
+
+def machine() -> list[tuple[str, str]]:
+    try:
+        load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        load = "unknown"
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:
+        affinity = os.cpu_count() or 0
+    return [
+        ("date", dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")),
+        ("cpu", cpu_model()),
+        ("cores", f"{os.cpu_count()} ({affinity} usable by this process)"),
+        ("memory", memory()),
+        ("python", f"{platform.python_version()} ({platform.python_implementation()})"),
+        ("system", f"{platform.system()} {platform.release()} {platform.machine()}"),
+        ("load average at start (1, 5, 15 min)", load),
+    ]
+
+
+def run_script(script: Path, args: list[str], timeout: float) -> tuple[str, int, float]:
+    t = time.perf_counter()
+    try:
+        p = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True,
+                           timeout=timeout, cwd=BENCH.parent)
+        out, rc = p.stdout, p.returncode
+        if rc:
+            out += "\n" + "\n".join(p.stderr.strip().splitlines()[-15:])
+    except subprocess.TimeoutExpired as e:
+        out = (e.stdout.decode() if isinstance(e.stdout, bytes) else e.stdout or "")
+        out += f"\n(timed out after {timeout:.0f} s)"
+        rc = -1
+    return out.rstrip(), rc, time.perf_counter() - t
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny sizes: check the suite runs (figures mean nothing)")
+    ap.add_argument("--only", nargs="+", default=[], metavar="NAME",
+                    help="run only these scripts (e.g. sim scaling)")
+    ap.add_argument("--output", type=Path,
+                    help="where to write (default: bench/RESULTS.md; with --quick a temp file)")
+    ap.add_argument("--timeout", type=float, default=3600, help="seconds per script")
+    args = ap.parse_args()
+    output = args.output or (Path(tempfile.gettempdir()) / "RESULTS-quick.md" if args.quick
+                             else RESULTS)
+    found = scripts(args.only)
+    if not found:
+        print("no bench/bench_*.py script matches", file=sys.stderr)
+        return 2
+    lines = ["# Benchmark results", ""]
+    lines.append("Written by `python bench/run_all.py`" + (" --quick" if args.quick else "")
+                 + "; run it again to refresh this file.  Each section is one script's own "
+                 "output; the ratios inside a section were measured in the same run.")
+    if args.quick:
+        lines += ["", "**QUICK RUN: tiny sizes, the figures below mean nothing.**"]
+    lines += ["", "## Machine", "", "| | |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in machine()]
+    failed = []
+    started = time.perf_counter()
+    for script in found:
+        extra = quick_args(script) if args.quick else []
+        cmd = " ".join(["python", f"bench/{script.name}", *extra])
+        print(f"== {cmd}", file=sys.stderr, flush=True)
+        out, rc, wall = run_script(script, extra, args.timeout)
+        print(out, file=sys.stderr, flush=True)
+        doc = _first_line(script)
+        lines += ["", f"## {script.name}", ""]
+        if doc:
+            lines += [doc, ""]
+        lines += [f"`{cmd}`: {wall:.0f} s" + ("" if rc == 0 else f", FAILED (exit {rc})"),
+                  "", "```", out, "```"]
+        if rc:
+            failed.append(script.name)
+    lines += ["", f"Total: {time.perf_counter() - started:.0f} s."]
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text("\n".join(lines) + "\n")
+    print(f"wrote {output}" + (f"; failed: {', '.join(failed)}" if failed else ""),
+          file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _first_line(script: Path) -> str:
+    """The first line of a script's docstring: what it measures."""
+    import ast
+
+    try:
+        doc = ast.get_docstring(ast.parse(script.read_text())) or ""
+    except (OSError, SyntaxError):
+        return ""
+    return doc.split("\n\n")[0].replace("\n", " ").strip()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
