@@ -26,3 +26,15 @@ class LogFormatError(LogError):
 
 class IncompleteLogWarning(UserWarning):
     """The log was never finished (a killed run): only its complete chunks were read."""
+
+
+class ReplaySelectionError(LogFormatError):
+    """A replay asked for a replication, stage, epoch or word the run does not have.
+
+    A ``LogFormatError`` so that every caller that prints the log's errors as one line already
+    prints this one; the message lists what the run does have.
+    """
+
+
+class ViewerError(LogWriteError):
+    """The rerun viewer could not be reached: no display to spawn one on, or a bad URL."""
