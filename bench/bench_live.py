@@ -1,0 +1,102 @@
+"""What the live rerun view costs a training run: a logged replication with and without it.
+
+    python bench/bench_live.py [--repeat R] [--bg-epochs N] [--viewer]
+
+The same curriculum (cut to a few epochs) runs in this process, alternating, best of R:
+  * logged   — the run's McapLogWriter alone (what ``grounding run`` does);
+  * live save — ``LiveSink(writer, "save=FILE.rrd")``: the rerun SDK's whole cost, the file
+    standing in for the viewer;
+  * live connect (``--viewer``) — ``LiveSink(writer, "connect=URL")`` to a headless rerun viewer
+    this script spawns (needs the ``rerun`` executable and a Vulkan driver, e.g. Debian's
+    mesa-vulkan-drivers), so the viewer's own CPU use competes with the run as it would.
+Prints steps/s, the throughput ratio to "logged" (budget: >= 0.80), the steps that reached rerun
+and the stride the sink chose.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from grounding.learner.config import load_config, to_toml
+from grounding.learner.lexicon import Lexicon
+from grounding.learner.replication import run_replication
+from grounding.logging.rerun_live import LiveSink
+from grounding.logging.writer import McapLogWriter
+from grounding.sim.urdf import robot_urdf
+
+
+def one(config, lexicon, folder: Path, target: str | None) -> tuple[float, int, int, int]:
+    metadata = {"config": {"toml": to_toml(config)}}
+    urdf, words = robot_urdf(), lexicon.by_unit()
+    path = folder / f"bench-{time.perf_counter_ns()}.mcap"
+    t = time.perf_counter()
+    sink = McapLogWriter(path, urdf=urdf, words=words, metadata=metadata)
+    if target is not None:
+        sink = LiveSink(sink, target, urdf=urdf, words=words, metadata=metadata)
+    with sink:
+        result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+    rate = result.steps / (time.perf_counter() - t)
+    shown = sink.steps_shown if target is not None else 0
+    stride = sink.stride if target is not None else 0
+    path.unlink()
+    return rate, result.steps, shown, stride
+
+
+def _free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--bg-epochs", type=int, default=6)
+    ap.add_argument("--viewer", action="store_true",
+                    help="also stream to a headless rerun viewer spawned here")
+    args = ap.parse_args()
+    config = load_config(overrides={"curriculum": {"bg_epochs": args.bg_epochs,
+                                                   "hg1_epochs": 2, "hg2_epochs": 2}})
+    lexicon = Lexicon.load()
+    viewer = None
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        modes: dict[str, str | None] = {"logged": None, "live save": f"save={folder}/live.rrd"}
+        if args.viewer:
+            from rerun.experimental import ViewerClient
+
+            os.environ["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+            os.environ.setdefault("XDG_RUNTIME_DIR", tempfile.mkdtemp(prefix="xdg-"))
+            port = _free_port()
+            viewer = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
+            time.sleep(2.0)
+            modes["live connect"] = f"connect=rerun+http://127.0.0.1:{port}/proxy"
+        results: dict[str, list[tuple[float, int, int, int]]] = {m: [] for m in modes}
+        try:
+            for _ in range(args.repeat):
+                for name, target in modes.items():
+                    results[name].append(one(config, lexicon, folder, target))
+        finally:
+            if viewer is not None:
+                viewer.quit()
+    base = max(r[0] for r in results["logged"])
+    steps = results["logged"][0][1]
+    print(f"steps per replication: {steps}; best of {args.repeat}")
+    for name, runs in results.items():
+        best = max(runs, key=lambda r: r[0])
+        extra = "" if name == "logged" else (
+            f"   ratio {best[0] / base:.3f} (budget >= 0.80); "
+            f"{best[2]} steps streamed, stride {best[3]}")
+        print(f"{name:13s}: {best[0]:8.0f} steps/s{extra}")
+
+
+if __name__ == "__main__":
+    main()
