@@ -1,13 +1,14 @@
 """How long ``write_replay`` takes: one episode, one trial, and a whole replication.
 
-    python bench/bench_replay.py [--run DIR] [--repeat R] [--keep]
+    python bench/bench_replay.py [--run DIR] [--repeat R] [--keep] [--quick]
 
 Budgets (issue 6): one episode (the default replay: the TEST stage) < 2 s, a whole replication
 (``stage="all"``, ~750k steps) < 60 s, each including reading the MCAP log.  Without ``--run``
 the log is made here, shaped like a paper replication (BG 50 x 8 imitations; HG1 100 x
 (8 imitations + 5 two-word transfers); HG2 150 x (8 + 5 + 3 transfers); TEST 16 words; 100
 steps an action, a transfer 300: 751 600 steps) from ``grounding.logging.synthetic``'s
-trial-shaped blocks and the real URDF, so the file sizes mean something too.
+trial-shaped blocks and the real URDF, so the file sizes mean something too.  ``--quick``
+makes it 2 epochs a stage (checks that the script runs; its figures mean nothing).
 """
 
 from __future__ import annotations
@@ -32,22 +33,23 @@ WORDS = ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM", "OPEN_LEFT_ARM", "OPEN_RIGHT_ARM",
          "OPEN_ARMS", "ARMS_UP", "CARRY", "PULL", "CHEER"]
 
 
-def _plan():
+def _plan(quick: bool = False):
     """(stage, epochs, [(word, defining words or None), ...]) of a paper replication."""
     basic = [(w, None) for w in range(8)]
     hg1 = [(w, (w - 8, w - 7)) for w in range(8, 13)]
     hg2 = [(w, (8, 6 + w - 13)) for w in range(13, 16)]
-    return [("BG", 50, basic), ("HG1", 100, basic + hg1), ("HG2", 150, basic + hg1 + hg2),
-            ("TEST", 1, [(w, None) for w in range(16)])]
+    epochs = (2, 2, 2) if quick else (50, 100, 150)
+    return [("BG", epochs[0], basic), ("HG1", epochs[1], basic + hg1),
+            ("HG2", epochs[2], basic + hg1 + hg2), ("TEST", 1, [(w, None) for w in range(16)])]
 
 
-def make_run(folder: Path) -> Path:
+def make_run(folder: Path, quick: bool = False) -> Path:
     rng = np.random.default_rng(0)
     step = 0
     with McapLogWriter(folder / "rep-000.mcap", urdf=robot_urdf(), words=WORDS,
                        metadata={"config": {"toml": "[sim]\nobject_size = [0.4, 0.24, 1.1]\n"}}
                        ) as w:
-        for stage, epochs, trials in _plan():
+        for stage, epochs, trials in _plan(quick):
             code = schema.STAGE_CODE[stage]
             for epoch in range(epochs):
                 for trial, (word, parts) in enumerate(trials):
@@ -88,11 +90,12 @@ def main() -> None:
     ap.add_argument("--run", type=Path, help="a real run folder (default: make one here)")
     ap.add_argument("--repeat", type=int, default=3, help="best of R (the whole run: once)")
     ap.add_argument("--keep", action="store_true", help="keep the files written")
+    ap.add_argument("--quick", action="store_true", help="a tiny log: checks the script runs")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_replay_"))
     if args.run is None:
         t = time.perf_counter()
-        run = make_run(tmp)
+        run = make_run(tmp, args.quick)
         print(f"made a paper-shaped replication log in {time.perf_counter() - t:.1f} s")
     else:
         run = args.run
