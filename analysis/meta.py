@@ -1,0 +1,179 @@
+"""What a log says about itself: the run's config, its lexicon and what follows from them.
+
+Analysis never imports the learner (DESIGN.md: a log is read without re-running anything), so
+the few facts it needs from the learner's world are read back from the metadata records every
+log carries: ``config`` (the resolved experiment TOML), ``lexicon`` (the pidgin-English
+descriptions) and ``schema`` (input unit -> word).  A word's level follows from its
+description exactly as the lexicon defines it: 1 + the highest level among its defining words.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from typing import Any
+
+import polars as pl
+
+from grounding.logging import schema
+
+from .errors import AnalysisError
+
+LEVEL_NAMES = ("BG", "HG1", "HG2")
+TRAINING_STAGES = schema.STAGES[:3]
+# DESIGN.md "Output pairs": hidden pair i feeds output pair i (modular architecture).
+MODULE_NAMES = ("left arm", "right arm", "lifts", "wheels")
+
+
+def level_name(level: int) -> str:
+    return LEVEL_NAMES[level] if level < len(LEVEL_NAMES) else f"HG{level}"
+
+
+def level_names(levels: pl.Expr) -> pl.Expr:
+    """A level code column as names (BG, HG1, HG2, HG3...)."""
+    return levels.replace_strict({i: level_name(i) for i in range(16)}, return_dtype=pl.String,
+                                 default=None)
+
+
+@dataclass(frozen=True)
+class Word:
+    name: str
+    unit: int
+    level: int
+    parts: tuple[str, ...] = ()
+
+    @property
+    def level_name(self) -> str:
+        return level_name(self.level)
+
+    @property
+    def definition(self) -> str:
+        return " + ".join(self.parts) if self.parts else "basic (imitation)"
+
+
+@dataclass(frozen=True)
+class RunMeta:
+    """The facts of one run that every study needs, read from a log's metadata."""
+
+    config: dict[str, Any]
+    config_toml: str
+    lexicon_toml: str
+    words: tuple[Word, ...]  # in input-unit order
+    epochs: dict[str, int]  # BG HG1 HG2 TEST -> epochs in the stage
+    steps_per_action: int
+    transfer: str
+    architecture: str
+    module_size: int
+    n_hidden: int
+    success_tolerance: float
+    run: dict[str, str]
+
+    @property
+    def offsets(self) -> dict[int, int]:
+        """Stage code -> global epoch of the stage's first epoch (BG 0, HG1 50, ... TEST 300)."""
+        out, start = {}, 0
+        for code, stage in enumerate(schema.STAGES):
+            out[code] = start
+            start += self.epochs[stage]
+        return out
+
+    @property
+    def boundaries(self) -> list[tuple[str, int, int]]:
+        """(stage, first global epoch, one past its last) for the training stages."""
+        off = self.offsets
+        return [(s, off[i], off[i] + self.epochs[s]) for i, s in enumerate(TRAINING_STAGES)]
+
+    @property
+    def training_epochs(self) -> int:
+        return sum(self.epochs[s] for s in TRAINING_STAGES)
+
+    @property
+    def modules(self) -> list[tuple[str, list[int]]]:
+        """(name, hidden units) per module; hidden pair i drives output pair i."""
+        n = self.n_hidden // self.module_size
+        names = MODULE_NAMES if n == len(MODULE_NAMES) else [f"module {i}" for i in range(n)]
+        size = self.module_size
+        return [(names[i], list(range(i * size, (i + 1) * size))) for i in range(n)]
+
+    def word(self, name: str) -> Word:
+        return next(w for w in self.words if w.name == name)
+
+    @property
+    def by_unit(self) -> dict[int, Word]:
+        return {w.unit: w for w in self.words}
+
+    @property
+    def composite(self) -> list[Word]:
+        return [w for w in self.words if w.parts]
+
+
+def _toml(metadata: dict[str, dict[str, str]], record: str, where: str) -> tuple[str, dict]:
+    text = metadata.get(record, {}).get("toml")
+    if text is None:
+        raise AnalysisError(f"{where}: the log has no {record!r} metadata record (not written "
+                            "by `grounding run`?), so its words and stages cannot be read")
+    try:
+        return text, tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise AnalysisError(f"{where}: the log's {record!r} metadata is not TOML: {e}") from None
+
+
+def parse_lexicon(data: dict[str, Any], where: str) -> dict[str, tuple[int, tuple[str, ...]]]:
+    """Word -> (level, defining words), from the lexicon TOML (``basic``, ``descriptions``).
+
+    A description is ``NEW [is] KNOWN [and] KNOWN``; filler words (bracketed or not) are
+    dropped as the paper's parser does (note 2).
+    """
+    fillers = {f.lower() for f in data.get("filler_words", ["is", "and"])}
+    words: dict[str, tuple[int, tuple[str, ...]]] = {b.upper(): (0, ()) for b in data.get(
+        "basic", [])}
+    for text in data.get("descriptions", []):
+        tokens = [t.strip("[]") for t in text.replace("[", " [").replace("]", "] ").split()]
+        content = [t.upper() for t in tokens if t and t.lower() not in fillers]
+        if len(content) != 3 or any(p not in words for p in content[1:]):
+            raise AnalysisError(f"{where}: the log's lexicon has a description it cannot "
+                                f"read: {text!r}")
+        new, *parts = content
+        words[new] = (1 + max(words[p][0] for p in parts), tuple(parts))
+    return words
+
+
+def _get(config: dict, key: str, where: str) -> Any:
+    node: Any = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise AnalysisError(f"{where}: the log's config has no {key}")
+        node = node[part]
+    return node
+
+
+def run_meta(metadata: dict[str, dict[str, str]], where: str) -> RunMeta:
+    """RunMeta from one log's metadata records (``where`` names the log in error messages)."""
+    record = metadata.get("schema", {})
+    units = [record.get(f"word.{i}", "") for i in range(int(record.get("n_words", 0)))]
+    config_toml, config = _toml(metadata, "config", where)
+    lexicon_toml, lexicon = _toml(metadata, "lexicon", where)
+    levels = parse_lexicon(lexicon, where)
+    missing = [w for w in units if w and w not in levels]
+    if missing:
+        raise AnalysisError(f"{where}: words {', '.join(missing)} of the log are not in its "
+                            "lexicon")
+    # units with no name are free (kept for words taught later)
+    words = tuple(Word(w, i, *levels[w]) for i, w in enumerate(units) if w)
+    cur = "curriculum."
+    epochs = {s: int(_get(config, f"{cur}{s.lower()}_epochs", where)) for s in TRAINING_STAGES}
+    epochs["TEST"] = 1
+    return RunMeta(
+        config=config,
+        config_toml=config_toml,
+        lexicon_toml=lexicon_toml,
+        words=words,
+        epochs=epochs,
+        steps_per_action=int(_get(config, f"{cur}steps_per_action", where)),
+        transfer=str(_get(config, f"{cur}transfer", where)),
+        architecture=str(_get(config, "network.architecture", where)),
+        module_size=int(_get(config, "network.module_size", where)),
+        n_hidden=schema.N_HIDDEN,
+        success_tolerance=float(_get(config, "scoring.success_tolerance", where)),
+        run=dict(metadata.get("run", {})),
+    )
