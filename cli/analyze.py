@@ -1,0 +1,26 @@
+"""`grounding analyze`: a run folder's report (figures, tables, report.md/html), from its logs."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run", metavar="RUN",
+                        help="a run folder written by `grounding run`, or one of its .mcap logs")
+    parser.add_argument("--out", metavar="DIR",
+                        help="report folder (default: RUN/report, or LOG-report beside a log)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="J",
+                        help="processes reading logs in parallel (default: up to 2; each "
+                             "holds one log in memory)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from grounding.analysis.errors import AnalysisError
+    from grounding.analysis.report import write_report
+
+    if args.jobs is not None and args.jobs < 1:
+        raise AnalysisError("--jobs must be >= 1")
+    out = write_report(args.run, args.out, workers=args.jobs)
+    print(f"report: {out / 'report.html'} (and report.md, figures and tables in {out})")
+    return 0
