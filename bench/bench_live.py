@@ -9,8 +9,9 @@ The same curriculum (cut to a few epochs) runs in this process, alternating, bes
   * live connect (``--viewer``) — ``LiveSink(writer, "connect=URL")`` to a headless rerun viewer
     this script spawns (needs the ``rerun`` executable and a Vulkan driver, e.g. Debian's
     mesa-vulkan-drivers), so the viewer's own CPU use competes with the run as it would.
-Prints steps/s, the throughput ratio to "logged" (budget: >= 0.80), the steps that reached rerun
-and the stride the sink chose.
+Prints steps/s and the throughput ratio to "logged" (budget: >= 0.80), the process's CPU time
+per step (all threads: on a busy machine the steadier figure), the steps that reached rerun and
+the stride the sink chose.
 """
 
 from __future__ import annotations
@@ -31,21 +32,26 @@ from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
 
-def one(config, lexicon, folder: Path, target: str | None) -> tuple[float, int, int, int]:
+def one(config, lexicon, folder: Path, target: str | None
+        ) -> tuple[float, int, int, int, float]:
+    """(steps/s of wall time, steps, steps streamed, stride, CPU µs per step of this process:
+    all its threads, rerun's encoders and senders included)."""
     metadata = {"config": {"toml": to_toml(config)}}
     urdf, words = robot_urdf(), lexicon.by_unit()
     path = folder / f"bench-{time.perf_counter_ns()}.mcap"
     t = time.perf_counter()
+    cpu = time.process_time()
     sink = McapLogWriter(path, urdf=urdf, words=words, metadata=metadata)
     if target is not None:
         sink = LiveSink(sink, target, urdf=urdf, words=words, metadata=metadata)
     with sink:
         result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
     rate = result.steps / (time.perf_counter() - t)
+    cpu_us = (time.process_time() - cpu) / result.steps * 1e6
     shown = sink.steps_shown if target is not None else 0
     stride = sink.stride if target is not None else 0
     path.unlink()
-    return rate, result.steps, shown, stride
+    return rate, result.steps, shown, stride, cpu_us
 
 
 def _free_port() -> int:
@@ -79,7 +85,7 @@ def main() -> None:
             viewer = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
             time.sleep(2.0)
             modes["live connect"] = f"connect=rerun+http://127.0.0.1:{port}/proxy"
-        results: dict[str, list[tuple[float, int, int, int]]] = {m: [] for m in modes}
+        results: dict[str, list[tuple[float, int, int, int, float]]] = {m: [] for m in modes}
         try:
             for _ in range(args.repeat):
                 for name, target in modes.items():
@@ -88,14 +94,17 @@ def main() -> None:
             if viewer is not None:
                 viewer.quit()
     base = max(r[0] for r in results["logged"])
+    base_cpu = min(r[4] for r in results["logged"])
     steps = results["logged"][0][1]
-    print(f"steps per replication: {steps}; best of {args.repeat}")
+    print(f"steps per replication: {steps}; best of {args.repeat}; load average at the end "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     for name, runs in results.items():
         best = max(runs, key=lambda r: r[0])
+        cpu = min(r[4] for r in runs)
         extra = "" if name == "logged" else (
-            f"   ratio {best[0] / base:.3f} (budget >= 0.80); "
-            f"{best[2]} steps streamed, stride {best[3]}")
-        print(f"{name:13s}: {best[0]:8.0f} steps/s{extra}")
+            f"   throughput ratio {best[0] / base:.3f} (budget >= 0.80), CPU {cpu / base_cpu:.3f}x"
+            f"; {best[2]} steps streamed, stride {best[3]}")
+        print(f"{name:13s}: {best[0]:8.0f} steps/s, {cpu:6.1f} CPU µs/step{extra}")
 
 
 if __name__ == "__main__":

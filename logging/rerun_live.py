@@ -89,7 +89,7 @@ class LiveSink:
         metadata: Mapping[str, Mapping[str, str]] | None = None,
         replication: int = 0,
         rate_hz: float = 25.0,
-        flush_s: float = 0.25,
+        flush_s: float = 0.5,
         recording_name: str | None = None,
         clock: Callable[[], float] = time.perf_counter,
     ):
