@@ -2,9 +2,10 @@
 
 A checkpoint holds everything needed to go on from it without the run folder: the weights
 (float64, exactly as trained), the lexicon (with any words taught since), the config and the
-replication's random-generator state.  ``step`` is the global control step the network had
-reached, so a later session's log goes on counting from there; the runner's stage-end checkpoints
-leave it unset (it follows from the curriculum), `grounding talk`'s ``:save`` sets it.
+replication's random-generator state.  ``step`` (the global control step the network had
+reached, so a later session's log goes on counting from there) and ``taught`` (the words it has
+been taught, which may be fewer than its lexicon holds) are left unset by the runner's stage-end
+checkpoints, where they follow from the curriculum; `grounding talk`'s ``:save`` sets them.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class Checkpoint:
     replication: int
     replication_seed: int
     step: int | None = None
+    taught: list[str] | None = None
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
@@ -47,7 +49,8 @@ class Checkpoint:
                                                "stage": self.stage,
                                                "replication": self.replication,
                                                "replication_seed": self.replication_seed,
-                                               "step": self.step})))
+                                               "step": self.step,
+                                               "taught": self.taught})))
         tmp.replace(path)  # a checkpoint is either whole or absent
         return path
 
@@ -62,7 +65,8 @@ class Checkpoint:
         except (OSError, KeyError, ValueError) as e:
             raise CheckpointError(f"{path} is not a grounding checkpoint: {e}") from None
         return cls(Network(weights), lexicon, config, meta["rng_state"], meta["stage"],
-                   meta["replication"], meta["replication_seed"], meta.get("step"))
+                   meta["replication"], meta["replication_seed"], meta.get("step"),
+                   meta.get("taught"))
 
     def rng(self) -> np.random.Generator:
         g = np.random.default_rng()

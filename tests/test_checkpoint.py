@@ -44,7 +44,7 @@ def test_save_and_load_restore_weights_and_outputs_bit_for_bit(tmp_path, archite
     lexicon.define(lexicon.parse("WAVE is ARMS_UP and MOVE_BACKWARD"))
     config = load_config(overrides={"seed": 3, "network": {"architecture": architecture}})
     cp = Checkpoint(net, lexicon, to_toml(config), rng.bit_generator.state, "HG1", 2, 12345,
-                    step=4321)
+                    step=4321, taught=["CLOSE_LEFT_ARM", "WAVE"])
     back = Checkpoint.load(cp.save(tmp_path / "cp.npz"))
 
     _same_network(net, back.network)
@@ -53,6 +53,7 @@ def test_save_and_load_restore_weights_and_outputs_bit_for_bit(tmp_path, archite
     assert config_from_toml(back.config_toml) == config
     assert (back.stage, back.replication, back.replication_seed, back.step) == ("HG1", 2, 12345,
                                                                                 4321)
+    assert back.taught == ["CLOSE_LEFT_ARM", "WAVE"]
     assert back.rng().random(5).tolist() == rng.random(5).tolist()
 
     # and both copies go on learning identically
@@ -73,7 +74,8 @@ def test_the_runner_checkpoint_is_the_network_the_run_ended_with(tmp_path):
     _, network = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
     back = Checkpoint.load(checkpoint_path(tmp_path, 0, "TEST"))
     _same_network(network, back.network)
-    assert back.step is None  # the runner leaves it to the curriculum (operator.steps_through)
+    # the runner leaves these to the curriculum (operator.steps_through, taught_through)
+    assert back.step is None and back.taught is None
 
 
 def test_a_file_that_is_not_a_checkpoint_is_one_clear_error(tmp_path):
