@@ -1,0 +1,227 @@
+"""`grounding talk`: the operator's keyboard (section 2.3.2) on a trained run.
+
+The terminal side only: arguments, the prompt (line editing, history and word completion from
+the standard library's readline), a progress bar while a word is taught, Ctrl-C, and scripts.
+What a line means is cli/conversation.py; what the robot does is learner/operator.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+HISTORY_FILE = "talk-history"  # in the run folder, one per run
+HISTORY_LENGTH = 1000
+PROMPT = "talk> "
+
+
+def add(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = """\
+examples:
+  grounding talk runs/first                 talk to replication 0 at its last stage
+  grounding talk runs/first --stage BG      ... as it was after basic grounding
+  grounding talk runs/first --script lesson.txt --epochs 20
+  grounding talk wave.npz                   go on from a checkpoint written by :save
+  grounding talk runs/first --rerun spawn   watch it in the rerun viewer as it acts
+
+At the prompt: a word (GRAB) is a command, "WAVE is ARMS_UP and MOVE_BACKWARD" teaches a new
+word; :words, :test, :teach, :save PATH, :help, :quit.  Every session is logged to the run
+folder as talk-NNN.mcap (a new file whenever a word is added), which `grounding analyze` and
+`grounding replay` read like a training log."""
+    parser.add_argument("run", metavar="RUN",
+                        help="a run folder (from `grounding run`) or a checkpoint .npz")
+    parser.add_argument("--replication", type=int, default=0, metavar="I",
+                        help="which replication's imitator to talk to (default: 0)")
+    parser.add_argument("--stage", metavar="S", type=str.upper,
+                        choices=("BG", "HG1", "HG2", "TEST"),
+                        help="the checkpoint of stage S: BG, HG1, HG2 or TEST "
+                             "(default: the last stage the replication reached)")
+    parser.add_argument("--script", metavar="FILE",
+                        help="run the lines of FILE ('-': standard input) without a prompt, "
+                             "echoing each line and its answer; blank lines and lines "
+                             "starting with # are skipped; exit status 1 if any line failed")
+    parser.add_argument("--epochs", type=int, metavar="N",
+                        help="teaching epochs per description (default: the config's "
+                             "hg1_epochs for a first-order word, hg2_epochs for higher)")
+    parser.add_argument("--no-log", action="store_true",
+                        help="write no talk-NNN.mcap log")
+    parser.add_argument("--rerun", metavar="MODE",
+                        help="live view of the session in rerun: spawn, connect[=URL] or "
+                             "save=FILE.rrd")
+
+
+def run(args: argparse.Namespace) -> int:
+    from grounding.cli.conversation import Conversation
+    from grounding.cli.main import UserError
+    from grounding.learner.operator import Operator, OperatorError
+
+    if args.epochs is not None and args.epochs < 0:
+        raise UserError("--epochs must be >= 0")
+    if args.replication < 0:
+        raise UserError("--replication must be >= 0")
+    script = _read_script(args.script) if args.script else None
+    try:
+        operator = Operator.open(args.run, args.replication, args.stage, epochs=args.epochs,
+                                 log=not args.no_log, live=args.rerun)
+    except OperatorError as e:
+        raise UserError(str(e)) from None
+    with operator:
+        conversation = Conversation(operator, teacher=_teacher)
+        print(_banner(operator), flush=True)
+        if script is not None:
+            return _run_script(conversation, script)
+        return _interactive(conversation, operator)
+
+
+# ---------------------------------------------------------------------- modes
+def _read_script(name: str) -> list[str]:
+    from grounding.cli.main import UserError
+
+    if name == "-":
+        return sys.stdin.read().splitlines()
+    try:
+        return Path(name).read_text().splitlines()
+    except OSError as e:
+        raise UserError(f"cannot read script {name}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"script {name} is not a text file") from None
+
+
+def _run_script(conversation, lines: list[str]) -> int:
+    failed = []
+    for number, line in enumerate(lines, 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        print(f"{PROMPT}{line}", flush=True)
+        reply = conversation.handle(line)
+        print(reply.text, flush=True)
+        if not reply.ok:
+            failed.append(number)
+        if conversation.done:
+            break
+    if failed:
+        print(f"{len(failed)} line{'s' if len(failed) > 1 else ''} failed (line "
+              f"{', '.join(map(str, failed))})", flush=True)
+        return 1
+    return 0
+
+
+def _interactive(conversation, operator) -> int:
+    history = _setup_readline(operator)
+    try:
+        while not conversation.done:
+            try:
+                line = input(PROMPT)
+            except EOFError:
+                print()
+                break
+            except KeyboardInterrupt:
+                print("\n(Ctrl-C: type :quit or Ctrl-D to leave)")
+                continue
+            try:
+                reply = conversation.handle(line)
+            except KeyboardInterrupt:
+                print("\ninterrupted; what was learned so far is kept")
+                continue
+            print(reply.text, flush=True)
+    finally:
+        _save_history(history)
+    return 0
+
+
+def _banner(op) -> str:
+    log = (f"logging to {op.log_paths[0]}" if op.log_paths else "not logging")
+    if op.log is not None and op.log.live_target:
+        log += f", live view: {op.log.live_target}"
+    cp = op.checkpoint
+    return (f"talking to replication {cp.replication} at stage {cp.stage} ({op.source}): "
+            f"{len(op.lexicon.words)} words, {op.free_units} free input units; {log}.\n"
+            "Type a word, a description (NEW is WORD and WORD) or :help.")
+
+
+# ---------------------------------------------------------------------- readline
+def _setup_readline(operator) -> Path | None:
+    """Line editing, history in the run folder and Tab completion of words and :commands."""
+    try:
+        import readline
+    except ImportError:  # not every Python has it; input() still works
+        return None
+    from grounding.cli.conversation import META_COMMANDS
+    from grounding.learner.operator import run_folder_of
+
+    def complete(text: str, state: int):
+        fillers = list(operator.lexicon.filler_words)
+        pool = list(META_COMMANDS) + list(operator.lexicon.words) + fillers
+        matches = sorted(w for w in pool if w.upper().startswith(text.upper()))
+        if text.islower():
+            matches = [m if m.startswith(":") or m in fillers else m.lower() for m in matches]
+        return matches[state] if state < len(matches) else None
+
+    readline.set_completer(complete)
+    readline.set_completer_delims(" \t[]")
+    if "libedit" in (readline.__doc__ or ""):
+        readline.parse_and_bind("bind ^I rl_complete")
+    else:
+        readline.parse_and_bind("tab: complete")
+    readline.set_history_length(HISTORY_LENGTH)
+    history = run_folder_of(Path(operator.source)) / HISTORY_FILE
+    try:
+        if history.exists():
+            readline.read_history_file(history)
+    except OSError:
+        pass
+    return history
+
+
+def _save_history(history: Path | None) -> None:
+    if history is None:
+        return
+    import readline
+
+    try:
+        readline.write_history_file(history)
+    except OSError:
+        pass  # a read-only run folder keeps no history; the session itself worked
+
+
+# ---------------------------------------------------------------------- teaching
+def _teacher(word: str):
+    """Progress bar and Ctrl-C for one teaching: the first Ctrl-C stops after the current
+    trial (the word keeps what it learned; :teach goes on), a second one interrupts."""
+    from tqdm import tqdm
+
+    state = {"bar": None, "stop": False}
+    previous = signal.getsignal(signal.SIGINT)
+
+    def on_sigint(signum, frame):
+        if state["stop"]:
+            signal.signal(signal.SIGINT, previous)
+            raise KeyboardInterrupt
+        state["stop"] = True
+        if state["bar"] is not None:
+            state["bar"].write("stopping after the current trial (Ctrl-C again to interrupt)")
+
+    def progress(done: int, total: int) -> None:
+        if state["bar"] is None:
+            state["bar"] = tqdm(total=total, desc=f"teaching {word}", unit="epoch",
+                                file=sys.stderr, leave=False, dynamic_ncols=True,
+                                disable=None)
+        state["bar"].n = done
+        state["bar"].refresh()
+
+    def should_stop() -> bool:
+        return state["stop"]
+
+    def finish() -> None:
+        if state["bar"] is not None:
+            state["bar"].close()
+        signal.signal(signal.SIGINT, previous)
+
+    try:
+        signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not the main thread (an embedding program): no Ctrl-C handling
+        pass
+    return progress, should_stop, finish

@@ -1,0 +1,471 @@
+"""The operator of section 2.3.2: a person who types pidgin English to a trained robot.
+
+Independent of any terminal: `grounding talk` (cli/talk.py) reads the lines and prints the
+results; this module loads a run's checkpoint into a world and a `Session`, and turns an
+utterance into actions.  A *command* ("GRAB") makes the imitator perform the word beside the
+demonstrator, which performs the same word (it knows every word's basic parts), and measures
+what moved and how far the imitator's posture is from the demonstrator's.  A *description*
+("WAVE is ARMS_UP and MOVE_BACKWARD") defines the word and teaches it by grounding transfer,
+with epochs of rehearsal of every known word (basic words by imitation, described words by
+their descriptions, all at the HG learning rate) so that old words are not forgotten; then the
+new word is tested by its name alone.
+
+Every action goes through the `Session` and so is logged exactly as training is (talk_log.py):
+commands and tests under stage TEST, a taught word's epochs under HG1 or HG2 by its level, the
+global step going on from where the checkpoint's network stood.
+
+Bad input changes nothing: an utterance is checked whole before anything is learned, and if
+teaching fails (a weight became NaN) the network, the lexicon and the random state go back to
+what they were before the description.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from grounding.logging.sink import NullSink, StepSink
+from grounding.sim.body import OUTPUT_NAMES
+from grounding.sim.perform import forward_axis
+from grounding.sim.world import World
+
+from .checkpoint import Checkpoint, CheckpointError, checkpoint_path
+from .config import ExperimentConfig, config_from_toml
+from .curriculum import Trial, stage_words, steps_of
+from .curriculum import epochs as stage_epochs
+from .errors import TrainingError
+from .lexicon import Command, Description, Lexicon, LexiconError, Word
+from .session import ActionScore, Session, TrialContext
+from .talk_log import TalkLog
+
+STAGES = ("BG", "HG1", "HG2", "TEST")  # in the order a run reaches them
+MOVED_RAD = 0.05  # a joint "moved" if its angle changed by more than this during the action
+TALK_STAGE = "TALK"  # the stage a checkpoint written by `:save` says it was taken at
+
+
+class OperatorError(ValueError):
+    """Bad operator input that is not an utterance (a path, an option); one line."""
+
+
+# ---------------------------------------------------------------------- results
+@dataclass
+class Movement:
+    """What one robot did in one action (measured as sim/perform.py measures a program)."""
+
+    final_angles: dict[str, float]  # the 8 driven angles at the last step, rad
+    moved: dict[str, float]  # joints whose angle changed by more than MOVED_RAD: the change
+    base_forward_m: float  # base displacement along the robot's forward axis
+    object_forward_m: float  # its object's, along the same axis
+    forearms_touch_object: dict[str, bool]
+
+
+@dataclass
+class Performance:
+    """A word performed by name: the paper's two posture errors and what moved."""
+
+    word: str
+    level: str
+    final_rms: float
+    average_rms: float
+    success: bool  # every joint within the config's success_tolerance at the last step
+    taught: bool  # False: the word is in the lexicon but this imitator was never taught it
+    final_joint_errors: dict[str, float]  # demonstrator - imitator per joint, last step
+    imitator: Movement
+    demonstrator: Movement
+
+
+@dataclass
+class Teaching:
+    """A word learned from a description, and how well it is executed afterwards."""
+
+    word: Word
+    stage: str  # HG1 or HG2: the stage code its epochs are logged under
+    epochs_asked: int
+    epochs_done: int  # whole epochs; fewer than asked only if stopped
+    trials: int
+    seconds: float
+    stopped: bool
+    result: Performance  # the new word, tested by its name alone
+    before: list[Performance] = field(default_factory=list)  # the other words, before
+    retained: list[Performance] = field(default_factory=list)  # the same words, after
+
+    @property
+    def forgotten(self) -> list[str]:
+        """Words executed successfully before the teaching and not after it."""
+        was = {p.word for p in self.before if p.success}
+        return [p.word for p in self.retained if p.word in was and not p.success]
+
+
+# ---------------------------------------------------------------------- loading
+def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = None) -> Path:
+    """The checkpoint a talk starts from: a ``.npz`` given directly, or a run folder's
+    ``checkpoints/rep-III-S.npz`` (default: the last stage the replication reached)."""
+    run = Path(run)
+    if run.is_file():
+        return run
+    if not run.is_dir():
+        raise OperatorError(f"{run}: no such run folder or checkpoint")
+    if stage is not None:
+        stage = stage.upper()
+        if stage not in STAGES:
+            raise OperatorError(f"unknown stage {stage}; stages: {', '.join(STAGES)}")
+        path = checkpoint_path(run, replication, stage)
+        if not path.exists():
+            have = _stages_saved(run, replication)
+            raise OperatorError(f"{run} has no checkpoint of replication {replication} at stage "
+                                f"{stage}" + (f" (it has {', '.join(have)})" if have else ""))
+        return path
+    have = _stages_saved(run, replication)
+    if not have:
+        raise OperatorError(f"{run} has no checkpoints of replication {replication} "
+                            f"(looked for {checkpoint_path(run, replication, 'S').name} "
+                            "with S one of " + ", ".join(STAGES) + ")")
+    return checkpoint_path(run, replication, have[-1])
+
+
+def _stages_saved(run: Path, replication: int) -> list[str]:
+    return [s for s in STAGES if checkpoint_path(run, replication, s).exists()]
+
+
+def run_folder_of(checkpoint: Path) -> Path:
+    """Where a session's logs go: the run folder a checkpoint belongs to."""
+    folder = checkpoint.resolve().parent
+    return folder.parent if folder.name == "checkpoints" else folder
+
+
+def steps_through(stage: str, lexicon: Lexicon, config: ExperimentConfig) -> int:
+    """Control steps a replication has logged at the end of ``stage`` (where its checkpoint
+    was taken), so that a session's steps go on from there."""
+    cur = config.curriculum
+    total = 0
+    for name, n_epochs in stage_epochs(cur).items():
+        for word in stage_words(name, lexicon, cur):
+            kind = ("test" if name == "TEST" else
+                    "imitate" if lexicon.words[word].level == 0 else "transfer")
+            total += n_epochs * steps_of(Trial(name, 0, 0, word, kind), lexicon, cur)
+        if name == stage:
+            break
+    return total
+
+
+def taught_through(stage: str, lexicon: Lexicon, config: ExperimentConfig) -> set[str]:
+    """The words a replication has been taught by the end of ``stage``: those of every stage
+    up to it that ran at least one epoch (a BG checkpoint knows only the basic words, although
+    its lexicon holds all of them)."""
+    cur = config.curriculum
+    taught: set[str] = set()
+    for name, n_epochs in stage_epochs(cur).items():
+        if name != "TEST" and n_epochs > 0:
+            taught.update(stage_words(name, lexicon, cur))
+        if name == stage:
+            break
+    return taught
+
+
+def _teaching_stage(word: Word) -> str:
+    return "HG1" if word.level <= 1 else "HG2"
+
+
+# ---------------------------------------------------------------------- the operator
+class Operator:
+    """A trained imitator in a world, taking commands and descriptions one at a time.
+
+    ``epochs``: teaching epochs for every description (None: the config's ``hg1_epochs`` for a
+    level-1 word, ``hg2_epochs`` for a higher one).  ``log_dir``: where the session's MCAP logs
+    go (None: no log).  ``live``: a rerun live view of the session (spawn, connect[=URL] or
+    save=FILE.rrd; logging/rerun_live.py).
+    """
+
+    def __init__(self, checkpoint: Checkpoint, *, source: str = "",
+                 log_dir: str | Path | None = None, epochs: int | None = None,
+                 live: str | None = None):
+        if epochs is not None and epochs < 0:
+            raise OperatorError(f"epochs must be >= 0, got {epochs}")
+        self.checkpoint = checkpoint
+        self.source = source
+        self.config = config_from_toml(checkpoint.config_toml)
+        self.lexicon = checkpoint.lexicon
+        self.network = checkpoint.network
+        if self.network.n_in != self.lexicon.input_units:
+            raise CheckpointError(f"{source or 'checkpoint'}: the network has "
+                                  f"{self.network.n_in} input units but its lexicon "
+                                  f"{self.lexicon.input_units}")
+        self.rng = checkpoint.rng()
+        self.epochs = epochs
+        if checkpoint.taught is not None:
+            self.taught = set(checkpoint.taught)
+        else:
+            self.taught = taught_through(checkpoint.stage, self.lexicon, self.config)
+        self.tolerance = self.config.scoring.success_tolerance
+        first = checkpoint.step
+        if first is None:
+            first = steps_through(checkpoint.stage, self.lexicon, self.config)
+        self.world = World(self.config.sim)
+        self.log: TalkLog | None = None
+        sink: StepSink = NullSink()
+        try:
+            if log_dir is not None or live is not None:
+                self.log = TalkLog(
+                    Path(log_dir) if log_dir is not None else None, urdf=self.world.urdf,
+                    config_toml=checkpoint.config_toml,
+                    run={"seed": str(self.config.seed),
+                         "replication": str(checkpoint.replication),
+                         "replication_seed": str(checkpoint.replication_seed)},
+                    talk={"checkpoint": source, "checkpoint_stage": checkpoint.stage},
+                    live=live, replication=checkpoint.replication)
+                sink = self.log.open(self.lexicon, first)
+            self.session = Session(self.world, self.network, self.lexicon, self.config, sink,
+                                   log_steps=self.log is not None, first_step=first)
+        except BaseException:
+            if self.log is not None:
+                self.log.close()
+            self.world.close()
+            raise
+        self._epoch = {"HG1": 0, "HG2": 0}  # epochs logged so far, per stage, this session
+        self._tests = 0  # TEST trials logged so far this session
+        self._start = {role: self._rest(role) for role in (0, 1)}
+
+    @classmethod
+    def open(cls, run: str | Path, replication: int = 0, stage: str | None = None, *,
+             epochs: int | None = None, log: bool = True,
+             live: str | None = None) -> Operator:
+        """Load replication ``replication`` of a run at ``stage`` (default: its last)."""
+        path = find_checkpoint(run, replication, stage)
+        checkpoint = Checkpoint.load(path)
+        return cls(checkpoint, source=str(path), epochs=epochs,
+                   log_dir=run_folder_of(path) if log else None, live=live)
+
+    # ------------------------------------------------------------ state
+    @property
+    def step(self) -> int:
+        return self.session.step
+
+    @property
+    def log_paths(self) -> list[Path]:
+        return list(self.log.paths) if self.log else []
+
+    def words(self) -> list[Word]:
+        return sorted(self.lexicon.words.values(), key=lambda w: w.unit)
+
+    @property
+    def free_units(self) -> int:
+        return self.lexicon.input_units - len(self.lexicon.words)
+
+    def default_epochs(self, word: Word) -> int:
+        if self.epochs is not None:
+            return self.epochs
+        cur = self.config.curriculum
+        return cur.hg1_epochs if word.level <= 1 else cur.hg2_epochs
+
+    def parse(self, line: str) -> Command | Description:
+        """An utterance, checked against the lexicon without changing anything."""
+        utterance = self.lexicon.parse(line)
+        if isinstance(utterance, Command):
+            self.lexicon.require(utterance.word)
+        return utterance
+
+    def is_taught(self, name: str) -> bool:
+        return name in self.taught
+
+    def _check_description(self, d: Description) -> Word | None:
+        """Why a description cannot be taught, as a LexiconError; or the untaught word of the
+        lexicon that it describes (a BG checkpoint's GRAB), to be taught as it stands."""
+        if d.new in d.parts:
+            raise LexiconError(f"{d.new} cannot be defined from itself")
+        for part in d.parts:
+            word = self.lexicon.require(part)
+            if word.name not in self.taught:
+                how = (f"teach it first: {word.name} is {' and '.join(word.parts)}"
+                       if word.parts else "basic words are learned by imitation in a run's BG")
+                raise LexiconError(f"{word.name} has not been taught to this imitator yet "
+                                   f"(checkpoint of stage {self.checkpoint.stage}), so it cannot "
+                                   f"ground a new word; {how}")
+        existing = self.lexicon.words.get(d.new)
+        if existing is not None and existing.name not in self.taught:
+            if set(existing.parts) != set(d.parts):
+                was = (f"as {existing.definition}" if existing.parts else "as a basic word")
+                raise LexiconError(f"{d.new} is in this run's lexicon {was}, not taught yet; "
+                                   "describe it so, or choose another name")
+            return existing
+        return None
+
+    # ------------------------------------------------------------ acting
+    def _rest(self, role: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles, base pose and object pose of a robot before any action (the reset)."""
+        w = self.world
+        w.reset()
+        return w.angles(role), w.pose(w.robots[role]), w.pose(w.objects[role])
+
+    def _movement(self, role: int) -> Movement:
+        w = self.world
+        start, base0, obj0 = self._start[role]
+        final = w.angles(role)
+        base1, obj1 = w.pose(w.robots[role]), w.pose(w.objects[role])
+        fwd = forward_axis(tuple(base0[3:]))
+        change = final - start
+        return Movement(
+            final_angles=dict(zip(OUTPUT_NAMES, final.round(6).tolist(), strict=True)),
+            moved={n: round(float(c), 6) for n, c in zip(OUTPUT_NAMES, change, strict=True)
+                   if abs(c) > MOVED_RAD},
+            base_forward_m=round(float((base1[:3] - base0[:3]) @ fwd), 6),
+            object_forward_m=round(float((obj1[:3] - obj0[:3]) @ fwd), 6),
+            forearms_touch_object={side: w.contact(role, f"forearm_{side}")
+                                   for side in ("left", "right")},
+        )
+
+    def _performance(self, name: str, score: ActionScore) -> Performance:
+        word = self.lexicon.words[name]
+        return Performance(
+            word=name, level=word.level_name, final_rms=score.final,
+            average_rms=score.average,
+            success=all(abs(e) <= self.tolerance for e in score.final_joint_errors),
+            taught=name in self.taught,
+            final_joint_errors=dict(zip(OUTPUT_NAMES, score.final_joint_errors, strict=True)),
+            imitator=self._movement(1), demonstrator=self._movement(0))
+
+    def _test(self, name: str) -> Performance:
+        ctx = TrialContext("TEST", 0, self._tests % 65536, name)
+        self._tests += 1
+        score = self.session.test(ctx)
+        return self._performance(name, score)  # read before the next action resets the world
+
+    def command(self, name: str) -> Performance:
+        """Perform a known word by its name alone (no learning)."""
+        return self._test(self.lexicon.require(name.strip().strip("[]").upper()).name)
+
+    def test(self, names: list[str] | None = None) -> list[Performance]:
+        """Perform each of ``names`` (default: every word taught) by name, as a run's test
+        does."""
+        if names:
+            words = [self.lexicon.require(n.strip().upper()).name for n in names]
+        else:
+            words = [w.name for w in self.words() if w.name in self.taught]
+        return [self._test(n) for n in words]
+
+    # ------------------------------------------------------------ learning
+    def describe(self, description: Description, epochs: int | None = None,
+                 progress: Callable[[int, int], None] | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> Teaching:
+        """Define the described word, then teach it (see ``teach``)."""
+        if epochs is not None and epochs < 0:
+            raise OperatorError(f"epochs must be >= 0, got {epochs}")
+        existing = self._check_description(description)
+        saved = self._snapshot()
+        if existing is not None:
+            word = existing
+        else:
+            word = self.lexicon.define(description)  # the lexicon's checks, before any change
+        try:
+            if existing is None and self.log is not None:  # a log's head names all its words
+                self.log.open(self.lexicon, self.session.step)
+            return self._teach(word, epochs, progress, should_stop)
+        except TrainingError:
+            self._restore(saved)
+            raise
+
+    def teach(self, name: str, epochs: int | None = None,
+              progress: Callable[[int, int], None] | None = None,
+              should_stop: Callable[[], bool] | None = None) -> Teaching:
+        """More epochs for a word already described (one stopped early, say)."""
+        word = self.lexicon.require(name.upper())
+        if not word.parts:
+            raise OperatorError(f"{word.name} is a basic word: it is learned by imitation, "
+                                "not from a description")
+        self._check_description(Description(word.name, word.parts))
+        if epochs is not None and epochs < 0:
+            raise OperatorError(f"epochs must be >= 0, got {epochs}")
+        saved = self._snapshot()
+        try:
+            return self._teach(word, epochs, progress, should_stop)
+        except TrainingError:
+            self._restore(saved)
+            raise
+
+    def _teach(self, word: Word, epochs: int | None, progress, should_stop) -> Teaching:
+        n_epochs = self.default_epochs(word) if epochs is None else epochs
+        stage = _teaching_stage(word)
+        lr = self.config.curriculum.hg_learning_rate
+        self.taught.add(word.name)
+        names = [w.name for w in self.words() if w.name in self.taught]
+        others = [n for n in names if n != word.name]
+        before = [self._test(n) for n in others]
+        started = time.perf_counter()
+        trials = done = 0
+        stopped = False
+        if progress is not None:
+            progress(0, n_epochs)
+        for _ in range(n_epochs):
+            epoch = self._epoch[stage]
+            order = names
+            if self.config.curriculum.shuffle_trials:
+                order = [names[i] for i in self.rng.permutation(len(names))]
+            for index, name in enumerate(order):
+                if should_stop is not None and should_stop():
+                    stopped = True
+                    break
+                ctx = TrialContext(stage, epoch % 65536, index, name)
+                if self.lexicon.words[name].parts:
+                    self.session.transfer(ctx, lr)
+                else:
+                    self.session.imitate(ctx, lr)
+                trials += 1
+            self._epoch[stage] += 1
+            if stopped:
+                break
+            done += 1
+            if progress is not None:
+                progress(done, n_epochs)
+        seconds = time.perf_counter() - started
+        result = self._test(word.name)
+        retained = [self._test(n) for n in others]
+        return Teaching(word, stage, n_epochs, done, trials, seconds, stopped, result, before,
+                        retained)
+
+    def _snapshot(self):
+        return (self.network.weights(), dict(self.lexicon.words), self.rng.bit_generator.state,
+                set(self.taught))
+
+    def _restore(self, saved) -> None:
+        """Undo a failed teaching: weights, words and random state as they were before."""
+        weights, words, rng_state, taught = saved
+        self.taught = taught
+        self.network.load(weights)
+        self.lexicon.words.clear()
+        self.lexicon.words.update(words)
+        self.rng.bit_generator.state = rng_state
+        # a fresh session forgets the demonstrator programs of words that no longer exist
+        self.session = Session(self.world, self.network, self.lexicon, self.config,
+                               self.session.sink, log_steps=self.session.log_steps,
+                               first_step=self.session.step)
+
+    # ------------------------------------------------------------ keeping
+    def save(self, path: str | Path) -> Path:
+        """A checkpoint of the imitator as it stands (``grounding talk PATH`` loads it)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        if path.exists() and path.is_dir():
+            raise OperatorError(f"{path} is a folder")
+        cp = Checkpoint(self.network, self.lexicon, self.checkpoint.config_toml,
+                        self.rng.bit_generator.state, TALK_STAGE, self.checkpoint.replication,
+                        self.checkpoint.replication_seed, step=self.session.step,
+                        taught=[w.name for w in self.words() if w.name in self.taught])
+        try:
+            return cp.save(path).resolve()
+        except OSError as e:
+            raise OperatorError(f"cannot write {path}: {e.strerror}") from None
+
+    def close(self) -> None:
+        if self.log is not None:
+            self.log.close()
+        self.world.close()
+
+    def __enter__(self) -> Operator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
