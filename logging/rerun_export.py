@@ -418,7 +418,7 @@ class Scene:
                 ),
                 static=True,
             )
-        for i, name in enumerate(OUTPUT_NAMES):
+        for name in OUTPUT_NAMES:
             rec.log(
                 f"/signals/angle/{name}",
                 rr.SeriesLines(
@@ -432,7 +432,6 @@ class Scene:
                 rr.SeriesLines(names=["output", "target", "error"], colors=COMMAND_COLORS),
                 static=True,
             )
-            del i
         rec.log("/signals/posture_error", rr.SeriesLines(names=["posture error"]), static=True)
         rec.log(
             "/signals/trial_error",

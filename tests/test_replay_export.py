@@ -93,6 +93,9 @@ def test_joint_values_equal_the_log(test_rrd, log):
                 assert np.array_equal(steps, sel["step"])
                 got = np.array([_angle(q[0], axes[joint]) for q in quats])
                 np.testing.assert_allclose(got, sel[f"{role}_angles"][:, out], atol=2e-6)
+                _, shift = test_rrd.column(f"/world/{role}/joints/{joint}",
+                                           "Transform3D:translation")
+                assert len(np.unique(np.array(shift)[:, 0], axis=0)) == 1  # the joint origin
         # the plotted angles are the logged float32 values, exactly
         for out, name in enumerate(X.OUTPUT_NAMES):
             _, rows = test_rrd.column(f"/signals/angle/{name}", "Scalars:scalars")
