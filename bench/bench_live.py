@@ -9,6 +9,10 @@ The same curriculum (cut to a few epochs) runs in this process, alternating, bes
   * live connect (``--viewer``) — ``LiveSink(writer, "connect=URL")`` to a headless rerun viewer
     this script spawns (needs the ``rerun`` executable and a Vulkan driver, e.g. Debian's
     mesa-vulkan-drivers), so the viewer's own CPU use competes with the run as it would.
+Then the sink alone, robust to a busy machine: 200 000 trial-shaped steps
+(``grounding.logging.synthetic``) through ``LiveSink(NullSink(), "save=…")`` with a clock that
+says the run goes at 10 000 or 3 000 steps/s; its CPU time per step (all threads) against the
+run's own time per step.
 Prints steps/s and the throughput ratio to "logged" (budget: >= 0.80), the process's CPU time
 per step (all threads: on a busy machine the steadier figure), the steps that reached rerun and
 the stride the sink chose.
@@ -54,6 +58,36 @@ def one(config, lexicon, folder: Path, target: str | None
     return rate, result.steps, shown, stride, cpu_us
 
 
+class _Clock:
+    """Wall time as a run of a given speed would see it (advanced by the caller)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def sink_alone(folder: Path, rate: float, trials: int = 2000) -> tuple[float, int, int]:
+    """(CPU µs per step of LiveSink over a NullSink, steps streamed, stride) at ``rate``."""
+    from grounding.logging.sink import NullSink
+    from grounding.logging.synthetic import FAKE_WORDS, run_blocks
+
+    blocks = list(run_blocks(trials))
+    clock = _Clock()
+    sink = LiveSink(NullSink(), f"save={folder}/alone.rrd", urdf=robot_urdf(), words=FAKE_WORDS,
+                    clock=clock)
+    cpu = time.process_time()
+    n = 0
+    for block, times, row, t in blocks:
+        clock.t += len(block) / rate
+        sink.write_steps(block, times)
+        sink.write_trial(row, t)
+        n += len(block)
+    sink.close()
+    return (time.process_time() - cpu) / n * 1e6, sink.steps_shown, sink.stride
+
+
 def _free_port() -> int:
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
@@ -93,6 +127,7 @@ def main() -> None:
         finally:
             if viewer is not None:
                 viewer.quit()
+        alone = {rate: sink_alone(folder, rate) for rate in (10_000.0, 3_000.0)}
     base = max(r[0] for r in results["logged"])
     base_cpu = min(r[4] for r in results["logged"])
     steps = results["logged"][0][1]
@@ -105,6 +140,10 @@ def main() -> None:
             f"   throughput ratio {best[0] / base:.3f} (budget >= 0.80), CPU {cpu / base_cpu:.3f}x"
             f"; {best[2]} steps streamed, stride {best[3]}")
         print(f"{name:13s}: {best[0]:8.0f} steps/s, {cpu:6.1f} CPU µs/step{extra}")
+    for rate, (us, shown, stride) in alone.items():
+        print(f"sink alone, a run at {rate:5.0f} steps/s: {us:5.2f} CPU µs/step "
+              f"({us * rate / 1e6:.1%} of that run's step time; {shown} steps streamed, "
+              f"stride {stride})")
 
 
 if __name__ == "__main__":

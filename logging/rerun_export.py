@@ -570,15 +570,19 @@ def describe_changes(
     if n == 0:
         return np.zeros(0, np.int64), [], []
     tw = steps["word"] if trial_word is None else trial_word
-    keys = ("stage", "epoch", "trial")
-    before = steps[:1] if previous is None else np.asarray(previous).reshape(1)
-    prev = np.concatenate([before, steps[:-1]])
-    new_trial = np.zeros(n, bool)
-    for f in keys:
-        new_trial |= steps[f] != prev[f]
-    new_stage = steps["stage"] != prev["stage"]
-    new_epoch = new_stage | (steps["epoch"] != prev["epoch"])
-    new_phase = new_trial | (steps["phase"] != prev["phase"]) | (steps["cycle"] != prev["cycle"])
+    before = steps[0] if previous is None else previous
+
+    def changed(f: str) -> np.ndarray:  # row differs from the row before it in field f
+        a = steps[f]
+        out = np.empty(n, bool)
+        out[0] = a[0] != before[f]
+        np.not_equal(a[1:], a[:-1], out=out[1:])
+        return out
+
+    new_stage = changed("stage")
+    new_epoch = new_stage | changed("epoch")
+    new_trial = new_epoch | changed("trial")
+    new_phase = new_trial | changed("phase") | changed("cycle")
     if previous is None:
         new_trial[0] = new_stage[0] = new_epoch[0] = new_phase[0] = True
     if detail == "epoch":

@@ -146,12 +146,16 @@ class LiveSink:
             return
         self._steps_seen += n
         self._window_steps += n
-        rows, texts, levels = describe_changes(
-            steps, self.words, previous=self._previous, detail="epoch"
-        )
+        prev = self._previous
+        if prev is None or any(  # a stage or epoch begins in this block (they only go up)
+            steps[f][-1] != prev[f] for f in ("stage", "epoch")
+        ):
+            rows, texts, levels = describe_changes(
+                steps, self.words, previous=prev, detail="epoch"
+            )
+            if len(rows):
+                self._events.append((steps[rows], np.asarray(log_time_ns)[rows], texts, levels))
         self._previous = steps[-1].copy()
-        if len(rows):
-            self._events.append((steps[rows], np.asarray(log_time_ns)[rows], texts, levels))
         keep = np.flatnonzero(steps["step"] % self.stride == 0)
         if len(keep):
             self._pending.append(steps[keep])
