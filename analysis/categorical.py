@@ -103,7 +103,6 @@ def plot_categorical(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         ax.set_xlabel("epoch (all stages)")
         ax.grid(alpha=0.3, which="both")
     axes[0][0].set_ylabel("distance in hidden space")
-    n = int(table["n_replications"].max() or 0)
-    fig.suptitle(f"Categorical perception of words in the hidden layer ({n} replications)",
+    fig.suptitle(f"Categorical perception of words in the hidden layer ({plots.over(table)})",
                  fontsize=11)
     return plots.save(fig, path)

@@ -113,8 +113,7 @@ def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         ax.set_title(title, pad=14)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, title="words of level", title_fontsize=8)
-    n = int(curves["n_replications"].max() or 0)
-    fig.suptitle(f"Posture error by level over training (mean ± sd over {n} replications)",
+    fig.suptitle(f"Posture error by level over training (mean ± sd over {plots.over(curves)})",
                  fontsize=11)
     return plots.save(fig, path)
 

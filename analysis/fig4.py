@@ -101,13 +101,12 @@ def plot_fig4(table: pl.DataFrame, per_rep: pl.DataFrame, path: Path) -> Path:
                             fontsize=7)
             ax.legend(fontsize=7)
         else:
-            ax.text(0.5, 0.97, "the paper gives no numbers for this panel", fontsize=7,
-                    transform=ax.transAxes, ha="center", va="top", color="#555555")
+            ax.set_xlabel("(the paper shows this panel without numbers)", fontsize=7,
+                          color="#555555")
         ax.set_xticks(x, [level_name(lv) for lv in levels])
         ax.set_title(title, fontsize=9)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("RMS posture error at test, rad")
-    n = int(table["n_replications"].max() or 0)
-    fig.suptitle(f"Fig. 4: errors after training per level (mean ± sd over {n} replications)",
+    fig.suptitle(f"Fig. 4: errors after training per level (mean ± sd over {plots.over(table)})",
                  fontsize=10)
     return plots.save(fig, path)

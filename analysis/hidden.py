@@ -90,7 +90,6 @@ def plot_hidden_at_test(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             ax.axhline(i - 0.5, color="black", lw=0.8, ls=":")
         previous = w.level
     fig.colorbar(im, ax=ax, label="hidden activation (bipolar sigmoid)", shrink=0.8)
-    n = int(table["n_replications"].max() or 0)
-    ax.set_title(f"Hidden activation of each word at test (mean ± sd over {n} replications)",
+    ax.set_title(f"Hidden activation of each word at test (mean ± sd over {plots.over(table)})",
                  fontsize=10, pad=8)
     return plots.save(fig, path)

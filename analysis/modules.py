@@ -95,6 +95,5 @@ def plot_modules(words: pl.DataFrame, table: pl.DataFrame, meta: RunMeta, path: 
         ax.set_title(f"{title} by level", fontsize=9)
         ax.legend(fontsize=7)
         ax.grid(axis="y", alpha=0.3)
-    n = int(table["n_replications"].max() or 0)
-    fig.suptitle(f"Module activity at test by word level ({n} replications)", fontsize=11)
+    fig.suptitle(f"Module activity at test by word level ({plots.over(table)})", fontsize=11)
     return plots.save(fig, path)

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .meta import RunMeta  # noqa: E402
+from .stats import plural  # noqa: E402
 
 LEVEL_COLOURS = {0: "#1f77b4", 1: "#ff7f0e", 2: "#2ca02c", 3: "#9467bd"}
 MODULE_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860")
@@ -28,6 +29,11 @@ def figure(ncols: int = 1, nrows: int = 1, width: float = 6.0, height: float = 4
     """A figure of ``nrows`` x ``ncols`` panels, each ``width`` x ``height`` inches."""
     return plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows),
                         layout="constrained", squeeze=False, **kw)
+
+
+def over(table) -> str:
+    """"3 replications": how many replications a table's spread is over (for titles)."""
+    return plural(int(table["n_replications"].max() or 0), "replication")
 
 
 def level_colour(level: int) -> str:

@@ -20,7 +20,7 @@ from . import categorical, curves, fig4, hidden, modules, projection, signature
 from .collect import Collected
 from .document import Block, Figure, Heading, Para, Table
 from .meta import RunMeta, level_name
-from .stats import fmt
+from .stats import fmt, num, plural
 
 TEST = STAGE_CODE["TEST"]
 
@@ -114,7 +114,7 @@ def paper(ctx: Context) -> list[Block]:
 
 def _paper_sentence(table: pl.DataFrame) -> str:
     rows = list(table.iter_rows(named=True))
-    parts = [f"{r['level_name']} {r['final_mean']:.3f}" for r in rows]
+    parts = [f"{r['level_name']} {num(r['final_mean'])}" for r in rows]
     diffs = [f"{r['level_name']} {r['final_mean'] - r['paper_final']:+.3f}" for r in rows
              if r["paper_final"] is not None]
     text = f"Final error after training: {_list(parts)} rad"
@@ -171,12 +171,12 @@ def _curve_sentence(levels: pl.DataFrame, meta: RunMeta) -> str:
     for level in _levels(train):
         c = train.filter(pl.col("level") == level).sort("global_epoch")
         first, last = c.row(0, named=True), c.row(-1, named=True)
-        text = (f"{level_name(level)} words go from {first['final_mean']:.3f} rad final error "
-                f"at their first epoch ({first['global_epoch']}) to {last['final_mean']:.3f} at "
-                f"epoch {last['global_epoch']}")
+        text = (f"{level_name(level)} words go from {num(first['final_mean'])} rad final "
+                f"error at their first epoch ({first['global_epoch']}) to "
+                f"{num(last['final_mean'])} at epoch {last['global_epoch']}")
         test = _row(levels, stage=TEST, level=level)
         if test:
-            text += f" and {test['final_mean']:.3f} at test"
+            text += f" and {num(test['final_mean'])} at test"
         parts.append(text)
     lasts = train.filter(pl.col("global_epoch") == pl.col("global_epoch").max())
     higher = lasts.filter(pl.col("average_mean") > pl.col("final_mean")).height
@@ -192,8 +192,8 @@ def _word_sentence(words: pl.DataFrame, meta: RunMeta) -> str:
         return ""
     best, worst = last.row(0, named=True), last.row(-1, named=True)
     return (f"At the last training epoch ({best['global_epoch']}) the best-imitated word is "
-            f"{best['word_name']} ({best['final_mean']:.3f} rad final) and the worst "
-            f"{worst['word_name']} ({worst['final_mean']:.3f}); the per-word spread at that "
+            f"{best['word_name']} ({num(best['final_mean'])} rad final) and the worst "
+            f"{worst['word_name']} ({num(worst['final_mean'])}); the per-word spread at that "
             f"epoch spans a factor {worst['final_mean'] / max(best['final_mean'], 1e-12):.1f}.")
 
 
@@ -281,6 +281,14 @@ def transfer_signature(ctx: Context) -> list[Block]:
             f"{100 * float((base['driver_rank'] == 1).mean()):.0f} % of them. Strongest "
             f"signature: {best['word_name']} ({best['score_mean']:.2f}); weakest: "
             f"{worst['word_name']} ({worst['score_mean']:.2f}).")
+    mixed = base.filter(pl.col("mixed"))
+    if mixed.height:
+        single = base.filter(~pl.col("mixed"))
+        where = sorted({f"{r['word_name']}'s {r['module']}" for r in mixed.iter_rows(named=True)})
+        text += (f" Where both defining words drive the same module, each on its own output "
+                 f"({_list(where)}), the word needs a code neither part has: similarity "
+                 f"{mixed['sim_driver'].mean():.2f} there, against "
+                 f"{single['sim_driver'].mean():.2f} on modules with one driver.")
     drivers = (mods.filter(pl.col("driven_share") >= 0.5)
                .group_by("word_name", maintain_order=True)
                .agg(pl.format("{} ← {}", "module", "driver").alias("d")))
@@ -371,8 +379,15 @@ def pca(ctx: Context) -> list[Block]:
                               "each word's first (left) and last (right) training epoch in the "
                               "plane of the first two principal components (one fit for both)."),
             Para(f"The first two components explain {100 * np.mean(explained):.0f} % of the "
-                 f"variance (range {100 * min(explained):.0f}–{100 * max(explained):.0f} % over "
-                 f"{len(numbers)} replications); {ratio}, mean ± sd over replications.")]
+                 f"variance{_range(explained, len(numbers))}; {ratio}"
+                 f"{', mean ± sd over replications' if len(numbers) > 1 else ''}.")]
+
+
+def _range(values: list[float], n: int) -> str:
+    if n < 2:
+        return " (one replication)"
+    return (f" (range {100 * min(values):.0f}–{100 * max(values):.0f} % over "
+            f"{plural(n, 'replication')})")
 
 
 def module_activity(ctx: Context) -> list[Block]:

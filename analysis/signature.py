@@ -13,10 +13,12 @@ word's module pattern to the driver's, 1 - distance / largest possible distance 
 k units in [-1, 1]), so 1 is identical; ``sim_other`` to the other defining word;
 ``sim_baseline``, the mean similarity to the words outside the definition; ``driver_rank``,
 the driver's rank by similarity among all lower-level words (1 = the nearest); ``driven``,
-whether the driver moves the module at all (mean |output| >= DRIVEN).  A word's overall
-``score`` is the mean ``sim_driver`` over its driven modules, ``margin`` the same minus the
-baseline: a margin near 0 would mean the word's code is no closer to its definition than to
-any word.
+whether the driver moves the module at all (mean |output| >= DRIVEN); ``mixed``, whether the
+two defining words each drive a different output of the module (ARMS_UP's lifts: LIFT_LEFT_ARM
+one joint, LIFT_RIGHT_ARM the other), where the word needs a code neither part has.  A word's
+overall ``score`` is the mean ``sim_driver`` over its driven modules, ``margin`` the same
+minus the baseline: a margin near 0 would mean the word's code is no closer to its
+definition than to any word.
 """
 
 from __future__ import annotations
@@ -53,6 +55,9 @@ def per_replication(states: pl.DataFrame, meta: RunMeta) -> pl.DataFrame:
             for module, units in meta.modules:
                 drive = {p: float(np.abs(out[p][units]).mean()) for p in word.parts}
                 driver = max(word.parts, key=drive.get)
+                # per output unit of the module, the part driving it (as merge picks it)
+                by_unit = {max(word.parts, key=lambda p, u=u: abs(out[p][u])) for u in units
+                           if max(abs(out[p][u]) for p in word.parts) >= DRIVEN}
                 other = next(p for p in word.parts if p != driver)
                 mine = hid[word.name][units]
                 sims = {n: _similarity(mine, hid[n][units]) for n in hid if n != word.name}
@@ -61,6 +66,7 @@ def per_replication(states: pl.DataFrame, meta: RunMeta) -> pl.DataFrame:
                     "replication": rep[0], "word_name": word.name, "level": word.level,
                     "module": module, "driver": driver, "other": other,
                     "drive": drive[driver], "driven": drive[driver] >= DRIVEN,
+                    "mixed": len(by_unit) > 1,
                     "sim_driver": sims[driver], "sim_other": sims[other],
                     "sim_baseline": float(np.mean([sims[n] for n in outside])) if outside
                     else None,
@@ -82,7 +88,9 @@ def module_table(per_rep: pl.DataFrame) -> pl.DataFrame:
             .sort("len", descending=True).unique(["word_name", "module"], keep="first")
             .select("word_name", "module", "driver",
                     driver_share=pl.col("len") / per_rep["replication"].n_unique()))
-    driven = per_rep.group_by("word_name", "module").agg(driven_share=pl.col("driven").mean())
+    driven = per_rep.group_by("word_name", "module").agg(
+        driven_share=pl.col("driven").cast(pl.Float64).mean(),
+        mixed_share=pl.col("mixed").cast(pl.Float64).mean())
     return (table.join(mode, on=["word_name", "module"])
             .join(driven, on=["word_name", "module"]).sort("word_name", "module"))
 
@@ -125,7 +133,8 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
             pale = r["driven_share"] < 0.5
             ax.bar(x, r["sim_driver_mean"], width * 0.95, color=plots.MODULE_COLOURS[j],
                    alpha=0.35 if pale else 1.0, yerr=r["sim_driver_sd"] or 0, capsize=1.5,
-                   error_kw={"lw": 0.7})
+                   error_kw={"lw": 0.7}, hatch="///" if r["mixed_share"] >= 0.5 else None,
+                   edgecolor="white", lw=0)
             if r["sim_baseline_mean"] is not None:
                 ax.plot([x - width / 2, x + width / 2], [r["sim_baseline_mean"]] * 2,
                         color="black", lw=1.2)
@@ -133,8 +142,8 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
                   fontsize=8)
     ax.set_ylabel("similarity of module pattern to its driver's")
     ax.set_ylim(0, 1.05)
-    ax.set_title("Per module (pale: the definition leaves it at rest; black: baseline)",
-                 fontsize=9)
+    ax.set_title("Per module (pale: left at rest by the definition; hatched: both defining "
+                 "words drive it; black: baseline)", fontsize=9)
     ax.legend(handles=[plots.patch(plots.MODULE_COLOURS[j], m) for j, m in enumerate(mods)],
               fontsize=7, ncol=4, loc="lower left")
     ax.grid(axis="y", alpha=0.3)
@@ -152,6 +161,5 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
                         for lv in levels] + [plots.patch("#555555", "margin over baseline")],
                fontsize=7, loc="lower right")
     ax2.grid(axis="y", alpha=0.3)
-    n = int(modules["n_replications"].max() or 0)
-    fig.suptitle(f"Grounding-transfer signature at test ({n} replications)", fontsize=11)
+    fig.suptitle(f"Grounding-transfer signature at test ({plots.over(modules)})", fontsize=11)
     return plots.save(fig, path)

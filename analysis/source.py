@@ -72,6 +72,8 @@ class Run:
                 log = read_log(ref.path)
             except LogFormatError as e:
                 raise AnalysisError(str(e)) from None
+            except OSError as e:
+                raise AnalysisError(f"cannot read {ref.path}: {e.strerror}") from None
         for w in caught:
             if not issubclass(w.category, IncompleteLogWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)

@@ -26,11 +26,25 @@ def spread(per_rep: pl.DataFrame, by: Sequence[str], values: Sequence[str]) -> p
     return per_rep.group_by(list(by)).agg(aggs).sort(list(by))
 
 
-def fmt(mean: float | None, sd: float | None, digits: int = 3, style: str = "f") -> str:
-    """``0.081 ± 0.012`` (or just the mean when there is no spread).  ``style="g"`` for
-    quantities spanning decades (ratios): ``2.3e-05 ± 1e-05``."""
+def fmt(mean: float | None, sd: float | None, digits: int = 3, style: str = "auto") -> str:
+    """``0.081 ± 0.012`` (or just the mean when there is no spread).  ``style``: "f" fixed
+    decimals, "g" significant digits (ratios spanning decades), "auto" fixed unless the
+    value is below 0.01, then 2 significant digits (0.0042 ± 0.0011, not 0.004 ± 0.001)."""
     if mean is None or mean != mean:
         return "–"
+    one = (lambda x: num(x, digits)) if style == "auto" else (lambda x: f"{x:.{digits}{style}}")
     if sd is None or sd != sd:
-        return f"{mean:.{digits}{style}}"
-    return f"{mean:.{digits}{style}} ± {sd:.{digits}{style}}"
+        return one(mean)
+    return f"{one(mean)} ± {one(sd)}"
+
+
+def num(x: float | None, digits: int = 3) -> str:
+    """A value such as an error in rad: ``digits`` decimals, or 2 significant digits below
+    0.01 (0.0042, not 0.004)."""
+    if x is None or x != x:
+        return "–"
+    return f"{x:.{digits}f}" if abs(x) >= 0.01 or x == 0 else f"{x:.2g}"
+
+
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"

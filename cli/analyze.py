@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add(parser: argparse.ArgumentParser) -> None:
@@ -18,9 +19,14 @@ def add(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from grounding.analysis.errors import AnalysisError
     from grounding.analysis.report import write_report
+    from grounding.analysis.source import open_run
 
     if args.jobs is not None and args.jobs < 1:
         raise AnalysisError("--jobs must be >= 1")
+    run = open_run(args.run)  # bad input fails here, before any waiting
+    if len(run.logs) > 1:
+        print(f"analysing {len(run.logs)} logs of {run.path} (about a second each)...",
+              file=sys.stderr)
     out = write_report(args.run, args.out, workers=args.jobs)
     print(f"report: {out / 'report.html'} (and report.md, figures and tables in {out})")
     return 0

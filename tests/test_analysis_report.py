@@ -118,6 +118,7 @@ def test_report_of_a_log_that_never_reached_the_test(tmp_path):
     assert not (out / "fig4.png").exists()
 
 
+@pytest.mark.slow
 def test_report_of_a_trials_only_log(tmp_path):
     run = _grounding_run(tmp_path / "trials", "--log", "trials")
     out = write_report(run, workers=1)
