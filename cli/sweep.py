@@ -70,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
     for line in outcome.errors:
         print(f"grounding sweep: error: {line}", file=sys.stderr)
     table, report = write_sweep_results(outcome.out)
+    stopped = sum(t.status in ("interrupted", "not run") for t in outcome.tasks)
     print(f"sweep folder: {outcome.out} ({outcome.status}; {outcome.ran} task"
           f"{'s' if outcome.ran != 1 else ''} run, {outcome.skipped} already finished, "
-          f"{len(outcome.errors)} failed; {outcome.elapsed_s:.0f} s)")
+          f"{len(outcome.errors)} failed" + (f", {stopped} left to resume" if stopped else "")
+          + f"; {outcome.elapsed_s:.0f} s)")
     print(f"table: {table}")
     print(f"report: {report}")
     if outcome.errors:

@@ -264,7 +264,7 @@ def plan_sweep(grid: dict[str, list[Any]] | Iterable[str], out: str | Path,
                 raise SweepError(f"--grid {key} lists {format_value(r)} twice")
             seen.append(r)
         resolved_grid[key] = seen
-    lexicons: dict[str, Lexicon] = {}
+    lexicons: dict[tuple[str, int], Lexicon] = {}
     combinations, names = [], set()
     for combo in itertools.product(*resolved_grid.values()):
         values = dict(zip(resolved_grid, combo, strict=True))
@@ -275,14 +275,15 @@ def plan_sweep(grid: dict[str, list[Any]] | Iterable[str], out: str | Path,
         name = combination_name(values)
         try:
             cfg = load_config(config_path, preset, ov)
-            if cfg.lexicon not in lexicons:
-                lexicons[cfg.lexicon] = load_lexicon(cfg)
+            lex_key = (cfg.lexicon, cfg.network.input_units)  # what load_lexicon checks
+            if lex_key not in lexicons:
+                lexicons[lex_key] = load_lexicon(cfg)
         except ValueError as e:  # ConfigError, LexiconError: this combination cannot run
             raise SweepError(f"combination {name}: {e}") from None
         if name in names:  # two values that print alike
             name = f"{name}-{len(names)}"
         names.add(name)
-        combinations.append(Combination(name, values, cfg, lexicons[cfg.lexicon].to_toml()))
+        combinations.append(Combination(name, values, cfg, lexicons[lex_key].to_toml()))
     path = Path(out).absolute()
     resume = _check_folder(path, combinations)
     return SweepPlan(path, resolved_grid, n, base, combinations, resume)

@@ -155,13 +155,15 @@ def _free_port() -> int:
     (["--grid", "network.architecture=modular,ring"], "network.architecture must be one of"),
     (["--grid", "imitation.alpha=0.4", "--grid", "imitation.alpha=0.6"], "given twice"),
     ([], "needs at least one --grid"),
+    (["--grid", "network.input_units=26,30"],  # each value is valid, one combination is not
+     "combination network.input_units=30: the lexicon has 26 input units"),
     (["--grid", "imitation.alpha=0.5", "--engine", "ray", "--address", "127.0.0.1:{port}"],
      "cannot reach a Ray cluster at 127.0.0.1:"),
 ])
 def test_bad_input_is_one_line_and_nothing_starts(cli, tmp_path, args, message):
     out = tmp_path / "sweep"
     args = [a.format(port=_free_port()) for a in args]
-    r = cli("sweep", "--quiet", *args, "--out", str(out), timeout=60)
+    r = cli("sweep", "--quiet", "--preset", "smoke", *args, "--out", str(out), timeout=60)
     assert r.returncode == 2
     assert message in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert not out.exists()
