@@ -115,6 +115,7 @@ class LiveSink:
         self._window_start = clock()
         # the first flush comes early, to measure the run's rate before much is streamed
         self._next_flush = self._window_start + min(0.05, self.flush_s)
+        self._last_trial = self._window_start
 
         size = object_size(metadata or {}) if metadata else DEFAULT_OBJECT_SIZE
         self.scene = Scene(urdf, size)
@@ -166,8 +167,21 @@ class LiveSink:
 
     def write_trial(self, trial: np.ndarray, log_time_ns: int) -> None:
         self.inner.write_trial(trial, log_time_ns)
+        if self._failed or self._closed:
+            return
+        self._trials.append((np.asarray(trial).copy(), int(log_time_ns)))
+        now = self._clock()
+        # Trials far apart (a slow or interactive run: ``grounding talk``) are sent as they
+        # end, or the last one would wait in the buffer for the next.
+        slow = now - self._last_trial >= self.flush_s
+        self._last_trial = now
+        if slow or now >= self._next_flush:
+            self._flush(now)
+
+    def flush(self) -> None:
+        """Send what is buffered now (an interactive caller, after an action)."""
         if not self._failed and not self._closed:
-            self._trials.append((np.asarray(trial).copy(), int(log_time_ns)))
+            self._flush(self._clock())
 
     def close(self) -> None:
         if self._closed:

@@ -153,3 +153,19 @@ def test_save_into_a_missing_folder(tmp_path):
     with pytest.raises(ViewerError, match="does not exist"):
         LiveSink(Recorder(), f"save={tmp_path / 'no' / 'x.rrd'}", urdf=robot_urdf(),
                  words=WORDS)
+
+
+def test_an_interactive_action_is_sent_when_it_ends(tmp_path):
+    # grounding talk: one action now and then; each must reach the viewer when it ends, whole
+    inner, clock = Recorder(), FakeClock()
+    sink = LiveSink(inner, f"save={tmp_path / 'd.rrd'}", urdf=robot_urdf(), words=WORDS,
+                    clock=clock)
+    shown = []
+    for block, times, row, t in run_blocks(3):
+        clock.t += 10.0  # the operator types
+        sink.write_steps(block, times)
+        clock.t += 0.01  # the action runs
+        sink.write_trial(row, t)
+        shown.append(sink.steps_shown)
+    sink.close()
+    assert shown == [100, 200, 300]
