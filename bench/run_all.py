@@ -34,6 +34,7 @@ QUICK_ARGS = {
     "bench_sim.py": ["--steps", "300", "--repeat", "1"],
     "bench_logged.py": ["--repeat", "1", "--bg-epochs", "1"],
     "bench_live.py": ["--repeat", "1", "--bg-epochs", "1"],
+    "bench_analysis.py": ["--replications", "2"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
 }
 
