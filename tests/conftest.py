@@ -14,6 +14,6 @@ def run_cli(*args: str, env: dict | None = None, timeout: float = 120):
                           capture_output=True, text=True, timeout=timeout, env=e)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def cli():
     return run_cli

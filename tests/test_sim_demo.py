@@ -15,10 +15,8 @@ WORDS = [*BASIC_ARMS, "LIFT_LEFT_ARM", "LIFT_RIGHT_ARM", "MOVE_FORWARD", "MOVE_B
 
 
 @pytest.fixture(scope="module")
-def demo():
-    from tests.conftest import run_cli
-
-    r = run_cli("demo", *WORDS, "--json")
+def demo(cli):
+    r = cli("demo", *WORDS, "--json")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
