@@ -29,6 +29,9 @@ from grounding.learner.runner import Job, load_lexicon, replicate
 BG_EPOCHS = 30
 RUNS = {
     "smoke": {"preset": "smoke", "overrides": {}},
+    # the paper's 50 BG epochs, still no HG stage (the slow must-show test)
+    "paper-bg": {"preset": None, "overrides": {"curriculum": {"hg1_epochs": 0,
+                                                              "hg2_epochs": 0}}},
     "bg": {"preset": None, "overrides": {"curriculum": {"bg_epochs": BG_EPOCHS, "hg1_epochs": 0,
                                                         "hg2_epochs": 0}}},
 }

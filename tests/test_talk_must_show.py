@@ -42,6 +42,29 @@ def _demonstrator_alone(config_toml: str, lexicon_toml: str, word: str) -> dict[
         return perform(world, 0, program).final_angles
 
 
+def _check_final_posture(run, word: str, commands: int) -> dict[str, float]:
+    """The imitator's final posture in the last test of ``word`` (read back from the last
+    talk log) is the demonstrator's for the same combination (performed alone)."""
+    log = read_log(max(run.glob("talk-*.mcap")))
+    unit = log.words.index(word)
+    tests = log.trials[(log.trials["word"] == unit) & (log.trials["phase"] == PHASE_CODE["test"])]
+    assert len(tests) == 1 + commands  # after teaching, then each command
+    last = tests[-1]
+    assert last["stage"] == STAGE_CODE["TEST"]
+    steps = log.steps[last["first_step"] - log.steps["step"][0]:][:last["n_steps"]]
+    assert (steps["word"] == unit).all() and steps["trial_step"][-1] == len(steps) - 1
+    imitator = dict(zip(OUTPUT_NAMES, steps["imitator_angles"][-1].tolist(), strict=True))
+
+    demonstrator = _demonstrator_alone(log.metadata["config"]["toml"],
+                                       log.metadata["lexicon"]["toml"], word)
+    tolerance = config_from_toml(log.metadata["config"]["toml"]).scoring.success_tolerance
+    errors = {j: demonstrator[j] - imitator[j] for j in OUTPUT_NAMES}
+    assert all(abs(e) <= tolerance for e in errors.values()), errors
+    rms = float(np.sqrt(np.mean(np.square(list(errors.values())))))
+    assert rms == pytest.approx(float(last["final_posture_error"]), abs=1e-3)
+    return demonstrator
+
+
 def test_a_word_described_at_the_prompt_reaches_the_demonstrators_final_posture(bg_run,
                                                                                 tmp_path):
     run = talk_support.copy_run(bg_run, tmp_path)
@@ -57,26 +80,25 @@ def test_a_word_described_at_the_prompt_reaches_the_demonstrators_final_posture(
         assert t.wait() == 0
     finally:
         t.close()
-
-    # the command's action, read back from the log: its last step is the final posture
-    log = read_log(max(run.glob("talk-*.mcap")))
-    unit = log.words.index("WAVE")
-    tests = log.trials[(log.trials["word"] == unit) & (log.trials["phase"] == PHASE_CODE["test"])]
-    assert len(tests) == 2  # after teaching, and the command
-    last = tests[-1]
-    assert last["stage"] == STAGE_CODE["TEST"]
-    steps = log.steps[last["first_step"] - log.steps["step"][0]:][:last["n_steps"]]
-    assert (steps["word"] == unit).all() and steps["trial_step"][-1] == len(steps) - 1
-    imitator = dict(zip(OUTPUT_NAMES, steps["imitator_angles"][-1].tolist(), strict=True))
-
-    demonstrator = _demonstrator_alone(log.metadata["config"]["toml"],
-                                       log.metadata["lexicon"]["toml"], "WAVE")
-    tolerance = config_from_toml(log.metadata["config"]["toml"]).scoring.success_tolerance
-    errors = {j: demonstrator[j] - imitator[j] for j in OUTPUT_NAMES}
-    assert all(abs(e) <= tolerance for e in errors.values()), errors
+    demonstrator = _check_final_posture(run, "WAVE", commands=1)
     # ... and that posture is the combination, far from the resting one
     assert demonstrator["left_torso_shoulder"] > 1.4  # left arm lifted
     assert demonstrator["right_shoulder_upper_arm"] > 1.4  # right arm opened
     assert demonstrator["right_upper_arm_forearm"] < 0.2
-    rms = float(np.sqrt(np.mean(np.square(list(errors.values())))))
-    assert rms == pytest.approx(float(last["final_posture_error"]), abs=1e-3)
+
+
+@pytest.mark.slow
+def test_the_paper_numbers_teach_an_arm_and_wheel_word_from_a_script(tmp_path_factory,
+                                                                     tmp_path):
+    """The paper's 50 BG epochs, then the paper's 100 HG1 epochs for a word that moves the
+    robot: "WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD" (~25 s on a quiet 2-core machine)."""
+    run = talk_support.copy_run(
+        talk_support.trained_run(tmp_path_factory.getbasetemp(), "paper-bg"), tmp_path)
+    script = tmp_path / "wave.txt"
+    script.write_text("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD\nWAVE\n")
+    r = talk_support.grounding("talk", str(run), "--script", str(script), "--epochs", "100",
+                               timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "other words within 0.1 rad: 8/8 after, 8/8 before" in r.stdout
+    demonstrator = _check_final_posture(run, "WAVE", commands=1)
+    assert demonstrator["left_torso_shoulder"] > 1.4 and demonstrator["left_wheels"] < -1.0
