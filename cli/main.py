@@ -84,4 +84,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run the importable module's main, so that its UserError is the one subcommands raise
+    # (under `python -m`, this file is __main__, a second copy of the module).
+    from grounding.cli.main import main as _main
+
+    sys.exit(_main())

@@ -81,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
     config = _config(args)
     outcome = run_experiment(config, args.out, jobs=args.jobs, log_level=args.log,
                              show_progress=not args.quiet,
-                             command=shlex.join(["grounding", *sys.argv[1:]]))
+                             command=shlex.join(["grounding", *sys.argv[1:]]),
+                             rerun=args.rerun or "")
     run_dir = outcome.run_dir
     for line in outcome.errors:
         print(f"grounding run: error: {line}", file=sys.stderr)
@@ -94,11 +95,21 @@ def run(args: argparse.Namespace) -> int:
             print(f"report: {write_report(run_dir)}")
         if not args.no_replay and (write_replay := _optional("grounding.logging.rerun_export",
                                                               "write_replay")):
-            print(f"replay: {write_replay(run_dir, run_dir / 'replay.rrd')}  "
-                  f"(open with: rerun {run_dir / 'replay.rrd'})")
+            _replay(write_replay, run_dir)
     if outcome.errors:
         return 1
     return 130 if outcome.status == "interrupted" else 0
+
+
+def _replay(write_replay, run_dir) -> None:
+    from grounding.logging.errors import LogError
+
+    try:
+        path = write_replay(run_dir, run_dir / "replay.rrd")
+    except LogError as e:  # e.g. an interrupted run never reached the test
+        print(f"replay: skipped ({e})")
+        return
+    print(f"replay: {path}  (open with: rerun {path})")
 
 
 def _levels_table(summary: dict) -> str:

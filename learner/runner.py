@@ -104,6 +104,7 @@ class Job:
     run_dir: str
     log_level: str
     checkpoints: bool = True
+    rerun: str = ""  # live view target for this replication (see grounding.logging.rerun_live)
 
 
 def replicate(job: Job) -> dict:
@@ -138,8 +139,13 @@ def replicate(job: Job) -> dict:
     try:
         with open_sink(run_dir / log_name(job.index), job.log_level, urdf=urdf, words=words,
                        metadata=metadata) as sink:
+            if job.rerun:
+                from grounding.logging.rerun_live import LiveSink
+
+                sink = LiveSink(sink, job.rerun, urdf=urdf, words=words, metadata=metadata,
+                                replication=job.index)
             result, _ = run_replication(config, lexicon, job.index, sink,
-                                        log_steps=job.log_level == "steps",
+                                        log_steps=job.log_level == "steps" or bool(job.rerun),
                                         progress=progress, should_stop=should_stop,
                                         on_stage_end=on_stage_end)
     except (TrainingError, LogError) as e:
@@ -159,15 +165,33 @@ class RunOutcome:
     errors: list[str] = field(default_factory=list)
 
 
+def live_targets(target: str, n: int, jobs: int) -> list[str]:
+    """Each replication's live-view target: one shared viewer for ``spawn`` (started here, so
+    the workers connect to it), a file per replication for ``save=FILE`` with several."""
+    if not target:
+        return [""] * n
+    from grounding.logging.rerun_live import parse_target, spawn_viewer
+
+    mode, arg = parse_target(target)
+    if mode == "spawn":
+        return [f"connect={spawn_viewer()}"] * n
+    if mode == "save" and n > 1:
+        path = Path(arg)
+        return [f"save={path.with_name(f'{path.stem}-rep{i:03d}{path.suffix}')}"
+                for i in range(n)]
+    return [target] * n
+
+
 def run_experiment(config: ExperimentConfig, out: str | Path | None = None, jobs: int = 0,
                    log_level: str = "steps", show_progress: bool = True,
-                   command: str = "") -> RunOutcome:
+                   command: str = "", rerun: str = "") -> RunOutcome:
     if log_level not in LOG_LEVELS:
         raise ConfigError(f"--log must be one of {', '.join(LOG_LEVELS)}")
     lexicon = load_lexicon(config)
-    run_dir = new_run_folder(out)
     n = config.replications
     jobs = min(n, jobs or mp.cpu_count() or 1)
+    live = live_targets(rerun, n, jobs)  # a bad target fails here, before any work
+    run_dir = new_run_folder(out)
     (run_dir / "config.toml").write_text(to_toml(config))
     manifest = {
         "format": RUN_FORMAT, "format_version": RUN_FORMAT_VERSION, "replications": n,
@@ -188,7 +212,7 @@ def run_experiment(config: ExperimentConfig, out: str | Path | None = None, jobs
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                              initargs=(progress_queue, stop)) as pool:
         futures = {pool.submit(replicate, Job(config, lexicon.to_toml(), i, str(run_dir),
-                                              log_level)): i for i in range(n)}
+                                              log_level, rerun=live[i])): i for i in range(n)}
         pending = set(futures)
         while pending:
             try:
