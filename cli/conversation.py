@@ -18,6 +18,7 @@ from grounding.learner.checkpoint import CheckpointError
 from grounding.learner.errors import TrainingError
 from grounding.learner.lexicon import Command, LexiconError
 from grounding.learner.operator import Operator, OperatorError, Performance, Teaching
+from grounding.logging.errors import LogError
 
 HELP = """\
   WORD                      perform a known word, beside the demonstrator performing it too
@@ -63,6 +64,8 @@ class Conversation:
         except TrainingError as e:
             return Reply(False, f"error: {e}; the network, words and random state are back to "
                                 "what they were before")
+        except LogError as e:  # a full disk, say: what was learned is still here
+            return Reply(False, f"error: {e} (what was learned is kept: :save PATH writes it)")
 
     # ------------------------------------------------------------ utterances
     def _utterance(self, line: str) -> str:
@@ -159,8 +162,9 @@ def verdict(p: Performance, tolerance: float) -> str:
 
 
 def performance_text(p: Performance, tolerance: float) -> str:
+    untaught = "" if p.taught else " [never taught to this imitator: an untrained response]"
     return "\n".join([
-        f"{p.word} ({p.level}): final RMS {p.final_rms:.3f} rad, average RMS "
+        f"{p.word} ({p.level}){untaught}: final RMS {p.final_rms:.3f} rad, average RMS "
         f"{p.average_rms:.3f} rad: {verdict(p, tolerance)}",
         _movement_line("imitator", p.imitator),
         _movement_line("demonstrator", p.demonstrator),
@@ -206,7 +210,8 @@ def words_text(op: Operator, taught: set[str]) -> str:
     width = max(len(w.name) for w in words)
     rows = [f"unit  {'word':<{width}}  level  definition"]
     for w in words:
-        note = "   (taught this session)" if w.name in taught else ""
+        note = ("   (taught this session)" if w.name in taught
+                else "" if op.is_taught(w.name) else "   (not taught yet)")
         rows.append(f"{w.unit:4d}  {w.name:<{width}}  {w.level_name:<5}  {w.definition}{note}")
     rows.append(f"{op.free_units} of {op.lexicon.input_units} input units free")
     return "\n".join(rows)

@@ -126,6 +126,10 @@ def _interactive(conversation, operator) -> int:
             except KeyboardInterrupt:
                 print("\ninterrupted; what was learned so far is kept")
                 continue
+            except Exception as e:  # a bug must not take the session's learning with it
+                print(f"internal error: {type(e).__name__}: {e}; the session goes on "
+                      "(:save PATH keeps what was learned)", flush=True)
+                continue
             print(reply.text, flush=True)
     finally:
         _save_history(history)

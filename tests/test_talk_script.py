@@ -95,6 +95,19 @@ def test_a_failed_line_is_reported_the_rest_runs_and_the_exit_status_says_so(run
     assert r.stdout.rstrip().endswith("2 lines failed (line 1, 3)")
 
 
+def test_a_bg_checkpoint_says_which_words_it_was_never_taught(run):
+    r = grounding("talk", str(run), "--stage", "BG", "--script", "-", "--no-log",
+                  input="GRAB\n:words\nCARRY is GRAB and MOVE_FORWARD\n")
+    assert r.returncode == 1
+    answers = _answers(r.stdout)
+    assert answers["GRAB"].startswith("GRAB (HG1) [never taught to this imitator")
+    assert "   8  GRAB             HG1    CLOSE_LEFT_ARM and CLOSE_RIGHT_ARM   (not taught yet)" \
+        in answers[":words"]
+    assert "   7  MOVE_BACKWARD    BG     basic (imitation)\n" in answers[":words"]
+    assert answers["CARRY is GRAB and MOVE_FORWARD"].startswith(
+        "error: GRAB has not been taught to this imitator yet (checkpoint of stage BG)")
+
+
 def test_a_script_from_standard_input(run):
     r = grounding("talk", str(run), "--script", "-", "--no-log", input="CARRY\n:words\n")
     assert r.returncode == 0, r.stderr
