@@ -95,7 +95,7 @@ def plot_categorical(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             ("within-word dispersion\n(compression: falls)",
              "between-word separation\n(rises)", "separation / dispersion"),
             ("#c44e52", "#4c72b0", "#55a868"), strict=True):
-        plots.band(ax, t["global_epoch"], t[f"{key}_mean"], t[f"{key}_sd"], colour)
+        plots.band(ax, t, "global_epoch", key, colour)
         plots.mark_stages(ax, meta)
         if key != "between":
             ax.set_yscale("log")

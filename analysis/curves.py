@@ -85,8 +85,8 @@ def _test_x(meta: RunMeta) -> float:
 
 
 def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
-    """Two panels (final, average) of per-level RMS over the training epochs, log scale, the
-    test shown as a point with its sd at the right."""
+    """Two panels (final, average) of per-level RMS over the training epochs, log scale (band:
+    range over replications), the test shown as a point with its sd at the right."""
     fig, axes = plots.figure(2, 1, width=6.2, height=4.0)
     test_code = 3
     for ax, key, title in zip(axes[0], ("final", "average"),
@@ -96,8 +96,7 @@ def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             c = curves.filter(pl.col("level") == level)
             train = c.filter(pl.col("stage") != test_code).sort("global_epoch")
             colour = plots.level_colour(level)
-            plots.band(ax, train["global_epoch"], train[f"{key}_mean"], train[f"{key}_sd"],
-                       colour, label=level_name(level))
+            plots.band(ax, train, "global_epoch", key, colour, label=level_name(level))
             test = c.filter(pl.col("stage") == test_code)
             if test.height:
                 ax.errorbar([_test_x(meta)], test[f"{key}_mean"],
@@ -113,14 +112,15 @@ def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         ax.set_title(title, pad=14)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, title="words of level", title_fontsize=8)
-    fig.suptitle(f"Posture error by level over training (mean ± sd over {plots.over(curves)})",
+    fig.suptitle(f"Posture error by level over training (mean and range over "
+                 f"{plots.over(curves)})",
                  fontsize=11)
     return plots.save(fig, path)
 
 
 def plot_word_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
     """A grid: rows final / average, one column per level, a line per word (mean over
-    replications; the band is its sd)."""
+    replications; the band is their range)."""
     levels = sorted(curves["level"].unique().to_list())
     fig, axes = plots.figure(len(levels), 2, width=4.6, height=3.2, sharey="row")
     cmap = plots.plt.get_cmap("tab10")
@@ -132,8 +132,8 @@ def plot_word_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             for i, name in enumerate(names):
                 c = lc.filter(pl.col("word_name") == name).sort("global_epoch")
                 if c.height:
-                    plots.band(ax, c["global_epoch"], c[f"{key}_mean"], c[f"{key}_sd"],
-                               cmap(i % 10), label=name, lw=1.0, alpha=0.1)
+                    plots.band(ax, c, "global_epoch", key, cmap(i % 10), label=name, lw=1.0,
+                               alpha=0.1)
             plots.mark_stages(ax, meta, label=row == 0)
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")

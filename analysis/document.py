@@ -2,8 +2,8 @@
 
 Writing the report once as data (headings, paragraphs, tables, figures, code, notes) and
 rendering it two ways is what keeps ``report.md`` and ``report.html`` from drifting apart.
-Paragraph text may use two bits of Markdown, ``code`` and **bold**; the HTML renderer
-translates exactly those after escaping everything else.
+Paragraph text may use three bits of Markdown, ``code``, **bold** and *italics*; the HTML
+renderer translates exactly those after escaping everything else.
 """
 
 from __future__ import annotations
@@ -80,7 +80,8 @@ def to_markdown(blocks: list[Block]) -> str:
 
 
 _INLINE = [(re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
-           (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>")]
+           (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
+           (re.compile(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])"), r"<em>\1</em>")]
 
 
 def _inline(text: str) -> str:

@@ -3,13 +3,16 @@
 At test the weights are frozen and the input is the word alone, so a word's hidden (and
 output) activations are the same at every step of its test action; ``test_states`` keeps their
 mean per replication and word.  That frame is the input of the other test-time studies
-(transfer signature, module activity).
+(transfer signature, module activity), which compare words within a replication and so do not
+depend on how a network labels its units.
 
-Caution when reading the mean over replications: units are not aligned across networks.  The
-modular wiring fixes which *module* a unit belongs to, but within a module the two units may
-swap roles or signs from one replication to the next, so a large sd can mean "different
-networks found different codes", not noise.  The studies built on this frame compare words
-within a replication first and only then average, which avoids the problem.
+The mean over replications does: the modular wiring fixes which *module* a unit belongs to,
+but two networks can compute the same function with the two units of a module swapped, or
+with a unit's sign flipped (the bipolar sigmoid is odd: negate the unit's incoming weights,
+bias and outgoing weights and nothing else changes).  ``align_units`` picks, per replication
+and module, the one of those 8 relabellings that brings its patterns closest to the first
+replication's; only then are replications averaged.  The aligned units are what the heatmap
+shows; the raw ones are in ``test_states``.
 """
 
 from __future__ import annotations
@@ -41,17 +44,54 @@ def test_states(steps: pl.DataFrame) -> pl.DataFrame:
             .sort("replication", "word"))
 
 
+_RELABEL = [(perm, signs) for perm in ((0, 1), (1, 0))
+            for signs in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
+
+
+def align_units(states: pl.DataFrame, meta: RunMeta) -> pl.DataFrame:
+    """``states`` with each replication's hidden units relabelled, per module, by the swap and
+    sign flips (which leave the network's function unchanged) that best match the first
+    replication's patterns over the words both have.  Needs modules of two units."""
+    if meta.module_size != 2 or not states.height:
+        return states
+    reference = states.filter(pl.col("replication") == states["replication"].min())
+    ref = {w: row for w, row in zip(reference["word"], reference.select(H).to_numpy(),
+                                    strict=True)}
+    parts = []
+    for _, group in states.group_by("replication", maintain_order=True):
+        x = group.select(H).to_numpy().copy()
+        common = [i for i, w in enumerate(group["word"]) if w in ref]
+        r = np.array([ref[group["word"][i]] for i in common])
+        for _, units in meta.modules:
+            cols = np.array(units)
+            mine, target = x[common][:, cols], r[:, cols]
+            costs = [float(((mine[:, list(perm)] * signs - target) ** 2).sum())
+                     for perm, signs in _RELABEL]
+            perm, signs = _RELABEL[int(np.argmin(costs))]
+            x[:, cols] = x[:, cols[list(perm)]] * signs
+        parts.append(group.with_columns(*[pl.Series(h, x[:, i]) for i, h in enumerate(H)]))
+    return pl.concat(parts)
+
+
 def unit_module(meta: RunMeta) -> dict[int, str]:
     return {u: name for name, units in meta.modules for u in units}
 
 
 def hidden_at_test(states: pl.DataFrame, meta: RunMeta) -> pl.DataFrame:
-    """Table: word x unit, mean and sd over replications, with each unit's module."""
-    long = states.unpivot(index=WORD_KEYS, on=H, variable_name="unit", value_name="activation")
+    """Table: word x unit, mean and sd over replications of the aligned units, with each
+    unit's module."""
+    long = align_units(states, meta).unpivot(index=WORD_KEYS, on=H, variable_name="unit",
+                                             value_name="activation")
     long = long.with_columns(pl.col("unit").str.slice(1).cast(pl.Int8))
     table = spread(long, ["word", "word_name", "level", "unit"], ["activation"])
     return table.with_columns(module=pl.col("unit").replace_strict(unit_module(meta),
                                                                    return_dtype=pl.String))
+
+
+def hidden_at_test_raw_sd(states: pl.DataFrame) -> float:
+    """The mean sd over replications of a word's unit, without aligning the units."""
+    sd = states.group_by("word").agg(*[pl.col(h).std(ddof=1) for h in H])
+    return float(sd.select(pl.mean_horizontal(H)).to_series().mean())
 
 
 def plot_hidden_at_test(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
@@ -90,6 +130,7 @@ def plot_hidden_at_test(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             ax.axhline(i - 0.5, color="black", lw=0.8, ls=":")
         previous = w.level
     fig.colorbar(im, ax=ax, label="hidden activation (bipolar sigmoid)", shrink=0.8)
-    ax.set_title(f"Hidden activation of each word at test (mean ± sd over {plots.over(table)})",
+    ax.set_title(f"Hidden activation of each word at test (units aligned; mean ± sd over "
+                 f"{plots.over(table)})",
                  fontsize=10, pad=8)
     return plots.save(fig, path)

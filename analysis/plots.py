@@ -52,17 +52,16 @@ def mark_stages(ax, meta: RunMeta, label: bool = True) -> None:
                     ha="center", va="bottom", fontsize=8, color="#555555")
 
 
-def band(ax, x, mean, sd, colour: str, label: str | None = None, lw: float = 1.4,
-         alpha: float = 0.2) -> None:
-    """A mean line with a ±1 sd band (no band where sd is undefined)."""
-    x, mean = np.asarray(x, float), np.asarray(mean, float)
-    ax.plot(x, mean, color=colour, lw=lw, label=label)
-    if sd is not None:
-        sd = np.asarray(sd, float)
-        ok = np.isfinite(sd)
-        if ok.any():
-            ax.fill_between(x, np.where(ok, mean - sd, np.nan), np.where(ok, mean + sd, np.nan),
-                            color=colour, alpha=alpha, lw=0)
+def band(ax, frame, x: str, key: str, colour: str, label: str | None = None,
+         lw: float = 1.4, alpha: float = 0.2) -> None:
+    """The mean over replications of ``key`` as a line, and the range over replications
+    (lowest to highest, ``<key>_min`` .. ``<key>_max``) as a band.  A range, not ±sd,
+    because these axes are logarithmic: mean − sd is often below zero."""
+    xs = np.asarray(frame[x], float)
+    ax.plot(xs, np.asarray(frame[f"{key}_mean"], float), color=colour, lw=lw, label=label)
+    lo, hi = np.asarray(frame[f"{key}_min"], float), np.asarray(frame[f"{key}_max"], float)
+    if np.nanmax(hi - lo, initial=0.0) > 0:
+        ax.fill_between(xs, lo, hi, color=colour, alpha=alpha, lw=0)
 
 
 def nan_to_zero(values) -> np.ndarray:

@@ -35,8 +35,9 @@ def _header(ctx: Context, seconds: float) -> list[Block]:
                   (p.scored.height and (p.scored["stage"] == sections.TEST).any()))
     blocks: list[Block] = [
         Heading(f"Grounding transfer: report of run `{run.name}`", 1),
-        Para(f"Run `{run.path}` ({'run folder' if run.is_folder else 'single log'}; "
-             f"status: {run.status}). {len(data.partials)} replication log"
+        Para(f"Run `{run.path}` ("
+             f"{f'run folder, status: {run.status}' if run.is_folder else 'a single log'}). "
+             f"{len(data.partials)} replication log"
              f"{'s' if len(data.partials) != 1 else ''} analysed, {reached} of them reached the "
              f"test; {data.n_steps:,} logged steps read. Transfer rule `{run.meta.transfer}`, "
              f"architecture `{run.meta.architecture}`. Written by `grounding analyze` in "

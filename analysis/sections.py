@@ -152,14 +152,15 @@ def training_curves(ctx: Context) -> list[Block]:
     path = curves.plot_level_curves(levels, ctx.meta, ctx.figure(
         "curves_levels", "RMS curves per level over all epochs"))
     blocks.append(Figure(path.name, "Final (left) and average (right) RMS posture error per "
-                                    "level at every epoch, mean ± sd over replications; dashed "
-                                    "lines are the stage boundaries, the points at the right "
-                                    "the test."))
+                                    "level at every epoch: mean over replications, the band "
+                                    "their range (lowest to highest); dashed lines are the "
+                                    "stage boundaries, the points at the right the test "
+                                    "(mean ± sd)."))
     blocks.append(Para(_curve_sentence(levels, ctx.meta)))
     path = curves.plot_word_curves(words, ctx.meta, ctx.figure(
         "curves_words", "RMS curves per word"))
     blocks.append(Figure(path.name, "The same per word, one panel per level (mean over "
-                                    "replications, band ± sd)."))
+                                    "replications, band: their range)."))
     blocks.append(Para(_word_sentence(words, ctx.meta)))
     blocks.append(Para(_check_sentence(ctx.data)))
     return blocks
@@ -235,19 +236,25 @@ def hidden_at_test(ctx: Context) -> list[Block]:
     ctx.table("hidden_at_test", table, "mean hidden activation per word and unit at test")
     path = hidden.plot_hidden_at_test(table, ctx.meta, ctx.figure(
         "hidden_at_test", "heatmap of hidden activations at test"))
+    ctx.table("hidden_states_test", states, "per replication and word at test: raw hidden "
+              "h0..h7 and output o0..o7 (units not aligned)")
     mean_abs = float(table["activation_mean"].abs().mean())
     sd = table["activation_sd"].mean()
-    text = (f"The mean |activation| over words and units is {mean_abs:.2f}")
+    text = f"The mean |activation| over words and units is {mean_abs:.2f}"
     if sd is not None:
-        text += (f", and a unit's sd across replications is {sd:.2f} on average: the units of "
-                 "a module are not aligned across networks (either unit of a pair, or its "
-                 "sign, can carry a code), so the mean pattern is "
-                 f"{'blurred' if sd > 0.5 * mean_abs else 'still clear'} and the next studies "
-                 "compare words within each replication before averaging")
+        raw = hidden.hidden_at_test_raw_sd(states)
+        text += (f"; aligning the units brings a unit's sd across replications from "
+                 f"{raw:.2f} to {sd:.2f} on average: what remains is how much the networks' "
+                 "codes for the same word really differ")
     return [Heading(title, 3),
+            Para("Which unit of a module carries a code, and with which sign, is arbitrary: "
+                 "swapping the two units of a module or flipping a unit's sign (with its "
+                 "weights) gives the same network. Each replication's units are relabelled in "
+                 "that way to match the first replication's as closely as possible before "
+                 "averaging."),
             Figure(path.name, "Mean hidden activation of every word at test; columns are the "
                               "8 hidden units grouped by module, cells give mean ± sd over "
-                              "replications."),
+                              "replications of the aligned units."),
             Para(text + ".")]
 
 
@@ -347,7 +354,8 @@ def categorical_perception(ctx: Context) -> list[Block]:
                  "distance of those states to the word's centroid; between: mean distance "
                  "between word centroids."),
             Figure(path.name, "Within-word dispersion, between-word separation and their "
-                              "ratio per epoch (mean ± sd over replications)."),
+                              "ratio per epoch (mean over replications, band: their "
+                              "range)."),
             Table(["stage", "within, start", "within, end", "between, start", "between, end",
                    "compression (end/start)", "separation (end/start)"], rows,
                   "Start and end = the stage's first and last epoch; mean ± sd over "

@@ -16,12 +16,13 @@ REP = "replication"
 
 
 def spread(per_rep: pl.DataFrame, by: Sequence[str], values: Sequence[str]) -> pl.DataFrame:
-    """``<v>_mean``, ``<v>_sd`` and ``n_replications`` per ``by`` key, from a frame with one row
-    per key and replication."""
+    """``<v>_mean``, ``<v>_sd``, ``<v>_min``, ``<v>_max`` and ``n_replications`` per ``by`` key,
+    from a frame with one row per key and replication."""
     aggs: list[pl.Expr] = []
     for v in values:
-        aggs += [pl.col(v).cast(pl.Float64).mean().alias(f"{v}_mean"),
-                 pl.col(v).cast(pl.Float64).std(ddof=1).alias(f"{v}_sd")]
+        x = pl.col(v).cast(pl.Float64)
+        aggs += [x.mean().alias(f"{v}_mean"), x.std(ddof=1).alias(f"{v}_sd"),
+                 x.min().alias(f"{v}_min"), x.max().alias(f"{v}_max")]
     aggs.append(pl.col(REP).n_unique().cast(pl.Int32).alias("n_replications"))
     return per_rep.group_by(list(by)).agg(aggs).sort(list(by))
 
