@@ -110,10 +110,19 @@ def test_bad_input_at_the_prompt_is_one_message_and_the_session_goes_on(run, ter
     t.line("W9", r"W9 \(HG2\): final RMS")  # what was taught is still there
     t.line(":words", r"0 of 26 input units free")
 
-    # Ctrl-C at the prompt does not end the session; Ctrl-D does
+    # Ctrl-C at the prompt does not end the session; Ctrl-D does.  (A SIGINT that lands
+    # between the prompt being drawn and Python's readline starting to wait is only seen at the
+    # next one: no person is that fast, so the test tries again.)
     t.expect(r"talk> ")
-    t.type("\x03")
-    t.expect(r"type :quit or Ctrl-D to leave")
+    for _ in range(10):
+        t.type("\x03")
+        try:
+            t.expect(r"type :quit or Ctrl-D to leave", timeout=1)
+            break
+        except AssertionError:
+            continue
+    else:
+        raise AssertionError("Ctrl-C at the prompt was never answered")
     t.line("GRAB", r"GRAB \(HG1\): final RMS")
     t.expect(r"talk> ")
     t.type("\x04")
