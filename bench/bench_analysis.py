@@ -42,6 +42,7 @@ def _measure(folder: str, workers: int) -> None:
         t = time.perf_counter()
         out = original(*args, **kwargs)
         timings["collect_s"] = time.perf_counter() - t
+        timings["steps"] = out.n_steps
         return out
 
     import grounding.analysis.report as report_module
@@ -67,11 +68,13 @@ def _source_log(args, tmp: Path) -> Path:
     if args.source:
         src = Path(args.source)
         return src / "rep-000.mcap" if src.is_dir() else src
-    from grounding.analysis.synthetic import FakeRun, write_fake_replication
-
     t = time.perf_counter()
     path = tmp / "fake.mcap"
-    write_fake_replication(path, FakeRun(50, 100, 150, 100, replications=1), 0)
+    # in a child process, for the reason given in main()
+    code = ("import sys; from pathlib import Path; from grounding.analysis.synthetic import "
+            "FakeRun, write_fake_replication as w; "
+            "w(Path(sys.argv[1]), FakeRun(50, 100, 150, 100, replications=1), 0)")
+    subprocess.run([sys.executable, "-c", code, str(path)], check=True)
     print(f"wrote a fake paper-sized replication in {time.perf_counter() - t:.1f} s")
     return path
 
@@ -110,12 +113,11 @@ def main() -> None:
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_analysis_"))
     try:
+        # this process never decodes a log: Linux carries a parent's peak RSS into the
+        # children it starts, which would inflate the figures measured there
         source = _source_log(args, tmp)
-        from grounding.logging.reader import read_log
-
-        n_steps = len(read_log(source).steps)
-        print(f"log: {source} ({source.stat().st_size / 1e6:.0f} MB, {n_steps:,} steps); "
-              f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; workers {args.workers}")
+        print(f"log: {source} ({source.stat().st_size / 1e6:.0f} MB); {os.cpu_count()} cores, "
+              f"load {os.getloadavg()[0]:.1f}; workers {args.workers}")
         for name, n in (("one", 1), ("ten", args.replications)):
             folder = _folder(tmp, name, source, n, args.distinct)
             cmd = [sys.executable, __file__, "--measure", str(folder), "--workers",
@@ -128,7 +130,7 @@ def main() -> None:
             r = json.loads(done.stdout.strip().splitlines()[-1])
             workers = min(args.workers, n)
             peak = r["self_mb"] + (workers * r["worker_mb"] if workers > 1 else 0)
-            print(f"{n:>2} replication{'s' if n > 1 else ' '} ({n * n_steps / 1e6:.2f} M steps): "
+            print(f"{n:>2} replication{'s' if n > 1 else ' '} ({r['steps'] / 1e6:.2f} M steps): "
                   f"{r['report_s']:.1f} s for write_report (of which reading and reducing the "
                   f"logs {r['collect_s']:.1f} s), {wall:.1f} s with start-up; peak memory "
                   f"{r['self_mb']:.0f} MB in the main process"
