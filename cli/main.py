@@ -34,6 +34,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         ("grounding.learner.errors", ["TrainingError"]),
         ("grounding.learner.runner", ["RunFolderError"]),
         ("grounding.learner.checkpoint", ["CheckpointError"]),
+        ("grounding.learner.operator", ["OperatorError"]),
         ("grounding.sim.motor", ["MotorCommandError"]),
         ("grounding.sim.world", ["DisplayError"]),
         ("grounding.sim.demonstrator", ["UnknownWordError"]),
