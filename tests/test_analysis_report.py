@@ -6,6 +6,7 @@ import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import polars as pl
 import pytest
@@ -133,3 +134,15 @@ def test_parallel_and_serial_reports_agree(smoke, smoke_report, tmp_path):
     for name in ("fig4_levels", "curves_levels", "signature_words", "categorical_epochs"):
         assert_frame_equal(pl.read_parquet(out / f"{name}.parquet"),
                            pl.read_parquet(smoke_report / f"{name}.parquet"), rel_tol=1e-9)
+
+
+@pytest.mark.slow
+def test_ten_paper_sized_replications_fit_in_memory(tmp_path):
+    """Ten ~750k-step logs: the report is written with at most 4 GB in all processes."""
+    bench = subprocess.run([sys.executable, "bench/bench_analysis.py"], capture_output=True,
+                           text=True, timeout=900, cwd=Path(__file__).resolve().parents[1])
+    assert bench.returncode == 0, bench.stderr
+    ten = bench.stdout.strip().splitlines()[-1]
+    assert ten.startswith("10 replications (7.5")
+    total = float(re.search(r"<= (\d+) MB in all", ten).group(1))
+    assert total < 4000, ten
