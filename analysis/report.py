@@ -40,7 +40,7 @@ def _header(ctx: Context, seconds: float) -> list[Block]:
              f"{len(data.partials)} replication log"
              f"{'s' if len(data.partials) != 1 else ''} analysed, {reached} of them reached the "
              f"test; {data.n_steps:,} logged steps read. Transfer rule `{run.meta.transfer}`, "
-             f"architecture `{run.meta.architecture}`. Written by `grounding analyze` in "
+             f"architecture `{run.meta.architecture}`. Written by `grounding.analysis` in "
              f"{seconds:.1f} s."),
         Para("Model and experiment: Cangelosi & Riga (2006), *An embodied model for "
              "sensorimotor grounding and grounding transfer*, Cognitive Science 30. Errors are "

@@ -308,9 +308,9 @@ def transfer_signature(ctx: Context) -> list[Block]:
                  "outputs at test, as the `merge` transfer judges it)."),
             Figure(path.name, "Left: similarity to the driver per module (mean ± sd over "
                               "replications; black tick: mean similarity to unrelated words; "
-                              "pale: a module the definition leaves at rest). Right: the "
-                              "overall score over driven modules and its margin over the "
-                              "baseline."),
+                              "pale: a module the definition leaves at rest; hatched: a module "
+                              "both defining words drive). Right: the overall score over "
+                              "driven modules and its margin over the baseline."),
             Table(["word", "level", "score", "margin over baseline", "driver nearest"], rows,
                   f"Drivers (module ← defining word, most replications): {driver_text}."),
             Para(text)]
@@ -330,11 +330,11 @@ def categorical_perception(ctx: Context) -> list[Block]:
         "categorical", "categorical-perception measures over training"))
     rows, phrases = [], []
     for r in stages.iter_rows(named=True):
-        rows.append([r["stage_name"], fmt(r["within_mean"], r["within_sd"], 2, "g"),
-                     fmt(r["within_end_mean"], r["within_end_sd"], 2, "g"),
+        rows.append([r["stage_name"], fmt(r["within_mean"], r["within_sd"]),
+                     fmt(r["within_end_mean"], r["within_end_sd"]),
                      fmt(r["between_mean"], r["between_sd"]),
                      fmt(r["between_end_mean"], r["between_end_sd"]),
-                     fmt(r["compression_mean"], r["compression_sd"], 2, "g"),
+                     fmt(r["compression_mean"], r["compression_sd"]),
                      fmt(r["separation_mean"], r["separation_sd"], 2)])
         if r["compression_mean"] is not None and r["separation_mean"] is not None:
             phrases.append(f"in {r['stage_name']} the within-word dispersion changes "
