@@ -92,13 +92,24 @@ def run(args: argparse.Namespace) -> int:
     if args.log == "steps" and outcome.summary["replications"]:
         if not args.no_report and (write_report := _optional("grounding.analysis.report",
                                                               "write_report")):
-            print(f"report: {write_report(run_dir)}")
+            _report(write_report, run_dir)
         if not args.no_replay and (write_replay := _optional("grounding.logging.rerun_export",
                                                               "write_replay")):
             _replay(write_replay, run_dir)
     if outcome.errors:
         return 1
     return 130 if outcome.status == "interrupted" else 0
+
+
+def _report(write_report, run_dir) -> None:
+    from grounding.analysis.errors import AnalysisError
+
+    try:
+        folder = write_report(run_dir)
+    except AnalysisError as e:  # the run is done and kept; only its report failed
+        print(f"report: skipped ({e}); try: grounding analyze {run_dir}")
+        return
+    print(f"report: {folder / 'report.html'}  (and report.md)")
 
 
 def _replay(write_replay, run_dir) -> None:
