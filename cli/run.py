@@ -44,24 +44,14 @@ rep-000.json, summary.json, checkpoints/, report/ and replay.rrd.  It is never o
 
 
 def _config(args: argparse.Namespace):
-    from grounding.learner.config import load_config, parse_override
+    from grounding.learner.config import load_config, parse_overrides
 
-    overrides: dict = {}
-    for item in args.set:
-        _deep_update(overrides, parse_override(item))
+    overrides = parse_overrides(args.set)
     if args.replications is not None:
         overrides["replications"] = args.replications
     if args.seed is not None:
         overrides["seed"] = args.seed
     return load_config(args.config, args.preset, overrides)
-
-
-def _deep_update(into: dict, new: dict) -> None:
-    for k, v in new.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict):
-            _deep_update(into[k], v)
-        else:
-            into[k] = v
 
 
 def _optional(module: str, function: str):

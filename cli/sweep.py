@@ -51,17 +51,15 @@ finished tasks.  A failing task is reported with its combination and the others 
 
 def run(args: argparse.Namespace) -> int:
     from grounding.analysis.sweep_table import write_sweep_results
-    from grounding.learner.config import parse_override
-    from grounding.learner.sweep import SweepError, deep_update, parse_grid, plan_sweep, run_sweep
+    from grounding.learner.config import parse_overrides
+    from grounding.learner.sweep import SweepError, parse_grid, plan_sweep, run_sweep
 
     # bad input raises SweepError, a ConfigError: the CLI prints it as one line, exit 2
     if args.jobs < 0:
         raise SweepError("--jobs must be >= 0")
     if args.address and args.engine != "ray":
         raise SweepError("--address needs --engine ray")
-    overrides: dict = {}
-    for item in args.set:
-        deep_update(overrides, parse_override(item))
+    overrides = parse_overrides(args.set)
     plan = plan_sweep(parse_grid(args.grid), args.out, seeds=args.seeds,
                       config_path=args.config, preset=args.preset, overrides=overrides)
     outcome = run_sweep(plan, engine=args.engine, address=args.address, jobs=args.jobs,

@@ -214,6 +214,24 @@ def parse_override(text: str) -> dict[str, Any]:
     return out
 
 
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """Every ``--set KEY=VALUE`` of a command line as one nested override table."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        deep_update(overrides, parse_override(item))
+    return overrides
+
+
+def deep_update(into: dict, new: dict) -> dict:
+    """Merge nested override tables (``--set a.b=1 --set a.c=2``) into one."""
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(into.get(k), dict):
+            deep_update(into[k], v)
+        else:
+            into[k] = v
+    return into
+
+
 def to_dict(config: Any) -> dict[str, Any]:
     d = dataclasses.asdict(config)
 

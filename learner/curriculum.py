@@ -81,11 +81,19 @@ def steps_of(trial: Trial, lexicon: Lexicon, cfg: CurriculumConfig) -> int:
     return n * (parts + cycles)
 
 
-def total_steps(lexicon: Lexicon, cfg: CurriculumConfig) -> int:
+def steps_through(stage: str, lexicon: Lexicon, cfg: CurriculumConfig) -> int:
+    """Control steps a replication has logged by the end of ``stage`` (where its checkpoint
+    is taken): what a progress bar counts to, and where a talk session's steps go on from."""
     total = 0
-    for stage, n_epochs in epochs(cfg).items():
-        for word in stage_words(stage, lexicon, cfg):
-            kind = ("test" if stage == "TEST" else
+    for name, n_epochs in epochs(cfg).items():
+        for word in stage_words(name, lexicon, cfg):
+            kind = ("test" if name == "TEST" else
                     "imitate" if lexicon.words[word].level == 0 else "transfer")
-            total += n_epochs * steps_of(Trial(stage, 0, 0, word, kind), lexicon, cfg)
+            total += n_epochs * steps_of(Trial(name, 0, 0, word, kind), lexicon, cfg)
+        if name == stage:
+            break
     return total
+
+
+def total_steps(lexicon: Lexicon, cfg: CurriculumConfig) -> int:
+    return steps_through("TEST", lexicon, cfg)

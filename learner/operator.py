@@ -35,8 +35,8 @@ from grounding.sim.world import World
 
 from .checkpoint import Checkpoint, CheckpointError, checkpoint_path
 from .config import ExperimentConfig, config_from_toml
-from .curriculum import Trial, stage_words, steps_of
 from .curriculum import epochs as stage_epochs
+from .curriculum import stage_words, steps_through
 from .errors import TrainingError
 from .lexicon import Command, Description, Lexicon, LexiconError, Word
 from .session import ActionScore, Session, TrialContext
@@ -137,21 +137,6 @@ def run_folder_of(checkpoint: Path) -> Path:
     return folder.parent if folder.name == "checkpoints" else folder
 
 
-def steps_through(stage: str, lexicon: Lexicon, config: ExperimentConfig) -> int:
-    """Control steps a replication has logged at the end of ``stage`` (where its checkpoint
-    was taken), so that a session's steps go on from there."""
-    cur = config.curriculum
-    total = 0
-    for name, n_epochs in stage_epochs(cur).items():
-        for word in stage_words(name, lexicon, cur):
-            kind = ("test" if name == "TEST" else
-                    "imitate" if lexicon.words[word].level == 0 else "transfer")
-            total += n_epochs * steps_of(Trial(name, 0, 0, word, kind), lexicon, cur)
-        if name == stage:
-            break
-    return total
-
-
 def taught_through(stage: str, lexicon: Lexicon, config: ExperimentConfig) -> set[str]:
     """The words a replication has been taught by the end of ``stage``: those of every stage
     up to it that ran at least one epoch (a BG checkpoint knows only the basic words, although
@@ -203,7 +188,7 @@ class Operator:
         self.tolerance = self.config.scoring.success_tolerance
         first = checkpoint.step
         if first is None:
-            first = steps_through(checkpoint.stage, self.lexicon, self.config)
+            first = steps_through(checkpoint.stage, self.lexicon, self.config.curriculum)
         self.world = World(self.config.sim)
         self.log: TalkLog | None = None
         sink: StepSink = NullSink()

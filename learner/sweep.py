@@ -62,7 +62,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import ConfigError, ExperimentConfig, load_config, to_dict, to_toml
+from .config import ConfigError, ExperimentConfig, deep_update, load_config, to_dict, to_toml
 from .lexicon import Lexicon
 from .replication import replication_seed
 from .runner import (
@@ -156,15 +156,6 @@ def nested(key: str, value: Any) -> dict[str, Any]:
         node = node.setdefault(part, {})
     node[parts[-1]] = value
     return out
-
-
-def deep_update(into: dict, new: dict) -> dict:
-    for k, v in new.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict):
-            deep_update(into[k], v)
-        else:
-            into[k] = v
-    return into
 
 
 def resolved(config: ExperimentConfig, key: str) -> Any:

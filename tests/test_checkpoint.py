@@ -74,7 +74,7 @@ def test_the_runner_checkpoint_is_the_network_the_run_ended_with(tmp_path):
     _, network = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
     back = Checkpoint.load(checkpoint_path(tmp_path, 0, "TEST"))
     _same_network(network, back.network)
-    # the runner leaves these to the curriculum (operator.steps_through, taught_through)
+    # the runner leaves these to the curriculum (curriculum.steps_through, operator.taught_through)
     assert back.step is None and back.taught is None
 
 

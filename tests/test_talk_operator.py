@@ -7,13 +7,13 @@ import pytest
 import talk_support
 
 from grounding.learner.checkpoint import Checkpoint
+from grounding.learner.curriculum import steps_through
 from grounding.learner.errors import TrainingError
 from grounding.learner.lexicon import LexiconError
 from grounding.learner.operator import (
     Operator,
     OperatorError,
     find_checkpoint,
-    steps_through,
     taught_through,
 )
 from grounding.logging.reader import read_log
@@ -42,7 +42,7 @@ def test_the_session_goes_on_from_the_checkpoint_step_and_knows_what_was_taught(
     rep = json.loads((run / "rep-000.json").read_text())
     with Operator.open(run) as op:
         assert op.checkpoint.stage == "TEST"  # the last stage by default
-        assert op.step == rep["steps"] == steps_through("TEST", op.lexicon, op.config)
+        assert op.step == rep["steps"] == steps_through("TEST", op.lexicon, op.config.curriculum)
         assert op.taught == set(op.lexicon.words)
     with Operator.open(run, stage="BG") as op:
         assert op.taught == {w.name for w in op.lexicon.words.values() if w.level == 0}
