@@ -71,7 +71,9 @@ MODULE_NAMES = ("left_arm", "right_arm", "lift", "wheels")
 DEFAULT_OBJECT_SIZE = (0.4, 0.24, 1.1)  # sim.object_size of the paper config, if not logged
 
 ROLE_COLOR = {"demonstrator": (230, 140, 40), "imitator": (60, 130, 230)}
-OBJECT_COLOR = {"demonstrator": (220, 110, 70), "imitator": (110, 160, 220)}
+# Not blue: the URDF paints the arms blue (0.25 0.45 0.85), and a blue box held between them
+# cannot be told from them.
+OBJECT_COLOR = {"demonstrator": (220, 110, 70), "imitator": (70, 175, 110)}
 COMMAND_COLORS = ((60, 130, 230), (60, 180, 90), (220, 60, 60))  # output, target, error
 TRIAL_ERROR_COLORS = ((220, 60, 60), (150, 90, 200))  # final, average
 HIDDEN_COLORS = ((40, 160, 160), (200, 120, 40))
