@@ -165,13 +165,14 @@ class Session:
         program = self.program(demo_word)
         changed = np.ones(len(program), dtype=bool)
         changed[1:] = np.any(program[1:] != program[:-1], axis=1)
+        changed, rows = changed.tolist(), program.tolist()  # Python values on the hot path
         rec = _Recorder(poses=self.log_steps)
         world.reset()
         x = world.angles_list(0)
         y = world.angles_list(1)
         learn = teacher is not None and lr > 0
         try:
-            for t in range(len(program)):
+            for t in range(len(rows)):
                 h, o = net.forward(unit)
                 if teacher is None:
                     target = NAN8
@@ -185,7 +186,7 @@ class Session:
                     self._check_finite(ctx)  # a NaN weight is the only way to get here
                     raise
                 if changed[t]:
-                    world.command(0, program[t])
+                    world.command(0, rows[t])
                 if learn:
                     net.backward(unit, h, o, target, lr)
                 world.step()

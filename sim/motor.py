@@ -55,9 +55,10 @@ class Motor:
         creep under gravity by ~0.01 rad an action.  Plain Python: it runs twice per physics
         step, on 10 numbers.
         """
-        out = [float(v) for v in output]
-        if not (min(out) >= -1.0 and max(out) <= 1.0):  # also false for NaN
-            raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
+        out = output if type(output) is list else [float(v) for v in output]
+        for v in out:
+            if not -1.0 <= v <= 1.0:  # also false for NaN, wherever it stands
+                raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
         band, dt = self.deadband, self.dt
         velocity, gains = [], []
         for j, i in enumerate(self.spread):

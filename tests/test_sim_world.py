@@ -66,7 +66,7 @@ def test_zero_output_holds_the_posture():
 
 
 @pytest.mark.parametrize("bad", [np.full(8, np.nan), np.r_[1.5, np.zeros(7)],
-                                 np.r_[np.zeros(7), -1.01]])
+                                 np.r_[np.zeros(7), -1.01], [0.0, 0.0, float("nan")] + [0.0] * 5])
 def test_bad_commands_are_refused(bad):
     with World() as w, pytest.raises(MotorCommandError, match=r"\[-1, 1\]"):
         w.command(1, bad)
