@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 import pytest
+import talk_support
 
 
 def run_cli(*args: str, env: dict | None = None, timeout: float = 120):
@@ -17,3 +18,16 @@ def run_cli(*args: str, env: dict | None = None, timeout: float = 120):
 @pytest.fixture(scope="session")
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory):
+    """A real smoke run, trained once per session: the checkpoints the talk tests load."""
+    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "smoke")
+
+
+@pytest.fixture
+def run(smoke_run, tmp_path):
+    """A private copy of the smoke run, so no two tests' talk logs meet (modules that need
+    another run define their own ``run``)."""
+    return talk_support.copy_run(smoke_run, tmp_path)

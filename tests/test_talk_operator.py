@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-import talk_support
 
 from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.curriculum import steps_through
@@ -20,16 +19,6 @@ from grounding.logging.reader import read_log
 from grounding.logging.schema import STAGE_CODE
 from grounding.sim.perform import perform
 from grounding.sim.world import World
-
-
-@pytest.fixture(scope="session")
-def smoke_run(tmp_path_factory):
-    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "smoke")
-
-
-@pytest.fixture
-def run(smoke_run, tmp_path):
-    return talk_support.copy_run(smoke_run, tmp_path)
 
 
 def _state(op: Operator):

@@ -1,20 +1,11 @@
 """`grounding talk` at its interactive prompt, driven through a pseudo-terminal."""
 
 import pytest
-import talk_support
 from talk_support import Terminal
 
 pytestmark = pytest.mark.skipif(not hasattr(__import__("os"), "openpty"), reason="needs a pty")
 
 
-@pytest.fixture(scope="session")
-def smoke_run(tmp_path_factory):
-    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "smoke")
-
-
-@pytest.fixture
-def run(smoke_run, tmp_path):
-    return talk_support.copy_run(smoke_run, tmp_path)
 
 
 @pytest.fixture

@@ -1,7 +1,6 @@
 """`grounding talk --script`: a recorded session, run end to end without a prompt."""
 
 import pytest
-import talk_support
 from talk_support import grounding
 
 from grounding.learner.checkpoint import Checkpoint
@@ -22,14 +21,6 @@ GRAB
 """
 
 
-@pytest.fixture(scope="session")
-def smoke_run(tmp_path_factory):
-    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "smoke")
-
-
-@pytest.fixture
-def run(smoke_run, tmp_path):
-    return talk_support.copy_run(smoke_run, tmp_path)
 
 
 def _answers(stdout: str) -> dict[str, str]:
