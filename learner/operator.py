@@ -288,8 +288,15 @@ class Operator:
     def _movement(self, role: int) -> Movement:
         w = self.world
         start, base0, obj0 = self._start[role]
-        final = w.angles(role)
-        base1, obj1 = w.pose(w.robots[role]), w.pose(w.objects[role])
+        replayed = self.session.last_demonstration if role == 0 else None
+        if replayed is not None:
+            final = np.array(replayed.angles[-1])
+            base1, obj1 = np.array(replayed.base[-1]), np.array(replayed.object[-1])
+            touching = replayed.forearms_touch_object
+        else:
+            final = w.angles(role)
+            base1, obj1 = w.pose(w.robots[role]), w.pose(w.objects[role])
+            touching = {side: w.contact(role, f"forearm_{side}") for side in ("left", "right")}
         fwd = forward_axis(tuple(base0[3:]))
         change = final - start
         return Movement(
@@ -298,8 +305,7 @@ class Operator:
                    if abs(c) > MOVED_RAD},
             base_forward_m=round(float((base1[:3] - base0[:3]) @ fwd), 6),
             object_forward_m=round(float((obj1[:3] - obj0[:3]) @ fwd), 6),
-            forearms_touch_object={side: w.contact(role, f"forearm_{side}")
-                                   for side in ("left", "right")},
+            forearms_touch_object=touching,
         )
 
     def _performance(self, name: str, score: ActionScore) -> Performance:

@@ -22,6 +22,7 @@ from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_
 from grounding.logging.sink import StepSink
 from grounding.sim.demonstrator import combined_program
 from grounding.sim.motor import MotorCommandError
+from grounding.sim.perform import Performance, record
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
@@ -117,6 +118,11 @@ class Session:
         self.steps_per_action = config.curriculum.steps_per_action
         self._dt_ns = int(round(config.sim.time_step * 1e9))
         self._programs: dict[str, np.ndarray] = {}
+        self._replay = config.sim.demonstrator_replay
+        self._performances: dict[str, Performance] = {}
+        # The recording the last action replayed (None: the demonstrator acted live), for
+        # whoever reports what it did: the world itself holds it asleep at its start.
+        self.last_demonstration: Performance | None = None
 
     # ------------------------------------------------------------ helpers
     def program(self, word: str) -> np.ndarray:
@@ -125,6 +131,15 @@ class Session:
             self._programs[word] = combined_program(self.lexicon.basic_parts(word),
                                                     self.steps_per_action, self.config.sim)
         return self._programs[word]
+
+    def _performance(self, word: str, program: np.ndarray) -> Performance | None:
+        """The demonstrator's recorded performance of ``word`` (made alone, the first time
+        the word is needed), or None when it performs live (``sim.demonstrator_replay``)."""
+        if not self._replay:
+            return None
+        if word not in self._performances:
+            self._performances[word] = record(self.world, 0, program)
+        return self._performances[word]
 
     def _emit(self, rec: _Recorder, ctx: TrialContext, phase: str, unit: int, cycle: int,
               lr: float) -> None:
@@ -167,8 +182,14 @@ class Session:
         changed[1:] = np.any(program[1:] != program[:-1], axis=1)
         changed, rows = changed.tolist(), program.tolist()  # Python values on the hot path
         rec = _Recorder(poses=self.log_steps)
+        replay = self._performance(demo_word, program)
+        self.last_demonstration = replay
         world.reset()
-        x = world.angles_list(0)
+        if replay is not None:
+            world.pause(0)  # the solver skips the demonstrator; its recording stands in
+            x = replay.start
+        else:
+            x = world.angles_list(0)
         y = world.angles_list(1)
         learn = teacher is not None and lr > 0
         try:
@@ -185,15 +206,23 @@ class Session:
                 except MotorCommandError:
                     self._check_finite(ctx)  # a NaN weight is the only way to get here
                     raise
-                if changed[t]:
+                if replay is None and changed[t]:
                     world.command(0, rows[t])
                 if learn:
                     net.backward(unit, h, o, target, lr)
                 world.step()
-                x = world.angles_list(0)
                 y = world.angles_list(1)
-                rec.add(x, y, o, target, h, _rms(x, y),
-                        world.poses() if self.log_steps else None)
+                pose = None
+                if replay is not None:
+                    x = replay.angles[t]
+                    if self.log_steps:
+                        pose = world.poses()
+                        pose[0], pose[2] = replay.base[t], replay.object[t]
+                else:
+                    x = world.angles_list(0)
+                    if self.log_steps:
+                        pose = world.poses()
+                rec.add(x, y, o, target, h, _rms(x, y), pose)
         except Exception:
             if rec.x:  # keep the steps that did happen, for whoever debugs this
                 self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)

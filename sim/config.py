@@ -12,10 +12,22 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class SimConfig:
     # One control step = one physics step.  The paper gives 100 steps an action but no duration;
-    # 0.02 s makes an action 2 s long, slow enough for contacts to stay stable and quick enough
+    # 0.01 s makes an action 1 s long, slow enough for contacts to stay stable and quick enough
     # for an arm to reach its limit inside the action.
     time_step: float = 0.01
-    solver_iterations: int = 10
+    # Section 2.1: the demonstrator performs "with prespecified forces", so a word's
+    # performance should be the same every time; live beside a learning imitator it is not:
+    # the imitator's rolling reorders the solver's contacts and shifts the demonstrator's
+    # trajectory by up to 0.03 rad.  With this on, the demonstrator performs each word once
+    # per replication alone (the imitator asleep; sim/perform.py) and every trial replays that
+    # recording while the demonstrator's body sleeps, which also halves the physics.  false:
+    # it performs live in every trial.
+    demonstrator_replay: bool = True
+    # Sequential-impulse iterations a step (the paper's ODE world gives none).  Every word's
+    # demonstration holds its criteria from 3 to 10 (tests/test_sim_demo.py); each iteration
+    # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
+    # steps/s (bench/bench_sim.py measures 10 beside it).
+    solver_iterations: int = 4
     # Physics steps the world takes once, at build, to let the bodies come to rest on the
     # floor before the start state is saved.
     settle_steps: int = 100

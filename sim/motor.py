@@ -77,8 +77,12 @@ class Motor:
                 v = (o - band if o > 0 else o + band) * self.scale * self.max_speed[j]
                 r = reference[j] + v * dt
                 lo, hi = self.limits[j]
-                if lo <= hi:
-                    r = lo if r < lo else hi if r > hi else r
+                if lo <= hi and not lo < r < hi:
+                    # at the end of its range a servo stops and holds there, rather than
+                    # pushing on into the joint's stop (which a 4-iteration solver lets give
+                    # by up to 0.2 rad when two joints of an arm are at their stops at once)
+                    r = lo if r <= lo else hi
+                    v = 0.0
                 reference[j] = r
                 velocity.append(v)
                 gains.append(self.track_gain)

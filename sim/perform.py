@@ -1,7 +1,10 @@
-"""Running one robot through a motor program and measuring what it did.
+"""One robot running a motor program alone, recorded step by step, and what it did.
 
-`grounding demo` uses this to show that the demonstrator's programs do what their words say;
-the tests use it to hold them to it.
+The learner replays a recording as the demonstrator's performance of a word; `grounding demo`
+summarises one to show that the demonstrator's programs do what their words say, and the
+tests hold them to it.  "Alone" means the other robot sleeps: though the two never touch, a
+moving neighbour reorders the solver's contacts and shifts a robot's trajectory by up to
+0.03 rad, so a performance is only the same every time when it has the solver to itself.
 """
 
 from __future__ import annotations
@@ -13,7 +16,39 @@ import numpy as np
 import pybullet as p
 
 from .body import OUTPUT_NAMES
-from .world import World
+from .world import World, tilt
+
+
+@dataclass(frozen=True)
+class Performance:
+    """What the world gave, step by step, for one program."""
+
+    start: list[float]  # the 8 driven angles before the first step
+    angles: list[list[float]]  # after each step
+    base: list[tuple[float, ...]]  # the robot's base pose (x y z qx qy qz qw) after each step
+    object: list[tuple[float, ...]]  # its object's pose after each step
+    base_start: tuple[float, ...]
+    object_start: tuple[float, ...]
+    forearms_touch_object: dict[str, bool]  # at the last step
+
+
+def record(world: World, role: int, program: np.ndarray) -> Performance:
+    """Reset the world and drive robot ``role`` with ``program`` (steps x 8), the other
+    asleep."""
+    world.reset()
+    world.pause(1 - role)
+    rid, oid = world.robots[role], world.objects[role]
+    start = world.angles_list(role)
+    base0, obj0 = world.pose_tuple(rid), world.pose_tuple(oid)
+    angles, base, obj = [], [], []
+    for command in program.tolist():
+        world.command(role, command)
+        world.step()
+        angles.append(world.angles_list(role))
+        base.append(world.pose_tuple(rid))
+        obj.append(world.pose_tuple(oid))
+    touching = {side: world.contact(role, f"forearm_{side}") for side in ("left", "right")}
+    return Performance(start, angles, base, obj, base0, obj0, touching)
 
 
 @dataclass
@@ -37,30 +72,18 @@ def forward_axis(orientation: tuple[float, ...]) -> np.ndarray:
 
 
 def perform(world: World, role: int, program: np.ndarray) -> ActionSummary:
-    """Reset the world, drive robot ``role`` with ``program`` (steps x 8), the other idle."""
-    world.reset()
-    rid, oid = world.robots[role], world.objects[role]
-    start = world.angles(role)
-    world.angles(1 - role)
-    base0, obj0 = world.pose(rid), world.pose(oid)
+    """Record robot ``role`` running ``program`` alone and summarise what it did."""
+    rec = record(world, role, program)
+    start, final = np.array(rec.start), np.array(rec.angles[-1])
+    base0, base1 = np.array(rec.base_start), np.array(rec.base[-1])
+    obj0, obj1 = np.array(rec.object_start), np.array(rec.object[-1])
     fwd = forward_axis(tuple(base0[3:]))
-    idle = np.zeros(program.shape[1])
-    tilt = 0.0
-    for command in program:
-        world.command(role, command)
-        world.command(1 - role, idle)
-        world.step()
-        world.angles(role)
-        world.angles(1 - role)
-        tilt = max(tilt, world.base_tilt(role))
-    final = world.angles(role)
-    base1, obj1 = world.pose(rid), world.pose(oid)
+    max_tilt = max(tilt(pose[3:]) for pose in rec.base)
     return ActionSummary(
         final_angles=dict(zip(OUTPUT_NAMES, final.round(6).tolist(), strict=True)),
         angle_change=dict(zip(OUTPUT_NAMES, (final - start).round(6).tolist(), strict=True)),
-        max_base_tilt_deg=round(math.degrees(tilt), 4),
+        max_base_tilt_deg=round(math.degrees(max_tilt), 4),
         base_forward_m=round(float((base1[:3] - base0[:3]) @ fwd), 6),
         object_forward_m=round(float((obj1[:3] - obj0[:3]) @ fwd), 6),
-        forearms_touch_object={side: world.contact(role, f"forearm_{side}")
-                               for side in ("left", "right")},
+        forearms_touch_object=rec.forearms_touch_object,
     )

@@ -18,6 +18,7 @@ import pybullet as p
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor
+from .quiet import quiet
 from .urdf import UrdfOptions, robot_urdf
 
 ROLES = ("demonstrator", "imitator")
@@ -63,8 +64,13 @@ class World:
             for k in range(2):
                 y = (0.5 - k) * cfg.robot_spacing  # demonstrator at +y, imitator at -y
                 pos = (0.0, y, self.body.base_height_above_ground)
-                rid = p.loadURDF(urdf_path, pos, (0, 0, 0, 1), useFixedBase=False,
-                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+                # Merging the fixed torso into the base makes one rigid body of them, as they
+                # are, with one link fewer for every solver row (pybullet then prints a line
+                # per link on stdout, which is the CLI's).
+                with quiet(1):
+                    rid = p.loadURDF(urdf_path, pos, (0, 0, 0, 1), useFixedBase=False,
+                                     flags=p.URDF_USE_INERTIA_FROM_FILE
+                                     | p.URDF_MERGE_FIXED_LINKS, physicsClientId=c)
                 self.robots.append(rid)
                 self.start_positions.append(pos)
         finally:
@@ -104,13 +110,17 @@ class World:
         self.object_starts = []
         for pos in self.start_positions:
             opos = (pos[0] + cfg.object_distance, pos[1], sz / 2)
-            oid = p.createMultiBody(cfg.object_mass, box, vis, opos, physicsClientId=c)
+            # A lone rigid body (maximal coordinates) rather than a one-link multibody: the
+            # same box, solved on the cheaper rigid-body path.
+            oid = p.createMultiBody(cfg.object_mass, box, vis, opos, useMaximalCoordinates=False,
+                                    physicsClientId=c)
             p.changeDynamics(oid, -1, lateralFriction=cfg.object_friction, physicsClientId=c)
             self.objects.append(oid)
             self.object_starts.append(opos)
         self._pose_bodies = (self.robots[0], self.robots[1], self.objects[0], self.objects[1])
         self._posture = default_posture(self.body)
         self._state = None
+        self._paused: list[int] = []
         self._settle()
         # Restoring this one state makes every later reset exact, contact caches included, so
         # an action never depends on the ones before it.
@@ -145,6 +155,14 @@ class World:
         """Both robots and objects back to their start pose, default posture, at rest."""
         c = self.client
         if self._state is not None:
+            if self._paused:
+                # A woken body's colliders stay asleep until the end of the next step, and a
+                # restore does not touch them; one throwaway step makes them active again,
+                # and the restore then puts everything back as it was.
+                for body in self._paused:
+                    p.changeDynamics(body, -1, activationState=_AWAKE, physicsClientId=c)
+                p.stepSimulation(physicsClientId=c)
+                self._paused = []
             p.restoreState(self._state, physicsClientId=c)
         else:
             for rid, pos in zip(self.robots, self.start_positions, strict=True):
@@ -188,6 +206,17 @@ class World:
     def step(self) -> None:
         p.stepSimulation(physicsClientId=self.client)
 
+    def pause(self, role: int) -> None:
+        """Put one robot and its object to sleep until the next reset.
+
+        The solver then skips them, which halves the physics of a step, and leaves the other
+        robot alone in it (see sim/perform.py: alone, a robot's trajectory depends on its own
+        commands only).
+        """
+        for body in (self.robots[role], self.objects[role]):
+            p.changeDynamics(body, -1, activationState=_ASLEEP, physicsClientId=self.client)
+            self._paused.append(body)
+
     # ------------------------------------------------------------------ readout
     def _joint_positions(self, rid: int) -> list[float]:
         return [s[0] for s in p.getJointStates(rid, self.driven, physicsClientId=self.client)]
@@ -215,9 +244,12 @@ class World:
         return {info.name: p.getJointState(rid, self.joint_index[info.name],
                                            physicsClientId=self.client)[0] for info in JOINTS}
 
-    def pose(self, body_id: int) -> np.ndarray:
+    def pose_tuple(self, body_id: int) -> tuple[float, ...]:
         pos, orn = p.getBasePositionAndOrientation(body_id, physicsClientId=self.client)
-        return np.array(pos + orn)
+        return pos + orn
+
+    def pose(self, body_id: int) -> np.ndarray:
+        return np.array(self.pose_tuple(body_id))
 
     def poses(self) -> list[tuple[float, ...]]:
         """Base and object poses (x y z qx qy qz qw): demonstrator, imitator, their objects."""
@@ -231,8 +263,7 @@ class World:
     def base_tilt(self, role: int) -> float:
         """Angle between the base's up axis and the world's, in radians."""
         _, orn = p.getBasePositionAndOrientation(self.robots[role], physicsClientId=self.client)
-        up_z = p.getMatrixFromQuaternion(orn)[8]
-        return math.acos(max(-1.0, min(1.0, up_z)))
+        return tilt(orn)
 
     def contact(self, role: int, link_name: str) -> bool:
         """Whether the named link of a robot touches that robot's object."""
@@ -251,6 +282,15 @@ class World:
     def __exit__(self, *exc) -> None:
         self.close()
 
+
+def tilt(orientation) -> float:
+    """Angle between a body's up axis (quaternion x y z w) and the world's, in radians."""
+    up_z = p.getMatrixFromQuaternion(tuple(orientation))[8]
+    return math.acos(max(-1.0, min(1.0, up_z)))
+
+
+_ASLEEP = p.ACTIVATION_STATE_ENABLE_SLEEPING | p.ACTIVATION_STATE_SLEEP
+_AWAKE = p.ACTIVATION_STATE_DISABLE_SLEEPING | p.ACTIVATION_STATE_WAKE_UP
 
 # A link's index in pybullet is the index of the joint that has it as child.
 _JOINT_OF_LINK = {
