@@ -2,16 +2,19 @@
 
     python bench/bench_sim.py [--steps N] [--repeat R]
 
-Prints, for both wheel contact shapes: bare stepping of the two-robot world with its objects,
-stepping with the readout and motor commands of both robots (the demonstrator performing its
-programs), and the imitator's control loop (physics, readout, network, imitation, no step log)
-as a ratio of bare stepping.  Each figure is the best of R repeats (the machine is shared and
-noisy).
-"""
+Prints, for the default world and the two departures measured both ways (the paper's cylinder
+wheels; the former 10 solver iterations): bare stepping of the two-robot world with its
+objects, stepping with the readout and motor commands of both robots (the demonstrator
+performing its programs), and the imitator's control loop (physics, readout, network,
+imitation, no step log) as a ratio of bare stepping, once with the demonstrator replaying its
+recordings (the default, sim.demonstrator_replay: its body sleeps, so the loop can outrun bare
+stepping of two awake robots) and once performing live in every trial.  Each figure is the best
+of R repeats (the machine is shared and noisy)."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -54,12 +57,15 @@ def with_io(world: World, steps: int) -> float:
     return n / (time.perf_counter() - t)
 
 
-def control_loop(world: World, steps: int) -> float:
-    """The BG imitation loop exactly as training runs it, with no step log."""
-    cfg = ExperimentConfig()
+def control_loop(world: World, steps: int, replay: bool) -> float:
+    """The BG imitation loop exactly as training runs it, with no step log; ``replay``: the
+    demonstrator replays its recordings (the default) or performs live every trial."""
+    cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
     session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
+    for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
+        session.imitate(TrialContext("BG", 0, i, word), 0.05)
     n = 0
     t = time.perf_counter()
     while n < steps:
@@ -69,21 +75,31 @@ def control_loop(world: World, steps: int) -> float:
     return n / (time.perf_counter() - t)
 
 
+VARIANTS = {  # name: the world's config
+    "sphere wheels, 4 iterations (default)": SimConfig(),
+    "cylinder wheels, 4 iterations": SimConfig(wheel_collision="cylinder"),
+    "sphere wheels, 10 iterations": SimConfig(solver_iterations=10),
+}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"{'wheels':9s} {'bare steps/s':>13s} {'+ io steps/s':>13s} {'loop steps/s':>13s} "
-          f"{'io/bare':>8s} {'loop/bare':>10s}")
-    for shape in ("sphere", "cylinder"):
-        with World(SimConfig(wheel_collision=shape)) as world:
+    print(f"{'world':38s} {'bare':>7s} {'+ io':>7s} {'loop':>7s} {'live':>7s} "
+          f"{'io/bare':>8s} {'loop/bare':>10s} {'live/bare':>10s}   (steps/s)")
+    for name, config in VARIANTS.items():
+        with World(config) as world:
             b = max(bare(world, args.steps) for _ in range(args.repeat))
             io = max(with_io(world, args.steps) for _ in range(args.repeat))
-            loop = max(control_loop(world, args.steps) for _ in range(args.repeat))
-        default = " (default)" if shape == SimConfig().wheel_collision else ""
-        print(f"{shape:9s} {b:13.0f} {io:13.0f} {loop:13.0f} {io / b:8.2f} {loop / b:10.2f}"
-              f"{default}")
+            loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
+            live = max(control_loop(world, args.steps, False) for _ in range(args.repeat))
+        print(f"{name:38s} {b:7.0f} {io:7.0f} {loop:7.0f} {live:7.0f} {io / b:8.2f} "
+              f"{loop / b:10.2f} {live / b:10.2f}")
+    print("bare: both robots awake, idle; + io: both read and commanded every step; loop: the "
+          "imitation loop with\nthe demonstrator replaying its recording (asleep: the default); "
+          "live: performing every trial")
 
 
 if __name__ == "__main__":

@@ -56,9 +56,9 @@ class Motor:
         step, on 10 numbers.
         """
         out = output if type(output) is list else [float(v) for v in output]
-        for v in out:
-            if not -1.0 <= v <= 1.0:  # also false for NaN, wherever it stands
-                raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
+        total = sum(out)  # NaN if any one is NaN, wherever it stands
+        if total != total or min(out) < -1.0 or max(out) > 1.0:
+            raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
         band, dt = self.deadband, self.dt
         velocity, gains = [], []
         for j, i in enumerate(self.spread):

@@ -1,8 +1,7 @@
 """Silencing what pybullet's C++ side prints on the process's own file descriptors.
 
-pybullet writes its build time on stderr at import and, when it merges fixed links, a line per
-link on stdout; a CLI's stdout is its output (``grounding demo --json``) and its stderr is for
-errors, so both are closed around those calls.
+pybullet writes its build time on stderr at import; a CLI's stderr is for errors and its stdout
+is its output (``grounding demo --json``), so either can be closed around such a call.
 """
 
 from __future__ import annotations

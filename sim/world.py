@@ -18,7 +18,6 @@ import pybullet as p
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor
-from .quiet import quiet
 from .urdf import UrdfOptions, robot_urdf
 
 ROLES = ("demonstrator", "imitator")
@@ -64,13 +63,10 @@ class World:
             for k in range(2):
                 y = (0.5 - k) * cfg.robot_spacing  # demonstrator at +y, imitator at -y
                 pos = (0.0, y, self.body.base_height_above_ground)
-                # Merging the fixed torso into the base makes one rigid body of them, as they
-                # are, with one link fewer for every solver row (pybullet then prints a line
-                # per link on stdout, which is the CLI's).
-                with quiet(1):
-                    rid = p.loadURDF(urdf_path, pos, (0, 0, 0, 1), useFixedBase=False,
-                                     flags=p.URDF_USE_INERTIA_FROM_FILE
-                                     | p.URDF_MERGE_FIXED_LINKS, physicsClientId=c)
+                # (URDF_MERGE_FIXED_LINKS, torso into base, would save 2 % of a step, but
+                # then a restore after a grasp is no longer exact.)
+                rid = p.loadURDF(urdf_path, pos, (0, 0, 0, 1), useFixedBase=False,
+                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
                 self.robots.append(rid)
                 self.start_positions.append(pos)
         finally:
@@ -88,9 +84,12 @@ class World:
             limits.append((info[8], info[9]))
         self.motor = Motor(cfg, spread, limits)
         self._velocity_gains = [1.0] * len(self.driven)
-        # Reading the 8 angles: per output, the driven-joint columns averaged into it.
-        self._columns = [[c for c, o in enumerate(spread) if o == out]
-                         for out in range(len(OUTPUT_JOINTS))]
+        # Reading the 8 angles: per output, the mean of its (one or two) driven-joint columns,
+        # as a pair of columns ((q + q) / 2 is q exactly), so a readout is one comprehension.
+        columns = [[c for c, o in enumerate(spread) if o == out]
+                   for out in range(len(OUTPUT_JOINTS))]
+        self._pairs = [(c[0], c[-1]) for c in columns]
+        assert all(len(c) <= 2 for c in columns)
         self._wheel_outputs = [i for i, g in enumerate(OUTPUT_JOINTS) if g[0].startswith("wheel")]
         self.undriven = [names[n] for n in ("torso_neck", "neck_head")]
         for rid in self.robots:
@@ -110,10 +109,9 @@ class World:
         self.object_starts = []
         for pos in self.start_positions:
             opos = (pos[0] + cfg.object_distance, pos[1], sz / 2)
-            # A lone rigid body (maximal coordinates) rather than a one-link multibody: the
-            # same box, solved on the cheaper rigid-body path.
-            oid = p.createMultiBody(cfg.object_mass, box, vis, opos, useMaximalCoordinates=False,
-                                    physicsClientId=c)
+            # (useMaximalCoordinates would save 2 % of a step, but then restores are not
+            # exact.)
+            oid = p.createMultiBody(cfg.object_mass, box, vis, opos, physicsClientId=c)
             p.changeDynamics(oid, -1, lateralFriction=cfg.object_friction, physicsClientId=c)
             self.objects.append(oid)
             self.object_starts.append(opos)
@@ -221,9 +219,10 @@ class World:
     def _joint_positions(self, rid: int) -> list[float]:
         return [s[0] for s in p.getJointStates(rid, self.driven, physicsClientId=self.client)]
 
-    def _combine(self, q: list[float]) -> list[float]:
-        return [q[c[0]] if len(c) == 1 else sum(q[k] for k in c) / len(c)
-                for c in self._columns]
+    def _combine(self, q: list[float], start: list[float] | None = None) -> list[float]:
+        if start is None:
+            return [(q[a] + q[b]) * 0.5 for a, b in self._pairs]
+        return [(q[a] + q[b]) * 0.5 - s for (a, b), s in zip(self._pairs, start, strict=True)]
 
     def angles_list(self, role: int) -> list[float]:
         """The 8 driven angles in output order; a wheel side's angle counts from the reset.
@@ -232,8 +231,7 @@ class World:
         """
         q = self._joint_positions(self.robots[role])
         self._joint_pos[role] = q
-        start = self._wheel_start[role]
-        return [a - s for a, s in zip(self._combine(q), start, strict=True)]
+        return self._combine(q, self._wheel_start[role])
 
     def angles(self, role: int) -> np.ndarray:
         return np.array(self.angles_list(role))

@@ -33,6 +33,7 @@ def trajectory(world, words):
 exec(TRAJECTORY)  # noqa: S102 - the same function runs here and in the other process
 
 WORDS = ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM", "MOVE_BACKWARD"]
+GRAB = ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"]
 
 
 def test_same_commands_same_trajectory_after_reset_and_in_a_fresh_client():
@@ -44,6 +45,14 @@ def test_same_commands_same_trajectory_after_reset_and_in_a_fresh_client():
         other = trajectory(fresh, WORDS)  # noqa: F821
     assert first == again  # bit-identical (float equality)
     assert first == other
+
+
+def test_a_reset_is_exact_after_the_arms_have_held_and_dragged_the_object():
+    with World() as w:
+        first = trajectory(w, GRAB + ["MOVE_FORWARD"])  # noqa: F821
+        trajectory(w, GRAB + ["MOVE_BACKWARD"])  # noqa: F821 - contacts with the box, between
+        again = trajectory(w, GRAB + ["MOVE_FORWARD"])  # noqa: F821
+    assert first == again
 
 
 def test_same_trajectory_in_another_process():
