@@ -6,9 +6,10 @@ Prints, for the default world and the two departures measured both ways (the pap
 wheels; the former 10 solver iterations): bare stepping of the two-robot world with its
 objects, stepping with the readout and motor commands of both robots (the demonstrator
 performing its programs), and the imitator's control loop (physics, readout, network,
-imitation, no step log) as a ratio of bare stepping, once with the demonstrator replaying its
-recordings (the default, sim.demonstrator_replay: its body sleeps, so the loop can outrun bare
-stepping of two awake robots) and once performing live in every trial.  Each figure is the best
+imitation, no step log) as a ratio of bare stepping of the same world: with the demonstrator
+performing live in every trial against bare stepping of both robots, and replaying its
+recordings (the default, sim.demonstrator_replay), whose world has the demonstrator asleep,
+against bare stepping of that world.  Each figure is the best
 of R repeats (the machine is shared and noisy)."""
 
 from __future__ import annotations
@@ -31,8 +32,10 @@ from grounding.sim.world import World
 WORDS = list(BASIC_PROGRAMS)
 
 
-def bare(world: World, steps: int) -> float:
+def bare(world: World, steps: int, demonstrator_asleep: bool = False) -> float:
     world.reset()
+    if demonstrator_asleep:  # the world a replaying loop steps (sim.demonstrator_replay)
+        world.pause(0)
     t = time.perf_counter()
     for _ in range(steps):
         world.step()
@@ -87,19 +90,23 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"{'world':38s} {'bare':>7s} {'+ io':>7s} {'loop':>7s} {'live':>7s} "
-          f"{'io/bare':>8s} {'loop/bare':>10s} {'live/bare':>10s}   (steps/s)")
+    print(f"{'world':38s} {'bare':>7s} {'+ io':>7s} {'live':>7s} {'asleep':>7s} {'loop':>7s} "
+          f"{'io/bare':>8s} {'live/bare':>10s} {'loop/asleep':>12s}   (steps/s)")
     for name, config in VARIANTS.items():
         with World(config) as world:
+            bare(world, args.steps)  # warm-up: a process's first thousands of steps run slow
             b = max(bare(world, args.steps) for _ in range(args.repeat))
             io = max(with_io(world, args.steps) for _ in range(args.repeat))
-            loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
             live = max(control_loop(world, args.steps, False) for _ in range(args.repeat))
-        print(f"{name:38s} {b:7.0f} {io:7.0f} {loop:7.0f} {live:7.0f} {io / b:8.2f} "
-              f"{loop / b:10.2f} {live / b:10.2f}")
-    print("bare: both robots awake, idle; + io: both read and commanded every step; loop: the "
-          "imitation loop with\nthe demonstrator replaying its recording (asleep: the default); "
-          "live: performing every trial")
+            asleep = max(bare(world, args.steps, True) for _ in range(args.repeat))
+            loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
+        print(f"{name:38s} {b:7.0f} {io:7.0f} {live:7.0f} {asleep:7.0f} {loop:7.0f} "
+              f"{io / b:8.2f} {live / b:10.2f} {loop / asleep:12.2f}")
+    print("bare: both robots awake and idle; + io: both read and commanded every step, the "
+          "demonstrator running\nits programs; live: the imitation loop with the demonstrator "
+          "performing live in every trial;\nasleep: bare stepping with the demonstrator asleep; "
+          "loop: the imitation loop replaying the\ndemonstrator's recordings (the default, "
+          "sim.demonstrator_replay), which steps that world")
 
 
 if __name__ == "__main__":

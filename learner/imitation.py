@@ -15,8 +15,7 @@ import math
 
 def imitation_target(output: list[float], demonstrator: list[float], imitator: list[float],
                      alpha: float, beta: float) -> list[float]:
-    target = []
-    for f, x, y in zip(output, demonstrator, imitator, strict=True):
-        t = f + alpha * math.tanh(beta * (x - y))
-        target.append(1.0 if t > 1.0 else -1.0 if t < -1.0 else t)
-    return target
+    tanh = math.tanh
+    target = [f + alpha * tanh(beta * (x - y))
+              for f, x, y in zip(output, demonstrator, imitator, strict=True)]
+    return [1.0 if t > 1.0 else -1.0 if t < -1.0 else t for t in target]

@@ -93,32 +93,29 @@ class Network:
     # --------------------------------------------------------------- compute
     def forward(self, unit: int) -> tuple[list[float], list[float]]:
         """Hidden and output activations for the word on input unit ``unit``."""
-        col, b_h = self._w_in[unit], self._b_h
-        h = [math.tanh(0.5 * (col[k] + b_h[k])) for k in range(self.n_hidden)]
+        tanh = math.tanh
+        h = [tanh(0.5 * (c + b)) for c, b in zip(self._w_in[unit], self._b_h, strict=True)]
         out = []
-        for i in range(self.n_out):
-            row = self._w_out[i]
-            s = self._b_o[i]
-            for k in self._links[i]:
+        for row, links, s in zip(self._w_out, self._links, self._b_o, strict=True):
+            for k in links:
                 s += row[k] * h[k]
-            out.append(math.tanh(0.5 * s))
+            out.append(tanh(0.5 * s))
         return h, out
 
     def backward(self, unit: int, h: list[float], out: list[float], target: list[float],
                  lr: float) -> None:
         """One step of gradient descent on (target - out)^2 / 2 for the last forward pass."""
-        n_h = self.n_hidden
-        d_out = [(target[i] - out[i]) * 0.5 * (1.0 - out[i] * out[i]) for i in range(self.n_out)]
-        back = [0.0] * n_h
-        for i in range(self.n_out):
-            di = d_out[i]
-            row = self._w_out[i]
-            for k in self._links[i]:
+        back = [0.0] * self.n_hidden
+        b_o = self._b_o
+        rows = zip(target, out, self._w_out, self._links, strict=True)
+        for i, (t, o, row, links) in enumerate(rows):
+            di = (t - o) * 0.5 * (1.0 - o * o)
+            for k in links:
                 back[k] += row[k] * di
                 row[k] += lr * di * h[k]
-            self._b_o[i] += lr * di
+            b_o[i] += lr * di
         col, b_h = self._w_in[unit], self._b_h
-        for k in range(n_h):
-            dk = back[k] * 0.5 * (1.0 - h[k] * h[k])
+        for k, (bk, hk) in enumerate(zip(back, h, strict=True)):
+            dk = bk * 0.5 * (1.0 - hk * hk)
             col[k] += lr * dk
             b_h[k] += lr * dk

@@ -101,7 +101,7 @@ class _Recorder:
 
 
 def _rms(x: list[float], y: list[float]) -> float:
-    return math.sqrt(sum((a - b) * (a - b) for a, b in zip(x, y, strict=True)) / len(x))
+    return math.sqrt(sum([(a - b) * (a - b) for a, b in zip(x, y, strict=True)]) / len(x))
 
 
 class Session:

@@ -38,6 +38,9 @@ class Motor:
         self.hold_gain = config.hold_gain
         self.track_gain = config.track_gain
         self.dt = config.time_step
+        # per driven joint, what the hot loop needs, in one tuple
+        self._joints = [(i, s, lo, hi) for i, s, (lo, hi)
+                        in zip(self.spread, self.max_speed, limits, strict=True)]
 
     def targets(self, output, reference: list[float], moving: list[bool],
                 current: list[float]):
@@ -59,24 +62,24 @@ class Motor:
         total = sum(out)  # NaN if any one is NaN, wherever it stands
         if total != total or min(out) < -1.0 or max(out) > 1.0:
             raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
-        band, dt = self.deadband, self.dt
+        band, dt, scale = self.deadband, self.dt, self.scale
+        hold, track = self.hold_gain, self.track_gain
         velocity, gains = [], []
-        for j, i in enumerate(self.spread):
+        for j, (i, max_speed, lo, hi) in enumerate(self._joints):
             o = out[i]
             if -band < o < band or o == 0.0:
                 if moving[j]:
                     reference[j] = current[j]
                     moving[j] = False
                 velocity.append(0.0)
-                gains.append(self.hold_gain)
+                gains.append(hold)
             else:
                 if not moving[j]:
                     reference[j] = current[j]
                     moving[j] = True
                 # continuous at the band's edge: a residue just past it barely moves
-                v = (o - band if o > 0 else o + band) * self.scale * self.max_speed[j]
+                v = (o - band if o > 0 else o + band) * scale * max_speed
                 r = reference[j] + v * dt
-                lo, hi = self.limits[j]
                 if lo <= hi and not lo < r < hi:
                     # at the end of its range a servo stops and holds there, rather than
                     # pushing on into the joint's stop (which a 4-iteration solver lets give
@@ -85,5 +88,5 @@ class Motor:
                     v = 0.0
                 reference[j] = r
                 velocity.append(v)
-                gains.append(self.track_gain)
+                gains.append(track)
         return velocity, reference, gains
