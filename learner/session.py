@@ -22,7 +22,7 @@ from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_
 from grounding.logging.sink import StepSink
 from grounding.sim.demonstrator import combined_program
 from grounding.sim.motor import MotorCommandError
-from grounding.sim.perform import Performance, record
+from grounding.sim.perform import Recording, record
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
@@ -119,10 +119,10 @@ class Session:
         self._dt_ns = int(round(config.sim.time_step * 1e9))
         self._programs: dict[str, np.ndarray] = {}
         self._replay = config.sim.demonstrator_replay
-        self._performances: dict[str, Performance] = {}
+        self._recordings: dict[str, Recording] = {}
         # The recording the last action replayed (None: the demonstrator acted live), for
         # whoever reports what it did: the world itself holds it asleep at its start.
-        self.last_demonstration: Performance | None = None
+        self.last_demonstration: Recording | None = None
 
     # ------------------------------------------------------------ helpers
     def program(self, word: str) -> np.ndarray:
@@ -132,14 +132,14 @@ class Session:
                                                     self.steps_per_action, self.config.sim)
         return self._programs[word]
 
-    def _performance(self, word: str, program: np.ndarray) -> Performance | None:
+    def _recording(self, word: str, program: np.ndarray) -> Recording | None:
         """The demonstrator's recorded performance of ``word`` (made alone, the first time
         the word is needed), or None when it performs live (``sim.demonstrator_replay``)."""
         if not self._replay:
             return None
-        if word not in self._performances:
-            self._performances[word] = record(self.world, 0, program)
-        return self._performances[word]
+        if word not in self._recordings:
+            self._recordings[word] = record(self.world, 0, program)
+        return self._recordings[word]
 
     def _emit(self, rec: _Recorder, ctx: TrialContext, phase: str, unit: int, cycle: int,
               lr: float) -> None:
@@ -178,12 +178,14 @@ class Session:
         world, net = self.world, self.net
         alpha, beta = self.config.imitation.alpha, self.config.imitation.beta
         program = self.program(demo_word)
-        changed = np.ones(len(program), dtype=bool)
-        changed[1:] = np.any(program[1:] != program[:-1], axis=1)
-        changed, rows = changed.tolist(), program.tolist()  # Python values on the hot path
-        rec = _Recorder(poses=self.log_steps)
-        replay = self._performance(demo_word, program)
+        replay = self._recording(demo_word, program)
         self.last_demonstration = replay
+        if replay is None:  # the demonstrator's commands, sent only when they change
+            changed = np.ones(len(program), dtype=bool)
+            changed[1:] = np.any(program[1:] != program[:-1], axis=1)
+            changed, rows = changed.tolist(), program.tolist()  # Python values, hot path
+        rec = _Recorder(poses=self.log_steps)
+        imitator_base, imitator_object = world.robots[1], world.objects[1]
         world.reset()
         if replay is not None:
             world.pause(0)  # the solver skips the demonstrator; its recording stands in
@@ -193,7 +195,7 @@ class Session:
         y = world.angles_list(1)
         learn = teacher is not None and lr > 0
         try:
-            for t in range(len(rows)):
+            for t in range(len(program)):
                 h, o = net.forward(unit)
                 if teacher is None:
                     target = NAN8
@@ -215,9 +217,9 @@ class Session:
                 pose = None
                 if replay is not None:
                     x = replay.angles[t]
-                    if self.log_steps:
-                        pose = world.poses()
-                        pose[0], pose[2] = replay.base[t], replay.object[t]
+                    if self.log_steps:  # the sleeping demonstrator's own poses are stale
+                        pose = [replay.base[t], world.pose_tuple(imitator_base),
+                                replay.object[t], world.pose_tuple(imitator_object)]
                 else:
                     x = world.angles_list(0)
                     if self.log_steps:

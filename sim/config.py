@@ -24,7 +24,8 @@ class SimConfig:
     # it performs live in every trial.
     demonstrator_replay: bool = True
     # Sequential-impulse iterations a step (the paper's ODE world gives none).  Every word's
-    # demonstration holds its criteria from 3 to 10 (tests/test_sim_demo.py); each iteration
+    # demonstration meets tests/test_sim_demo.py's criteria at 3, 4, 5, 6, 8 and 10 (measured
+    # with `grounding demo --json --config`); each iteration
     # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
     # steps/s (bench/bench_sim.py measures 10 beside it).
     solver_iterations: int = 4

@@ -32,13 +32,13 @@ class Motor:
         self.spread = [int(i) for i in spread]
         self.max_speed = [speed[OUTPUT_KINDS[i]] for i in self.spread]
         self.forces = [force[OUTPUT_KINDS[i]] for i in self.spread]
-        self.limits = limits  # (lower, upper) per driven joint; lower > upper: no limit
         self.deadband = config.deadband
         self.scale = 1.0 / (1.0 - config.deadband)
         self.hold_gain = config.hold_gain
         self.track_gain = config.track_gain
         self.dt = config.time_step
-        # per driven joint, what the hot loop needs, in one tuple
+        # Per driven joint, what the hot loop needs, in one tuple; limits are (lower, upper),
+        # lower > upper meaning no limit.
         self._joints = [(i, s, lo, hi) for i, s, (lo, hi)
                         in zip(self.spread, self.max_speed, limits, strict=True)]
 

@@ -20,7 +20,7 @@ from .world import World, tilt
 
 
 @dataclass(frozen=True)
-class Performance:
+class Recording:
     """What the world gave, step by step, for one program."""
 
     start: list[float]  # the 8 driven angles before the first step
@@ -32,7 +32,7 @@ class Performance:
     forearms_touch_object: dict[str, bool]  # at the last step
 
 
-def record(world: World, role: int, program: np.ndarray) -> Performance:
+def record(world: World, role: int, program: np.ndarray) -> Recording:
     """Reset the world and drive robot ``role`` with ``program`` (steps x 8), the other
     asleep."""
     world.reset()
@@ -48,7 +48,7 @@ def record(world: World, role: int, program: np.ndarray) -> Performance:
         base.append(world.pose_tuple(rid))
         obj.append(world.pose_tuple(oid))
     touching = {side: world.contact(role, f"forearm_{side}") for side in ("left", "right")}
-    return Performance(start, angles, base, obj, base0, obj0, touching)
+    return Recording(start, angles, base, obj, base0, obj0, touching)
 
 
 @dataclass

@@ -251,17 +251,7 @@ class World:
 
     def poses(self) -> list[tuple[float, ...]]:
         """Base and object poses (x y z qx qy qz qw): demonstrator, imitator, their objects."""
-        c = self.client
-        out = []
-        for b in self._pose_bodies:
-            pos, orn = p.getBasePositionAndOrientation(b, physicsClientId=c)
-            out.append(pos + orn)
-        return out
-
-    def base_tilt(self, role: int) -> float:
-        """Angle between the base's up axis and the world's, in radians."""
-        _, orn = p.getBasePositionAndOrientation(self.robots[role], physicsClientId=self.client)
-        return tilt(orn)
+        return [self.pose_tuple(b) for b in self._pose_bodies]
 
     def contact(self, role: int, link_name: str) -> bool:
         """Whether the named link of a robot touches that robot's object."""
