@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 SUBCOMMANDS = {
@@ -79,6 +80,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("grounding: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`grounding demo ... | head`): not an error of ours; point
+        # stdout at nothing so that the exit's flush does not raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except _user_errors() as e:
         print(f"grounding {args.command}: error: {e}", file=sys.stderr)
         return 2
