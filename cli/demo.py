@@ -13,24 +13,29 @@ def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lexicon", metavar="FILE", help="lexicon TOML (default: the paper's)")
     parser.add_argument("--config", metavar="FILE",
                         help="experiment config TOML whose [sim] table sets the world")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides",
+                        help="override one config value, e.g. --set sim.motor=torque "
+                             "(repeatable)")
     parser.add_argument("--gui", action="store_true",
                         help="open pybullet's window (needs a display)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.learner.config import load_config
+    from grounding.learner.config import load_config, parse_overrides
     from grounding.learner.lexicon import Lexicon
-    from grounding.sim.demonstrator import combined_program
     from grounding.sim.perform import perform
+    from grounding.sim.programs import program_for
     from grounding.sim.world import World
 
     lexicon = Lexicon.load(args.lexicon)
-    config = load_config(args.config)
+    config = load_config(args.config, overrides=parse_overrides(args.overrides))
     plans = {w.upper(): lexicon.basic_parts(w) for w in args.words}  # fails before the world
     results = {}
     with World(config.sim, gui=args.gui) as world:
         for word, parts in plans.items():
-            results[word] = perform(world, 0, combined_program(parts, config=config.sim)).to_json()
+            program = program_for(world, parts, config.curriculum.steps_per_action)
+            results[word] = perform(world, 0, program).to_json()
     if args.json:
         print(json.dumps(results, indent=2))
         return 0

@@ -101,6 +101,12 @@ def _hints(cls) -> dict[str, Any]:
 
 def _check(key: str, value: Any, typ: Any) -> Any:
     origin = typing.get_origin(typ)
+    if origin is typing.Literal:
+        choices = typing.get_args(typ)
+        if value not in choices:
+            raise ConfigError(f"{key} must be one of {', '.join(map(str, choices))}, "
+                              f"got {value!r}")
+        return value
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{key} must be a list, got {value!r}")

@@ -20,9 +20,9 @@ import numpy as np
 
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
-from grounding.sim.demonstrator import combined_program
 from grounding.sim.motor import MotorCommandError
 from grounding.sim.perform import Recording, record
+from grounding.sim.programs import program_for
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
@@ -128,8 +128,8 @@ class Session:
     def program(self, word: str) -> np.ndarray:
         """The demonstrator's program for any word of the lexicon (composites combine)."""
         if word not in self._programs:
-            self._programs[word] = combined_program(self.lexicon.basic_parts(word),
-                                                    self.steps_per_action, self.config.sim)
+            self._programs[word] = program_for(self.world, self.lexicon.basic_parts(word),
+                                               self.steps_per_action)
         return self._programs[word]
 
     def _recording(self, word: str, program: np.ndarray) -> Recording | None:

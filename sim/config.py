@@ -7,6 +7,7 @@ records it.  The experiment config carries it as its ``[sim]`` table.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 
 @dataclass(frozen=True)
@@ -36,10 +37,18 @@ class SimConfig:
     # Wheel contact shape: "cylinder" (the paper's wheel) or "sphere" (cheaper; see bench/).
     wheel_collision: str = "sphere"
 
-    # "Force" (section 2.2: an output is the force applied to a joint) is read as a velocity
-    # motor: an output in [-1, 1] sets the joint's target speed to output * max speed, pushed by
-    # at most max_force.  So an output of zero holds the joint where it is against gravity,
-    # which is what a network that outputs ~0 for an idle joint needs.
+    # What an output does to its joint.  Section 2.2: "the output value of each motor neuron
+    # corresponds to the force applied to the corresponding motorized joint".
+    # "torque" is that, as printed: output * the joint's *_max_torque, applied as a torque at
+    # every physics step (the engine's default velocity motors off), gravity and the joint
+    # stops left to the engine, no position hold (sim/motor.py TorqueMotor).
+    # "servo" is a DEPARTURE: an output sets a target speed, tracked whatever the load, with a
+    # position hold inside the deadband and a stop at the end of the range (sim/motor.py Motor).
+    motor: Literal["servo", "torque"] = "servo"
+
+    # --- the servo (motor = "servo"; a departure, see above) ---
+    # An output in [-1, 1] sets the joint's target speed to output * max speed, pushed by at most
+    # max_force.  So an output of zero holds the joint where it is against gravity.
     arm_max_speed: float = 3.0  # rad/s, shoulder-upper-arm and upper-arm-forearm
     lift_max_speed: float = 4.0  # rad/s, torso-shoulder
     wheel_max_speed: float = 4.0  # rad/s
@@ -56,7 +65,53 @@ class SimConfig:
     hold_gain: float = 1.0
     track_gain: float = 0.2
 
-    # The demonstrator's programs (section 2.1 "prespecified forces"; see demonstrator.py):
+    # --- forces (motor = "torque"; the paper as printed) ---
+    # Torque at output +-1, N m.  The lifts carry the whole arm in the vertical plane: holding
+    # it level takes ~4.1 N m (0.16 of 25), so gravity is a load the network must learn to
+    # carry.  A wheel side's 10 N m rolls the 16.6 kg robot 0.5 m in one action at ~0.3.
+    arm_max_torque: float = 10.0  # shoulder-upper-arm and upper-arm-forearm
+    lift_max_torque: float = 25.0  # torso-shoulder
+    wheel_max_torque: float = 10.0  # each wheel
+    # Viscous joint damping (N m s/rad; pybullet jointDamping) and dry joint friction (N m; a
+    # zero-speed velocity motor of that strength, pybullet's idiom for joint friction): the
+    # paper's ODE joints give neither, and a geared joint has both.  Friction is ~5 % of each
+    # joint's torque, so an unpowered lift still falls (0.7 rad an action) while a learned
+    # hold need only be right to within +-0.05 of an output.
+    arm_joint_damping: float = 0.5
+    lift_joint_damping: float = 0.5
+    wheel_joint_damping: float = 0.1
+    arm_joint_friction: float = 0.5
+    lift_joint_friction: float = 1.25
+    wheel_joint_friction: float = 0.0
+    # pybullet's split-impulse position correction skips the multibody joint limits, so under
+    # torque a stop gives by up to 0.13 rad and creeps on (tests/test_sim_limits.py); without it
+    # the stop holds to 0.001 rad.  The servo never presses into a stop, so it keeps the engine's
+    # default (true).
+    split_impulse: bool = True
+
+    # The demonstrator's force programs (motor = "torque"; sim/force_programs.py): each word's
+    # reference trajectory is its basic words' joint movements (arm and lift words over the
+    # first push_length_arm of the action, into their stops by press_depth; wheel words
+    # roll_distance over push_length_wheel of it; every other joint held where it started),
+    # tracked once, offline: arms and lifts by computed torque from the body model at
+    # program_bandwidth (critically damped), the wheels by a PD law of wheel_program_gain and
+    # wheel_program_damping per side.  The torques it applied are the program: an open-loop
+    # sequence per word, performed without feedback.
+    roll_distance: float = 0.5  # m
+    press_depth: float = 0.02  # rad past the stop the reference presses to
+    program_bandwidth: float = 5.0  # Hz
+    wheel_program_gain: float = 50.0  # N m per rad of wheel angle
+    wheel_program_damping: float = 2.5  # N m s per rad
+    # A side's two wheels are linked by a chain (pybullet JOINT_GEAR, 1:1), as a skid-steer's
+    # are.  Under torque a wheel that lifts off the floor would otherwise spin freely, and the
+    # side's angle (the mean of its two wheels) would stop measuring how far it rolled; the
+    # servo's velocity motors keep a side's wheels together without it.
+    wheel_chain: bool = True
+    # "stroke": a wheel word's reference rolls along a half-cosine, starting and ending at
+    # rest.  "push": one constant torque for the whole action, sized to roll the same distance.
+    wheel_program: Literal["stroke", "push"] = "stroke"
+
+    # The demonstrator's servo programs (section 2.1 "prespecified forces"; see demonstrator.py):
     # each basic word is one half-sine push of its joints.  Arm and lift words push over the
     # first 70 % of the action, hard enough to reach the joint limit, then hold; wheel words
     # roll one stroke of ~0.5 m over the whole action.
@@ -84,6 +139,8 @@ class SimConfig:
         if self.wheel_collision not in ("cylinder", "sphere"):
             raise ValueError(f"sim.wheel_collision must be 'cylinder' or 'sphere', "
                              f"not {self.wheel_collision!r}")
+        if self.motor not in ("servo", "torque"):
+            raise ValueError(f"sim.motor must be 'servo' or 'torque', not {self.motor!r}")
         if not self.time_step > 0:
             raise ValueError("sim.time_step must be > 0")
         if not 0 <= self.deadband < 1:

@@ -1,7 +1,9 @@
-"""The motor interface: 8 network outputs in [-1, 1] to joint velocity targets.
+"""The motor interface: 8 network outputs in [-1, 1] to what the joints are told.
 
-One vectorised mapping serves both robots (the demonstrator's programs speak the same 8-output
-language as the imitator's network), so what the demonstrator can do, the imitator can copy.
+Two motors (``sim.motor``): ``TorqueMotor``, the paper as printed (an output is a force), and
+``Motor``, the velocity servo that is a departure from it.  One mapping serves both robots
+(the demonstrator's programs speak the same 8-output language as the imitator's network), so
+what the demonstrator can do, the imitator can copy.
 """
 
 from __future__ import annotations
@@ -14,6 +16,44 @@ from .config import SimConfig
 
 class MotorCommandError(ValueError):
     """A command outside [-1, 1] or not a number: refused before it reaches the physics."""
+
+
+def checked(output) -> list[float]:
+    """The 8 commands as Python floats, refused unless every one is a number in [-1, 1]."""
+    out = output if type(output) is list else [float(v) for v in output]
+    total = sum(out)  # NaN if any one is NaN, wherever it stands
+    if total != total or min(out) < -1.0 or max(out) > 1.0:
+        raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
+    return out
+
+
+def per_kind(config: SimConfig, suffix: str) -> dict[str, float]:
+    """A per-kind SimConfig value (``arm_`` serves both arm joints) keyed by OUTPUT_KINDS."""
+    arm = getattr(config, f"arm_{suffix}")
+    return {"shoulder": arm, "elbow": arm, "lift": getattr(config, f"lift_{suffix}"),
+            "wheel": getattr(config, f"wheel_{suffix}")}
+
+
+class TorqueMotor:
+    """Section 2.2 as printed: an output is the force on its joint, output * max torque.
+
+    Nothing else: no hold, no stop of its own (the engine's joint limits stop a joint), no
+    deadband.  pybullet applies a TORQUE_CONTROL torque for one step only, so the world sends
+    the torques at every physics step.
+    """
+
+    def __init__(self, config: SimConfig, spread: np.ndarray):
+        self.spread = [int(i) for i in spread]
+        kinds = [OUTPUT_KINDS[i] for i in self.spread]
+        scale = per_kind(config, "max_torque")
+        self.max_torque = [scale[k] for k in kinds]
+        self.damping = [per_kind(config, "joint_damping")[k] for k in kinds]
+        self.friction = [per_kind(config, "joint_friction")[k] for k in kinds]
+        self._pairs = list(zip(self.spread, self.max_torque, strict=True))
+
+    def torques(self, output) -> list[float]:
+        out = checked(output)
+        return [out[i] * t for i, t in self._pairs]
 
 
 class Motor:
@@ -58,10 +98,7 @@ class Motor:
         creep under gravity by ~0.01 rad an action.  Plain Python: it runs twice per physics
         step, on 10 numbers.
         """
-        out = output if type(output) is list else [float(v) for v in output]
-        total = sum(out)  # NaN if any one is NaN, wherever it stands
-        if total != total or min(out) < -1.0 or max(out) > 1.0:
-            raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
+        out = checked(output)
         band, dt, scale = self.deadband, self.dt, self.scale
         hold, track = self.hold_gain, self.track_gain
         velocity, gains = [], []

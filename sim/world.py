@@ -17,7 +17,7 @@ import pybullet as p
 
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
-from .motor import Motor
+from .motor import Motor, TorqueMotor
 from .urdf import UrdfOptions, robot_urdf
 
 ROLES = ("demonstrator", "imitator")
@@ -39,6 +39,7 @@ class World:
         if self.client < 0:
             raise DisplayError("pybullet could not open its GUI window")
         self.urdf = robot_urdf(body, UrdfOptions(wheel_collision=config.wheel_collision))
+        self._model = None
         self._build()
 
     # ------------------------------------------------------------------ setup
@@ -48,6 +49,8 @@ class World:
         p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step,
                                     numSolverIterations=cfg.solver_iterations,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
+        if not cfg.split_impulse:
+            p.setPhysicsEngineParameter(useSplitImpulse=0, physicsClientId=c)
         p.setGravity(0, 0, cfg.gravity, physicsClientId=c)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self.ground = p.createMultiBody(0, plane, physicsClientId=c)
@@ -82,7 +85,10 @@ class World:
         for j in self.driven:
             info = p.getJointInfo(self.robots[0], j, physicsClientId=c)
             limits.append((info[8], info[9]))
-        self.motor = Motor(cfg, spread, limits)
+        # Per output, its joints' (lower, upper) range; lower > upper: no limit (wheels).
+        self.output_limits = [limits[list(spread).index(i)] for i in range(len(OUTPUT_JOINTS))]
+        self.torque = cfg.motor == "torque"
+        self.motor = TorqueMotor(cfg, spread) if self.torque else Motor(cfg, spread, limits)
         self._velocity_gains = [1.0] * len(self.driven)
         # Reading the 8 angles: per output, the mean of its (one or two) driven-joint columns,
         # as a pair of columns ((q + q) / 2 is q exactly), so a readout is one comprehension.
@@ -99,6 +105,10 @@ class World:
             for wheel in (n for n in names if n.startswith("wheel")):
                 p.changeDynamics(rid, names[wheel], lateralFriction=cfg.wheel_friction,
                                  physicsClientId=c)
+            if self.torque:
+                self._free_joints(rid)
+                if cfg.wheel_chain:
+                    self._chain_wheels(rid, names)
 
         sx, sy, sz = cfg.object_size
         box = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2),
@@ -124,6 +134,32 @@ class World:
         # an action never depends on the ones before it.
         self._state = p.saveState(physicsClientId=c)
         self.reset()
+
+    def _free_joints(self, rid: int) -> None:
+        """Under torque: the engine's default velocity motors give way to dry friction of the
+        configured strength (a zero-speed motor that can push no harder), plus damping."""
+        c, m = self.client, self.motor
+        for j, damping in zip(self.driven, m.damping, strict=True):
+            p.changeDynamics(rid, j, jointDamping=damping, physicsClientId=c)
+        p.setJointMotorControlArray(rid, self.driven, p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * len(self.driven),
+                                    forces=m.friction, physicsClientId=c)
+
+    def _chain_wheels(self, rid: int, names: dict[str, int]) -> None:
+        for front, back in (("wheel_front_left", "wheel_back_left"),
+                            ("wheel_front_right", "wheel_back_right")):
+            chain = p.createConstraint(rid, names[front], rid, names[back], p.JOINT_GEAR,
+                                       (0, 1, 0), (0, 0, 0), (0, 0, 0),
+                                       physicsClientId=self.client)
+            # pybullet's gear ratio -1 turns the two the same way
+            p.changeConstraint(chain, gearRatio=-1, maxForce=1000, physicsClientId=self.client)
+
+    def body_model(self):
+        """The robot's rigid-body model (sim/dynamics.py), made when first asked for."""
+        if self._model is None:
+            from .dynamics import BodyModel
+            self._model = BodyModel(self.urdf, self.config.gravity)
+        return self._model
 
     def _settle(self) -> None:
         """Let the robots sink onto their wheels, then put the joints back at the posture.
@@ -192,8 +228,14 @@ class World:
         """Set one robot's 8 motor commands; they act from the next physics step on.
 
         Uses the joint positions of the last readout (``angles``), which the
-        control loop takes every step anyway.
+        control loop takes every step anyway.  A torque lasts one physics step: send it
+        before every step.
         """
+        if self.torque:
+            p.setJointMotorControlArray(self.robots[role], self.driven, p.TORQUE_CONTROL,
+                                        forces=self.motor.torques(output),
+                                        physicsClientId=self.client)
+            return
         vel, hold, gains = self.motor.targets(output, self._reference[role], self._moving[role],
                                               self._joint_pos[role])
         p.setJointMotorControlArray(self.robots[role], self.driven, p.POSITION_CONTROL,
@@ -261,6 +303,8 @@ class World:
                                        physicsClientId=self.client))
 
     def close(self) -> None:
+        if self._model is not None:
+            self._model.close()
         if p.isConnected(self.client):
             p.disconnect(self.client)
 
