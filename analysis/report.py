@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from . import sections
+from . import excess, sections
 from .collect import collect
 from .document import Block, Code, Heading, Notes, Para, Table, to_html, to_markdown
 from .errors import AnalysisError
@@ -109,6 +109,7 @@ def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
     body: list[Block] = []
     body += _config(ctx)
     body += sections.paper(ctx)
+    body += excess.section(ctx)
     body += sections.training_curves(ctx)
     body.append(Heading("Hidden-unit studies"))
     for study in STUDIES:

@@ -88,7 +88,7 @@ CHOICES = {
 }
 POSITIVE = {"network.hidden_units", "network.output_units", "network.input_units",
             "network.module_size", "curriculum.steps_per_action", "replications",
-            "sim.time_step", "sim.solver_iterations"}
+            "sim.time_step", "sim.solver_iterations", "sim.torque_solver_iterations"}
 NON_NEGATIVE = {"curriculum.bg_epochs", "curriculum.hg1_epochs", "curriculum.hg2_epochs",
                 "curriculum.bg_learning_rate", "curriculum.hg_learning_rate",
                 "network.init_range", "imitation.alpha", "imitation.beta",

@@ -28,8 +28,12 @@ class SimConfig:
     # demonstration meets tests/test_sim_demo.py's criteria at 3, 4, 5, 6, 8 and 10 (measured
     # with `grounding demo --json --config`); each iteration
     # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
-    # steps/s (bench/bench_sim.py measures 10 beside it).
+    # steps/s (bench/bench_sim.py measures 10 beside it).  Under the servo.
     solver_iterations: int = 4
+    # Under torque nothing holds a joint but the solver: at 4 iterations the dry-friction
+    # motors do not converge and an idle arm creeps 0.028 rad an action, at 10 0.004
+    # (tests/test_sim_torque.py).
+    torque_solver_iterations: int = 10
     # Physics steps the world takes once, at build, to let the bodies come to rest on the
     # floor before the start state is saved.
     settle_steps: int = 100
@@ -74,20 +78,20 @@ class SimConfig:
     wheel_max_torque: float = 10.0  # each wheel
     # Viscous joint damping (N m s/rad; pybullet jointDamping) and dry joint friction (N m; a
     # zero-speed velocity motor of that strength, pybullet's idiom for joint friction): the
-    # paper's ODE joints give neither, and a geared joint has both.  Friction is ~5 % of each
-    # joint's torque, so an unpowered lift still falls (0.7 rad an action) while a learned
-    # hold need only be right to within +-0.05 of an output.
+    # paper's ODE joints give neither, and a geared joint has both.  Friction is 10 % of each
+    # joint's torque: an unpowered lift still falls (gravity is 4.1 N m against 2.5), a held
+    # arm does not creep, and an idle wheel is not rolled by the arms' reaction.  (2 % and 5 %
+    # were measured too: docs/REPRODUCTION.md, "The torque world".)
     arm_joint_damping: float = 0.5
     lift_joint_damping: float = 0.5
     wheel_joint_damping: float = 0.1
-    arm_joint_friction: float = 0.5
-    lift_joint_friction: float = 1.25
-    wheel_joint_friction: float = 0.0
-    # pybullet's split-impulse position correction skips the multibody joint limits, so under
-    # torque a stop gives by up to 0.13 rad and creeps on (tests/test_sim_limits.py); without it
-    # the stop holds to 0.001 rad.  The servo never presses into a stop, so it keeps the engine's
-    # default (true).
-    split_impulse: bool = True
+    arm_joint_friction: float = 1.0
+    lift_joint_friction: float = 2.5
+    wheel_joint_friction: float = 1.0
+    # (Under torque the world turns off pybullet's split-impulse position correction, which
+    # skips the multibody joint limits: with it a stop pressed by a torque gives by up to
+    # 0.13 rad and creeps on; without it the stop holds to 0.001 rad (tests/test_sim_torque.py).
+    # The servo never presses into a stop and keeps the engine's default.)
 
     # The demonstrator's force programs (motor = "torque"; sim/force_programs.py): each word's
     # reference trajectory is its basic words' joint movements (arm and lift words over the
@@ -107,9 +111,13 @@ class SimConfig:
     # side's angle (the mean of its two wheels) would stop measuring how far it rolled; the
     # servo's velocity motors keep a side's wheels together without it.
     wheel_chain: bool = True
-    # "stroke": a wheel word's reference rolls along a half-cosine, starting and ending at
-    # rest.  "push": one constant torque for the whole action, sized to roll the same distance.
-    wheel_program: Literal["stroke", "push"] = "stroke"
+    # "push": a wheel word's wheels get one constant torque for the whole action, sized (by
+    # bisection, in the world) to roll roll_distance: the one family of programs a network
+    # that hears only the word, and so answers with a steady force, can reproduce.  "stroke":
+    # its reference rolls along a half-cosine from rest to rest, which a steady force cannot
+    # end where it ends (the imitation rule zeroes the mean error, not the final one: the
+    # wheels overshoot by ~0.8 rad; docs/REPRODUCTION.md).
+    wheel_program: Literal["push", "stroke"] = "push"
 
     # The demonstrator's servo programs (section 2.1 "prespecified forces"; see demonstrator.py):
     # each basic word is one half-sine push of its joints.  Arm and lift words push over the

@@ -46,10 +46,12 @@ class World:
     def _build(self) -> None:
         c, cfg = self.client, self.config
         p.resetSimulation(physicsClientId=c)
+        torque = cfg.motor == "torque"
         p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step,
-                                    numSolverIterations=cfg.solver_iterations,
+                                    numSolverIterations=cfg.torque_solver_iterations if torque
+                                    else cfg.solver_iterations,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
-        if not cfg.split_impulse:
+        if torque:  # the engine's stops hold a pressed joint only without split impulse
             p.setPhysicsEngineParameter(useSplitImpulse=0, physicsClientId=c)
         p.setGravity(0, 0, cfg.gravity, physicsClientId=c)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
