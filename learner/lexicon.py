@@ -75,10 +75,19 @@ class Lexicon:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> Lexicon:
-        """The lexicon at ``path``, or the paper's (``configs/lexicon.toml``)."""
+        """The lexicon at ``path``, or the paper's (``configs/lexicon.toml``).  A bare name
+        (no folder, no ``.toml``) is one of the package's lexicons, ``configs/lexicons/``."""
         if path is None:
             return cls.from_toml(resources.files("grounding.configs")
                                  .joinpath("lexicon.toml").read_text())
+        if isinstance(path, str) and "/" not in path and not path.endswith(".toml"):
+            folder = resources.files("grounding.configs").joinpath("lexicons")
+            names = sorted(f.name.removesuffix(".toml") for f in folder.iterdir()
+                           if f.name.endswith(".toml"))
+            if path not in names:
+                raise LexiconError(f"unknown lexicon {path!r}: give a .toml file, or one of "
+                                   f"the package's: {', '.join(names)}")
+            return cls.from_toml(folder.joinpath(f"{path}.toml").read_text())
         try:
             return cls.from_toml(Path(path).read_text())
         except OSError as e:

@@ -76,21 +76,20 @@ class SimConfig:
     arm_max_torque: float = 10.0  # shoulder-upper-arm and upper-arm-forearm
     lift_max_torque: float = 25.0  # torso-shoulder
     wheel_max_torque: float = 10.0  # each wheel
-    # Viscous joint damping (N m s/rad; pybullet jointDamping) and dry joint friction (N m; a
-    # zero-speed velocity motor of that strength, pybullet's idiom for joint friction): the
-    # paper's ODE joints give neither, and a geared joint has both.  Friction is 10 % of each
-    # joint's torque: an unpowered lift still falls (gravity is 4.1 N m against 2.5), a held
-    # arm does not creep, and an idle wheel is not rolled by the arms' reaction.  (2 % and 5 %
-    # were measured too: docs/REPRODUCTION.md, "The torque world".)
+    # Viscous joint damping (N m s/rad; pybullet jointDamping) and dry joint friction (a
+    # zero-speed velocity motor that can push with joint_friction times the joint's max torque,
+    # pybullet's idiom for joint friction): the paper's ODE joints give neither, and a geared
+    # joint has both.  At 10 % an unpowered lift still falls (gravity is 4.1 N m against
+    # 2.5), a held arm does not creep, and an idle wheel is not rolled by the arms' reaction.
+    # (2 % and 5 % were measured too: docs/REPRODUCTION.md, "The torque world".)
     arm_joint_damping: float = 0.5
     lift_joint_damping: float = 0.5
     wheel_joint_damping: float = 0.1
-    arm_joint_friction: float = 1.0
-    lift_joint_friction: float = 2.5
-    wheel_joint_friction: float = 1.0
+    joint_friction: float = 0.1  # of each joint's max torque
     # (Under torque the world turns off pybullet's split-impulse position correction, which
     # skips the multibody joint limits: with it a stop pressed by a torque gives by up to
-    # 0.13 rad and creeps on; without it the stop holds to 0.001 rad (tests/test_sim_torque.py).
+    # 0.13 rad and creeps on; without it the stop holds to 0.01 rad once the joint has arrived,
+    # after giving by up to 0.1 rad for a few steps on impact (tests/test_sim_torque.py).
     # The servo never presses into a stop and keeps the engine's default.)
 
     # The demonstrator's force programs (motor = "torque"; sim/force_programs.py): each word's
@@ -156,6 +155,8 @@ class SimConfig:
         for name in ("push_peak_arm", "push_peak_lift", "push_peak_wheel"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"sim.{name} must be in [0, 1] (a motor command)")
+        if not 0 <= self.joint_friction < 1:
+            raise ValueError("sim.joint_friction must be in [0, 1) (a share of max torque)")
         for name in ("push_length_arm", "push_length_wheel"):
             if not 0 < getattr(self, name) <= 1:
                 raise ValueError(f"sim.{name} must be in (0, 1] (a fraction of the action)")

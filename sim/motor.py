@@ -48,7 +48,7 @@ class TorqueMotor:
         scale = per_kind(config, "max_torque")
         self.max_torque = [scale[k] for k in kinds]
         self.damping = [per_kind(config, "joint_damping")[k] for k in kinds]
-        self.friction = [per_kind(config, "joint_friction")[k] for k in kinds]
+        self.friction = [config.joint_friction * t for t in self.max_torque]
         self._pairs = list(zip(self.spread, self.max_torque, strict=True))
 
     def torques(self, output) -> list[float]:

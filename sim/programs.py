@@ -35,11 +35,24 @@ from .motor import per_kind
 from .world import World
 
 
+# Derived force programs by (world config, body, words, steps): deriving one takes ~20
+# performances of the word (the wheel push's bisection), and every replication a process runs
+# needs the same ones.  A program is a function of these alone: every derivation starts from the
+# world's exact reset.
+_DERIVED: dict[tuple, np.ndarray] = {}
+
+
 def program_for(world: World, basic_words: list[str], steps: int) -> np.ndarray:
     """The demonstrator's (steps, 8) program for a word made of ``basic_words``."""
-    if world.config.motor == "torque":
-        return force_program(world, basic_words, steps)
-    return combined_program(basic_words, steps, world.config)
+    if world.config.motor != "torque":
+        return combined_program(basic_words, steps, world.config)
+    key = (world.config, world.body, tuple(basic_words), steps)
+    if key not in _DERIVED:
+        _DERIVED[key] = force_program(world, basic_words, steps)
+    return _DERIVED[key].copy()
+
+
+BISECTIONS = 30  # halvings of the push's [0, 1] bracket: to 1e-9 of full torque
 
 
 def _ease(steps: int, fraction: float) -> np.ndarray:
@@ -92,7 +105,7 @@ def force_program(world: World, basic_words: list[str], steps: int,
         return program
     sign = np.sign(goal)
     lo, hi = 0.0, 1.0
-    for _ in range(30):
+    for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
         trial = program.copy()
         trial[:, wheels] = sign * mid

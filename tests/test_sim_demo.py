@@ -1,4 +1,4 @@
-"""The demonstrator's programs do what their words say (issue: the simulated world)."""
+"""The demonstrator's programs do what their words say, under the servo and under torque."""
 
 import json
 
@@ -14,9 +14,10 @@ WORDS = [*BASIC_ARMS, "LIFT_LEFT_ARM", "LIFT_RIGHT_ARM", "MOVE_FORWARD", "MOVE_B
          "GRAB", "PUSH_LEFT", "PUSH_RIGHT", "OPEN_ARMS", "ARMS_UP", "CARRY", "PULL", "CHEER"]
 
 
-@pytest.fixture(scope="module")
-def demo(cli):
-    r = cli("demo", *WORDS, "--json")
+@pytest.fixture(scope="module", params=["servo", "torque"])
+def demo(cli, request):
+    """Every criterion holds under both motors (the torque programs are derived, sim/programs.py)."""
+    r = cli("demo", *WORDS, "--json", "--set", f"sim.motor={request.param}")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
