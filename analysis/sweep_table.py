@@ -1,6 +1,6 @@
 """A sweep folder as one polars table and a short report, read from the tasks' json files.
 
-``grounding sweep`` (``grounding.learner.sweep``) leaves ``sweep.json`` (the grid, the seeds,
+``grounding sweep`` (``grounding.experiment.sweep``) leaves ``sweep.json`` (the grid, the seeds,
 one entry per task) and, per task, the runner's ``rep-XXX.json`` in its combination folder.
 This module reads only those files, never a learner object, and writes:
 

@@ -31,7 +31,7 @@ from pathlib import Path
 from grounding.learner.config import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
-from grounding.logging.rerun_live import LiveSink
+from grounding.logging.rerun.live import LiveSink
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 

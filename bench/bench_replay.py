@@ -23,7 +23,7 @@ import numpy as np
 
 from grounding.logging import schema
 from grounding.logging.reader import read_log
-from grounding.logging.rerun_export import write_replay
+from grounding.logging.rerun.export import write_replay
 from grounding.logging.synthetic import block_times, trial_block, trial_row
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf

@@ -20,9 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from grounding.experiment.runner import Job, load_lexicon
+from grounding.experiment.sweep import SweepError, connect_ray, ray_module, run_local, run_ray
 from grounding.learner.config import load_config
-from grounding.learner.runner import Job, load_lexicon
-from grounding.learner.sweep import SweepError, connect_ray, ray_module, run_local, run_ray
 
 
 def jobs_for(config, n: int, folder: Path) -> list[tuple[int, Job]]:

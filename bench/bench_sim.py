@@ -21,9 +21,9 @@ import time
 import numpy as np
 
 from grounding.learner.config import ExperimentConfig
+from grounding.learner.episode import Session, TrialContext
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
-from grounding.learner.session import Session, TrialContext
 from grounding.logging.sink import NullSink
 from grounding.sim.config import SimConfig
 from grounding.sim.demonstrator import BASIC_PROGRAMS, combined_program

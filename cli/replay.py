@@ -39,7 +39,7 @@ def default_name(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from grounding.logging.rerun_export import find_viewer, open_in_viewer, write_replay
+    from grounding.logging.rerun.export import find_viewer, open_in_viewer, write_replay
 
     run_path = Path(args.run)
     if args.spawn:

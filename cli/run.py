@@ -64,7 +64,7 @@ def _optional(module: str, function: str):
 
 def run(args: argparse.Namespace) -> int:
     from grounding.cli.main import UserError
-    from grounding.learner.runner import run_experiment
+    from grounding.experiment.runner import run_experiment
 
     if args.jobs < 0:
         raise UserError("--jobs must be >= 0")
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_report and (write_report := _optional("grounding.analysis.report",
                                                               "write_report")):
             _report(write_report, run_dir)
-        if not args.no_replay and (write_replay := _optional("grounding.logging.rerun_export",
+        if not args.no_replay and (write_replay := _optional("grounding.logging.rerun.export",
                                                               "write_replay")):
             _replay(write_replay, run_dir)
     if outcome.errors:

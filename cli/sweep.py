@@ -51,8 +51,8 @@ finished tasks.  A failing task is reported with its combination and the others 
 
 def run(args: argparse.Namespace) -> int:
     from grounding.analysis.sweep_table import write_sweep_results
+    from grounding.experiment.sweep import SweepError, parse_grid, plan_sweep, run_sweep
     from grounding.learner.config import parse_overrides
-    from grounding.learner.sweep import SweepError, parse_grid, plan_sweep, run_sweep
 
     # bad input raises SweepError, a ConfigError: the CLI prints it as one line, exit 2
     if args.jobs < 0:

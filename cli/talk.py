@@ -54,9 +54,9 @@ folder as talk-NNN.mcap (a new file whenever a word is added), which `grounding 
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.cli.conversation import Conversation
     from grounding.cli.main import UserError
-    from grounding.learner.operator import Operator, OperatorError
+    from grounding.talk.conversation import Conversation
+    from grounding.talk.operator import Operator, OperatorError
 
     if args.epochs is not None and args.epochs < 0:
         raise UserError("--epochs must be >= 0")
@@ -153,8 +153,8 @@ def _setup_readline(operator) -> Path | None:
         import readline
     except ImportError:  # not every Python has it; input() still works
         return None
-    from grounding.cli.conversation import META_COMMANDS
-    from grounding.learner.operator import run_folder_of
+    from grounding.talk.conversation import META_COMMANDS
+    from grounding.talk.operator import run_folder_of
 
     def complete(text: str, state: int):
         fillers = list(operator.lexicon.filler_words)

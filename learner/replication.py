@@ -18,9 +18,9 @@ from grounding.sim.world import World
 
 from .config import ExperimentConfig
 from .curriculum import trials
+from .episode import ActionScore, Session, TrialContext
 from .lexicon import LEVEL_NAMES, Lexicon
 from .network import Network
-from .session import ActionScore, Session, TrialContext
 
 
 def replication_seed(run_seed: int, index: int) -> int:

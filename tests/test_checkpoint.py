@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
+from grounding.experiment.runner import Job, load_lexicon, replicate
 from grounding.learner.checkpoint import Checkpoint, CheckpointError, checkpoint_path
 from grounding.learner.config import config_from_toml, load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.learner.replication import run_replication
-from grounding.learner.runner import Job, load_lexicon, replicate
 from grounding.logging.sink import NullSink
 
 FIELDS = ("w_in", "b_hidden", "w_out", "b_out", "mask")

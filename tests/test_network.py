@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from grounding.learner.episode import merge
 from grounding.learner.imitation import imitation_target
 from grounding.learner.network import Network
-from grounding.learner.session import merge
 
 
 def test_initial_weights_in_the_papers_range_and_modular_mask():

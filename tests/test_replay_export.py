@@ -12,7 +12,7 @@ import pytest
 import rerun.urdf as rru
 from replay_support import OBJECT_SIZE, PLAN, STEPS, WORDS, Rrd, write_run
 
-from grounding.logging import rerun_export as X
+from grounding.logging.rerun import export as X
 from grounding.logging.errors import LogFormatError, ReplaySelectionError
 from grounding.logging.reader import read_log
 from grounding.logging.schema import STAGE_CODE
@@ -231,7 +231,7 @@ def test_words_of_the_log_name_the_events(test_rrd):
 
 
 def test_export_module_imports_no_sim_learner_or_analysis():
-    code = ("import sys, grounding.logging.rerun_export, grounding.logging.rerun_live; "
+    code = ("import sys, grounding.logging.rerun.export, grounding.logging.rerun.live; "
             "bad = [m for m in sys.modules if m.split('.')[:2] in "
             "(['grounding', 'sim'], ['grounding', 'learner'], ['grounding', 'analysis'])]; "
             "print(bad); sys.exit(1 if bad else 0)")

@@ -10,7 +10,7 @@ import pytest
 from replay_support import WORDS, Rrd
 
 from grounding.logging.errors import LogWriteError, ViewerError
-from grounding.logging.rerun_live import LiveSink, parse_target
+from grounding.logging.rerun.live import LiveSink, parse_target
 from grounding.logging.synthetic import run_blocks
 from grounding.sim.urdf import robot_urdf
 

@@ -9,10 +9,10 @@ import polars as pl
 import pytest
 from sweep_support import TINY_TOML, echo_or_die
 
+from grounding.experiment.runner import Job
+from grounding.experiment.sweep import SweepError, parse_grid, run_local, split_values
 from grounding.learner.config import ExperimentConfig
 from grounding.learner.replication import replication_seed
-from grounding.learner.runner import Job
-from grounding.learner.sweep import SweepError, parse_grid, run_local, split_values
 from grounding.logging.reader import read_log
 
 GRID = ["--grid", "network.architecture=modular,full"]

@@ -14,8 +14,8 @@ import talk_support
 from talk_support import Terminal
 
 from grounding.learner.config import config_from_toml
+from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
-from grounding.learner.session import Session
 from grounding.logging.reader import read_log
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE
 from grounding.logging.sink import NullSink

@@ -9,16 +9,16 @@ from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.curriculum import steps_through
 from grounding.learner.errors import TrainingError
 from grounding.learner.lexicon import LexiconError
-from grounding.learner.operator import (
+from grounding.logging.reader import read_log
+from grounding.logging.schema import STAGE_CODE
+from grounding.sim.perform import perform
+from grounding.sim.world import World
+from grounding.talk.operator import (
     Operator,
     OperatorError,
     find_checkpoint,
     taught_through,
 )
-from grounding.logging.reader import read_log
-from grounding.logging.schema import STAGE_CODE
-from grounding.sim.perform import perform
-from grounding.sim.world import World
 
 
 def _state(op: Operator):

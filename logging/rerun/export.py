@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+
 import rerun as rr
 import rerun.blueprint as rrb
 import rerun.blueprint.encodings as rrbe
 import rerun.urdf as rru
-
 from grounding.logging import schema
 from grounding.logging.errors import (
     LogFormatError,

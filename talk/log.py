@@ -19,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.experiment.runner import versions
+from grounding.learner.lexicon import Lexicon
 from grounding.logging.errors import LogExistsError
 from grounding.logging.sink import NullSink, StepSink
 from grounding.logging.writer import open_sink
-
-from .lexicon import Lexicon
-from .runner import versions
 
 LOG_PATTERN = "talk-{:03d}.mcap"
 MAX_LOGS = 1000
@@ -54,7 +53,7 @@ class TalkLog:
                  run: dict[str, str], talk: dict[str, str], live: str | None = None,
                  replication: int = 0):
         if live is not None:  # a bad target is refused before any file is made
-            from grounding.logging.rerun_live import parse_target
+            from grounding.logging.rerun.live import parse_target
 
             parse_target(live)
         self.folder = Path(folder) if folder is not None else None
@@ -88,7 +87,7 @@ class TalkLog:
             self._current.target = self._next_file(lexicon, words, first_step)
         if self.live_target is not None:
             if self._live is None:
-                from grounding.logging.rerun_live import LiveSink
+                from grounding.logging.rerun.live import LiveSink
 
                 talk = {**self.talk, "session": self.paths[0].name if self.paths else "",
                         "part": "0", "first_step": str(first_step)}

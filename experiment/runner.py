@@ -21,16 +21,15 @@ from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
+from grounding.learner.checkpoint import Checkpoint, checkpoint_path
+from grounding.learner.config import ConfigError, ExperimentConfig, to_toml
+from grounding.learner.curriculum import check_lexicon, total_steps
+from grounding.learner.errors import TrainingError
+from grounding.learner.lexicon import LEVEL_NAMES, Lexicon
+from grounding.learner.replication import ReplicationResult, replication_seed, run_replication
 from grounding.logging.errors import LogError
 from grounding.logging.writer import open_sink
 from grounding.sim.urdf import UrdfOptions, robot_urdf
-
-from .checkpoint import Checkpoint, checkpoint_path
-from .config import ConfigError, ExperimentConfig, to_toml
-from .curriculum import check_lexicon, total_steps
-from .errors import TrainingError
-from .lexicon import LEVEL_NAMES, Lexicon
-from .replication import ReplicationResult, replication_seed, run_replication
 
 RUN_FORMAT = "grounding-run"
 RUN_FORMAT_VERSION = 1
@@ -104,7 +103,7 @@ class Job:
     run_dir: str
     log_level: str
     checkpoints: bool = True
-    rerun: str = ""  # live view target for this replication (see grounding.logging.rerun_live)
+    rerun: str = ""  # live view target for this replication (see grounding.logging.rerun.live)
 
 
 def replicate(job: Job) -> dict:
@@ -140,7 +139,7 @@ def replicate(job: Job) -> dict:
         with open_sink(run_dir / log_name(job.index), job.log_level, urdf=urdf, words=words,
                        metadata=metadata) as sink:
             if job.rerun:
-                from grounding.logging.rerun_live import LiveSink
+                from grounding.logging.rerun.live import LiveSink
 
                 sink = LiveSink(sink, job.rerun, urdf=urdf, words=words, metadata=metadata,
                                 replication=job.index)
@@ -170,7 +169,7 @@ def live_targets(target: str, n: int, jobs: int) -> list[str]:
     the workers connect to it), a file per replication for ``save=FILE`` with several."""
     if not target:
         return [""] * n
-    from grounding.logging.rerun_live import parse_target, spawn_viewer
+    from grounding.logging.rerun.live import parse_target, spawn_viewer
 
     mode, arg = parse_target(target)
     if mode == "spawn":

@@ -62,9 +62,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import ConfigError, ExperimentConfig, deep_update, load_config, to_dict, to_toml
-from .lexicon import Lexicon
-from .replication import replication_seed
+from grounding.learner.config import (
+    ConfigError,
+    ExperimentConfig,
+    deep_update,
+    load_config,
+    to_dict,
+    to_toml,
+)
+from grounding.learner.lexicon import Lexicon
+from grounding.learner.replication import replication_seed
+
 from .runner import (
     LOG_LEVELS,
     RUN_FORMAT,

@@ -3,7 +3,7 @@
 The prompt and a script both feed lines here.  A line is an utterance of the pidgin English
 (a command or a description, parsed by the lexicon) or a ``:command`` of the session.  A bad
 line is answered with one line saying what is wrong, and changes nothing.  The work itself is
-done by `grounding.learner.operator.Operator`; this module only chooses what to call and turns
+done by `grounding.talk.operator.Operator`; this module only chooses what to call and turns
 the results into text.
 """
 
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from grounding.learner.checkpoint import CheckpointError
 from grounding.learner.errors import TrainingError
 from grounding.learner.lexicon import Command, LexiconError
-from grounding.learner.operator import Operator, OperatorError, Performance, Teaching
 from grounding.logging.errors import LogError
+from grounding.talk.operator import Operator, OperatorError, Performance, Teaching
 
 HELP = """\
   WORD                      perform a known word, beside the demonstrator performing it too

@@ -23,11 +23,11 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-import rerun as rr
 
+import rerun as rr
 from grounding.logging import schema
 from grounding.logging.errors import ViewerError
-from grounding.logging.rerun_export import (
+from grounding.logging.rerun.export import (
     APPLICATION_ID,
     DEFAULT_OBJECT_SIZE,
     Scene,

@@ -28,19 +28,19 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.learner.checkpoint import Checkpoint, CheckpointError, checkpoint_path
+from grounding.learner.config import ExperimentConfig, config_from_toml
+from grounding.learner.curriculum import epochs as stage_epochs
+from grounding.learner.curriculum import stage_words, steps_through
+from grounding.learner.episode import ActionScore, Session, TrialContext
+from grounding.learner.errors import TrainingError
+from grounding.learner.lexicon import Command, Description, Lexicon, LexiconError, Word
 from grounding.logging.sink import NullSink, StepSink
 from grounding.sim.body import OUTPUT_NAMES
 from grounding.sim.perform import forward_axis
 from grounding.sim.world import World
 
-from .checkpoint import Checkpoint, CheckpointError, checkpoint_path
-from .config import ExperimentConfig, config_from_toml
-from .curriculum import epochs as stage_epochs
-from .curriculum import stage_words, steps_through
-from .errors import TrainingError
-from .lexicon import Command, Description, Lexicon, LexiconError, Word
-from .session import ActionScore, Session, TrialContext
-from .talk_log import TalkLog
+from .log import TalkLog
 
 STAGES = ("BG", "HG1", "HG2", "TEST")  # in the order a run reaches them
 MOVED_RAD = 0.05  # a joint "moved" if its angle changed by more than this during the action

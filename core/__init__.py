@@ -1,0 +1,1 @@
+"""What every part shares: names, the root error, the run-folder format."""

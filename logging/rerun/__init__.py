@@ -1,0 +1,1 @@
+"""Replays and live views of logged steps in rerun."""
