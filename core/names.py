@@ -1,0 +1,37 @@
+"""The names every part shares, each defined once: stages, levels, phases, log levels, and the
+paper's reported results.
+
+A stage is a part of the curriculum (section 3); a level is how far a word is grounded from
+imitation (0 basic, 1 first order, 2 second order).  Stage i trains the words of level i, so
+the training stages and the levels share their names.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, get_args
+
+STAGES: tuple[str, ...] = ("BG", "HG1", "HG2", "TEST")  # in the order a run reaches them
+TRAINING_STAGES: tuple[str, ...] = STAGES[:3]
+TEST = "TEST"
+LEVELS: tuple[str, ...] = TRAINING_STAGES  # level i is learned in stage i
+
+# What an action is for: imitation (basic words), the two cycles of a grounding transfer
+# (Fig. 3: recall the defining word's output, then train the new word on it), or a test.
+PHASES: tuple[str, ...] = ("imitate", "recall", "transfer", "test")
+
+# What a run writes to MCAP: every step, the trials only, or nothing.
+LogLevel = Literal["steps", "trials", "off"]
+LOG_LEVELS: tuple[str, ...] = get_args(LogLevel)
+
+# Where a sweep's tasks run: the local process pool, or a Ray cluster.
+ENGINES: tuple[str, ...] = ("local", "ray")
+
+# Section 3: the final RMS posture errors at test, "averaged over the 10 replications".  The
+# paper gives no numbers for the average errors (only Fig. 4's bars).
+PAPER_FINAL_RMS: dict[str, float] = {"BG": 0.08, "HG1": 0.05, "HG2": 0.09}
+
+
+def level_name(level: int) -> str:
+    """BG, HG1, HG2 and, beyond the curriculum's stages (words taught at the prompt), HG3..."""
+    return LEVELS[level] if 0 <= level < len(LEVELS) else f"HG{level}"
+

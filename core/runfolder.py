@@ -1,0 +1,282 @@
+"""The run folder's format, owned here: its file names, its manifest and its summary.
+
+A run folder (``grounding run``, and every combination of a sweep) holds::
+
+    config.toml         the resolved config (``grounding run --config`` takes it back)
+    manifest.json       format and version, the replications, the logs, the status
+    rep-000.mcap        the log of replication 0 (and so on)
+    rep-000.json        replication 0's test results (``ReplicationResult.to_json()``)
+    summary.json        test errors per level and per word over the completed replications
+    checkpoints/        rep-000-BG.npz ... the imitator at the end of each stage
+    report/             figures, tables, report.md and report.html
+    replay.rrd          the test phase of replication 0, for rerun
+    talk-000.mcap ...   the logs of `grounding talk` sessions, and talk-history
+
+A sweep folder holds ``sweep.json``, one run folder per combination, ``results.parquet`` and
+``report.md``.  Everything is written to a temporary name and renamed into place, and nothing
+that exists is overwritten.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import re
+import statistics
+import time
+from dataclasses import dataclass
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+from .errors import GroundingError
+from .names import LEVELS, TEST
+
+RUN_FORMAT = "grounding-run"
+RUN_FORMAT_VERSION = 1
+SWEEP_FORMAT = "grounding-sweep"
+SWEEP_FORMAT_VERSION = 1
+
+CONFIG = "config.toml"
+MANIFEST = "manifest.json"
+SUMMARY = "summary.json"
+CHECKPOINTS = "checkpoints"
+REPORT = "report"
+REPLAY = "replay.rrd"
+TALK_HISTORY = "talk-history"
+SWEEP = "sweep.json"
+SWEEP_RESULTS = "results.parquet"
+SWEEP_REPORT = "report.md"
+
+_REPLICATION_LOG = re.compile(r"rep-(\d+)\.mcap$")
+# what summary.json keeps of each replication's rep-XXX.json
+REPLICATION_FIELDS = ("index", "seed", "completed", "steps", "stopped_at", "error")
+
+
+class RunFolderError(GroundingError):
+    """A run folder that cannot be used: it exists (a run is never overwritten), it cannot be
+    created, or its manifest is not one this version reads."""
+
+
+def log_name(replication: int) -> str:
+    return f"rep-{replication:03d}.mcap"
+
+
+def result_name(replication: int) -> str:
+    return f"rep-{replication:03d}.json"
+
+
+def checkpoint_name(replication: int, stage: str) -> str:
+    return f"rep-{replication:03d}-{stage}.npz"
+
+
+def talk_log_name(index: int) -> str:
+    return f"talk-{index:03d}.mcap"
+
+
+def replay_name(replication: int = 0, stage: str | None = None, epoch: int | str | None = None,
+                word: str | None = None, every: int = 1) -> str:
+    """The default name of a replay of a selection: ``replay-rep000-TEST.rrd`` and so on."""
+    parts = [f"rep{replication:03d}", (stage or TEST).upper()]
+    if epoch is not None:
+        parts.append(f"e{epoch}")
+    if word:
+        parts.append(word.upper())
+    if every != 1:
+        parts.append(f"every{every}")
+    return "replay-" + re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts)) + ".rrd"
+
+
+def replication_of(log: Path) -> int | None:
+    """The replication a ``rep-NNN.mcap`` file name says, or None."""
+    m = _REPLICATION_LOG.search(Path(log).name)
+    return int(m.group(1)) if m else None
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """Where each file of one run folder is."""
+
+    path: Path
+
+    @property
+    def config(self) -> Path:
+        return self.path / CONFIG
+
+    @property
+    def manifest(self) -> Path:
+        return self.path / MANIFEST
+
+    @property
+    def summary(self) -> Path:
+        return self.path / SUMMARY
+
+    @property
+    def report(self) -> Path:
+        return self.path / REPORT
+
+    @property
+    def replay(self) -> Path:
+        return self.path / REPLAY
+
+    @property
+    def talk_history(self) -> Path:
+        return self.path / TALK_HISTORY
+
+    def log(self, replication: int) -> Path:
+        return self.path / log_name(replication)
+
+    def result(self, replication: int) -> Path:
+        return self.path / result_name(replication)
+
+    def checkpoint(self, replication: int, stage: str) -> Path:
+        return self.path / CHECKPOINTS / checkpoint_name(replication, stage)
+
+    def talk_log(self, index: int) -> Path:
+        return self.path / talk_log_name(index)
+
+    @classmethod
+    def of_checkpoint(cls, checkpoint: Path) -> RunFolder:
+        """The run folder a checkpoint belongs to (its own folder for a loose one)."""
+        folder = Path(checkpoint).resolve().parent
+        return cls(folder.parent if folder.name == CHECKPOINTS else folder)
+
+
+def new_run_folder(out: str | Path | None) -> RunFolder:
+    """A fresh folder: ``out`` if given and absent (or empty), else runs/<time stamp>."""
+    if out is None:
+        base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+        path, k = base, 1
+        while path.exists():
+            k += 1
+            path = base.with_name(f"{base.name}-{k}")
+    else:
+        path = Path(out)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise RunFolderError(f"{path} already exists and is not empty; a run is never "
+                                 "overwritten (choose another --out)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunFolderError(f"cannot create run folder {path}: {e.strerror}") from None
+    return RunFolder(path)
+
+
+def versions() -> dict[str, str]:
+    """The versions a manifest and every log record."""
+    out = {"python": platform.python_version()}
+    for dist in ("grounding-transfer", "numpy", "pybullet", "mcap", "rerun-sdk", "polars"):
+        try:
+            out[dist] = importlib_metadata.version(dist)
+        except importlib_metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+# ---------------------------------------------------------------------- files
+def write_text(path: Path, text: str) -> Path:
+    """Write to a temporary name, then rename into place: a file is whole or absent."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
+def write_json(path: Path, data: dict) -> Path:
+    return write_text(path, json.dumps(data, indent=2))
+
+
+def read_json(path: Path) -> dict:
+    """A JSON object, or a RunFolderError naming the file."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as e:
+        raise RunFolderError(f"cannot read {path}: {e.strerror}") from None
+    except ValueError as e:
+        raise RunFolderError(f"{path} is not JSON: {e}") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path} is not a JSON object")
+    return data
+
+
+def read_result(path: Path) -> dict | None:
+    """A replication's rep-XXX.json, or None where it is missing or cut short."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+# ---------------------------------------------------------------------- the manifest
+def manifest(*, replications: int, seed: int, log_level: str, status: str, command: str,
+             created: str | None = None, **extra: Any) -> dict:
+    return {
+        "format": RUN_FORMAT, "format_version": RUN_FORMAT_VERSION,
+        "replications": replications, "seed": seed, "log_level": log_level,
+        "logs": [log_name(i) for i in range(replications)] if log_level != "off" else [],
+        "status": status, "created": created or time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "command": command, "versions": versions(), **extra,
+    }
+
+
+def read_manifest(folder: Path) -> dict | None:
+    """The folder's manifest (None if it has none), refused unless it is a run manifest of
+    this format version."""
+    path = Path(folder) / MANIFEST
+    if not path.exists():
+        return None
+    data = read_json(path)
+    if data.get("format") != RUN_FORMAT:
+        raise RunFolderError(f"{path}: not a grounding run manifest (format "
+                             f"{data.get('format')!r}, expected {RUN_FORMAT!r})")
+    if data.get("format_version") != RUN_FORMAT_VERSION:
+        raise RunFolderError(f"{path}: run format version {data.get('format_version')}, this "
+                             f"version reads version {RUN_FORMAT_VERSION}")
+    return data
+
+
+def listed_logs(folder: Path) -> tuple[list[Path], dict | None]:
+    """The replication logs of a run folder: those its manifest lists, or (no manifest: a run
+    killed before it wrote one) the rep-*.mcap files in it.  Listed logs may be missing."""
+    folder = Path(folder)
+    data = read_manifest(folder)
+    if data is None:
+        return sorted(folder.glob("rep-*.mcap")), None
+    return [folder / str(name) for name in data.get("logs", [])], data
+
+
+# ---------------------------------------------------------------------- the summary
+def _mean_sd(values: list[float]) -> dict[str, float]:
+    if not values:
+        return {"mean": float("nan"), "sd": float("nan")}
+    sd = statistics.stdev(values) if len(values) > 1 else 0.0
+    return {"mean": statistics.fmean(values), "sd": sd}
+
+
+def summary(results: list[dict], words: list[str], *, asked: int, status: str,
+            **extra: Any) -> dict:
+    """summary.json from the replications' results (rep-XXX.json): per level the mean and sd
+    over the completed replications of the test errors, per word the means and the success
+    rate; then the status and each replication's counters, then ``extra``."""
+    done = [r for r in results if r.get("completed") and not r.get("error")]
+    levels = {}
+    for level in LEVELS:
+        per_rep = [r["levels"][level] for r in done if level in r["levels"]]
+        if per_rep:
+            levels[level] = {m: _mean_sd([x[m] for x in per_rep])
+                             for m in ("final_rms", "average_rms")}
+    by_word = {}
+    for name in words:
+        rs = [r["words"][name] for r in done if name in r["words"]]
+        if rs:
+            by_word[name] = {
+                "level": rs[0]["level"],
+                "final_rms": statistics.fmean(w["final_rms"] for w in rs),
+                "average_rms": statistics.fmean(w["average_rms"] for w in rs),
+                "success_rate": sum(w["success"] for w in rs) / len(rs),
+            }
+    return {"levels": levels, "words": by_word, "status": status,
+            "replications_completed": len(done), "replications_asked": asked,
+            "replications": [{k: r.get(k, "") for k in REPLICATION_FIELDS} for r in results],
+            **extra}
