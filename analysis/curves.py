@@ -17,10 +17,11 @@ from pathlib import Path
 
 import polars as pl
 
+from grounding.core.names import level_name
 from grounding.logging.schema import PHASE_CODE
 
 from . import plots
-from .meta import RunMeta, level_name, level_names
+from .meta import RunMeta, level_names
 from .stats import spread
 
 TRIAL_KEYS = ["replication", "stage", "epoch", "trial"]

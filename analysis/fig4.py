@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from grounding.core.names import PAPER_FINAL_RMS, level_name
 from grounding.logging.schema import STAGE_CODE
 
 from . import plots
 from .curves import per_level
-from .meta import RunMeta, level_name, level_names
+from .meta import RunMeta, level_names
 from .stats import spread
 
-PAPER_FINAL = {"BG": 0.08, "HG1": 0.05, "HG2": 0.09}
 TEST = STAGE_CODE["TEST"]
 
 
@@ -43,7 +43,7 @@ def level_table(scored: pl.DataFrame, summary: dict | None) -> pl.DataFrame:
         return [levels.get(n, {}).get(key, {}).get(stat) for n in table["level_name"]]
 
     return table.with_columns(
-        paper_final=pl.Series([PAPER_FINAL.get(n) for n in table["level_name"]],
+        paper_final=pl.Series([PAPER_FINAL_RMS.get(n) for n in table["level_name"]],
                               dtype=pl.Float64),
         summary_final_mean=pl.Series(from_summary("final_rms", "mean"), dtype=pl.Float64),
         summary_final_sd=pl.Series(from_summary("final_rms", "sd"), dtype=pl.Float64),
@@ -92,7 +92,7 @@ def plot_fig4(table: pl.DataFrame, per_rep: pl.DataFrame, path: Path) -> Path:
             jitter = np.linspace(-0.08, 0.08, len(pts)) if len(pts) > 1 else np.zeros(1)
             ax.scatter(i + shift + jitter[: len(pts)], pts, s=7, color="black", zorder=3)
         if key == "final":
-            paper = [PAPER_FINAL.get(level_name(lv), np.nan) for lv in levels]
+            paper = [PAPER_FINAL_RMS.get(level_name(lv), np.nan) for lv in levels]
             ax.bar(x + width / 2, paper, width, color=plots.PAPER_COLOUR, alpha=0.7,
                    label="paper (section 3)")
             for xi, p in zip(x, paper, strict=True):

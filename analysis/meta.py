@@ -3,7 +3,8 @@
 Analysis never imports the learner (DESIGN.md: a log is read without re-running anything), so
 the few facts it needs from the learner's world are read back from the metadata records every
 log carries: ``config`` (the resolved experiment TOML), ``lexicon`` (the pidgin-English
-descriptions) and ``schema`` (input unit -> word).  A word's level follows from its
+descriptions), ``schema`` (input unit -> word) and ``body`` (what the outputs drive: the
+module names).  A word's level follows from its
 description exactly as the lexicon defines it: 1 + the highest level among its defining words.
 """
 
@@ -15,18 +16,11 @@ from typing import Any
 
 import polars as pl
 
+from grounding.core.body import OutputMap
+from grounding.core.names import STAGES, TRAINING_STAGES, level_name
 from grounding.logging import schema
 
 from .errors import AnalysisError
-
-LEVEL_NAMES = ("BG", "HG1", "HG2")
-TRAINING_STAGES = schema.STAGES[:3]
-# DESIGN.md "Output pairs": hidden pair i feeds output pair i (modular architecture).
-MODULE_NAMES = ("left arm", "right arm", "lifts", "wheels")
-
-
-def level_name(level: int) -> str:
-    return LEVEL_NAMES[level] if level < len(LEVEL_NAMES) else f"HG{level}"
 
 
 def level_names(levels: pl.Expr) -> pl.Expr:
@@ -67,12 +61,13 @@ class RunMeta:
     n_hidden: int
     success_tolerance: float
     run: dict[str, str]
+    outputs: OutputMap  # the log's map of outputs to joints, and of output pairs to names
 
     @property
     def offsets(self) -> dict[int, int]:
         """Stage code -> global epoch of the stage's first epoch (BG 0, HG1 50, ... TEST 300)."""
         out, start = {}, 0
-        for code, stage in enumerate(schema.STAGES):
+        for code, stage in enumerate(STAGES):
             out[code] = start
             start += self.epochs[stage]
         return out
@@ -91,7 +86,8 @@ class RunMeta:
     def modules(self) -> list[tuple[str, list[int]]]:
         """(name, hidden units) per module; hidden pair i drives output pair i."""
         n = self.n_hidden // self.module_size
-        names = MODULE_NAMES if n == len(MODULE_NAMES) else [f"module {i}" for i in range(n)]
+        pairs = self.outputs.pairs
+        names = pairs if n == len(pairs) else [f"module {i}" for i in range(n)]
         size = self.module_size
         return [(names[i], list(range(i * size, (i + 1) * size))) for i in range(n)]
 
@@ -176,4 +172,5 @@ def run_meta(metadata: dict[str, dict[str, str]], where: str) -> RunMeta:
         n_hidden=schema.N_HIDDEN,
         success_tolerance=float(_get(config, "scoring.success_tolerance", where)),
         run=dict(metadata.get("run", {})),
+        outputs=OutputMap.from_metadata(metadata),
     )

@@ -11,6 +11,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from grounding.core.names import TRAINING_STAGES
+
 from . import sections
 from .collect import collect
 from .document import Block, Code, Heading, Notes, Para, Table, to_html, to_markdown
@@ -58,7 +60,7 @@ def _config(ctx: Context) -> list[Block]:
     cur = meta.config.get("curriculum", {})
     net = meta.config.get("network", {})
     imit = meta.config.get("imitation", {})
-    epochs = ", ".join(f"{s} {meta.epochs[s]}" for s in ("BG", "HG1", "HG2"))
+    epochs = ", ".join(f"{s} {meta.epochs[s]}" for s in TRAINING_STAGES)
     rows = [
         ["seed", str(meta.config.get("seed", meta.run.get("seed", "?")))],
         ["replications (config)", str(meta.config.get("replications", "?"))],

@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from grounding.core.names import level_name
 from grounding.logging.schema import STAGE_CODE
 
 from . import categorical, curves, fig4, hidden, modules, projection, signature
 from .collect import Collected
 from .document import Block, Figure, Heading, Para, Table
-from .meta import RunMeta, level_name
+from .meta import RunMeta
 from .stats import fmt, num, plural
 
 TEST = STAGE_CODE["TEST"]

@@ -28,9 +28,11 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from grounding.core.names import level_name
+
 from . import plots
 from .hidden import OUTS, H
-from .meta import RunMeta, level_name
+from .meta import RunMeta
 from .stats import spread
 
 DRIVEN = 0.1  # mean |output| over a module's outputs below which a word leaves it at rest

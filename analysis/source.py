@@ -2,10 +2,11 @@
 
 Everything that can be wrong with the input is found here, before any log is decoded: a path
 that does not exist, a folder that is not a run, a file that is not MCAP, a log of another
-schema version or without the metadata the analysis needs.  Each becomes one AnalysisError
-line.  That check is cheap because the writer puts every metadata record in the data section
-before the first chunk (logging/container.py, for crash safety), so ``head_metadata`` reads a
-few kilobytes of each file instead of decompressing it.
+schema version or without the metadata the analysis needs.  Each is one line of error (an
+AnalysisError, or the run folder's or the log's own).  That check is cheap because the writer
+puts every metadata record in the data section before the first chunk (logging/container.py,
+for crash safety), so ``head_metadata`` reads a few kilobytes of each file instead of
+decompressing it.
 
 A killed run is not an error: a missing log, an unfinished log or a manifest that says
 "interrupted" each add a note that the report shows.
@@ -13,28 +14,19 @@ A killed run is not an error: a missing log, an unfinished log or a manifest tha
 
 from __future__ import annotations
 
-import json
-import re
-import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from grounding.core import runfolder
+from grounding.core.runfolder import MANIFEST
 from grounding.logging import schema
-from grounding.logging.container import MAGIC, RECORD_PREFIX
-from grounding.logging.errors import IncompleteLogWarning, LogFormatError
+from grounding.logging.errors import IncompleteLogWarning
 from grounding.logging.reader import LogData, read_log
+from grounding.logging.records import head_metadata
 
 from .errors import AnalysisError
 from .meta import RunMeta, run_meta
-
-MANIFEST = "manifest.json"
-SUMMARY = "summary.json"
-RUN_FORMAT = "grounding-run"
-RUN_FORMAT_VERSION = 1
-_OP_METADATA, _STOP_OPS = 0x0C, {0x05, 0x06, 0x0F}  # message, chunk, data end
-_HEAD_LIMIT = 64 << 20  # bytes of records before the first chunk we are willing to read
-_REP_NAME = re.compile(r"rep-(\d+)\.mcap$")
 
 
 @dataclass(frozen=True)
@@ -70,8 +62,6 @@ class Run:
             warnings.simplefilter("always", IncompleteLogWarning)
             try:
                 log = read_log(ref.path)
-            except LogFormatError as e:
-                raise AnalysisError(str(e)) from None
             except OSError as e:
                 raise AnalysisError(f"cannot read {ref.path}: {e.strerror}") from None
         for w in caught:
@@ -87,43 +77,6 @@ def unfinished_note(log: LogData) -> str | None:
             f"{len(log.trials)} trials were read from its complete chunks.")
 
 
-def _string(buf: bytes, pos: int) -> tuple[str, int]:
-    n = struct.unpack_from("<I", buf, pos)[0]
-    return buf[pos + 4 : pos + 4 + n].decode("utf-8"), pos + 4 + n
-
-
-def head_metadata(path: Path) -> dict[str, dict[str, str]]:
-    """The metadata records at the head of an MCAP file (those before its first chunk)."""
-    out: dict[str, dict[str, str]] = {}
-    try:
-        with open(path, "rb") as f:
-            if f.read(len(MAGIC)) != MAGIC:
-                raise AnalysisError(f"{path}: not an MCAP file")
-            read = 0
-            while read < _HEAD_LIMIT:
-                prefix = f.read(RECORD_PREFIX)
-                if len(prefix) < RECORD_PREFIX:
-                    break
-                op, length = prefix[0], struct.unpack_from("<Q", prefix, 1)[0]
-                if op in _STOP_OPS or length > _HEAD_LIMIT:
-                    break
-                body = f.read(length)
-                read += RECORD_PREFIX + length
-                if op == _OP_METADATA and len(body) == length:
-                    name, p = _string(body, 0)
-                    end, p = p + 4 + struct.unpack_from("<I", body, p)[0], p + 4
-                    record = {}
-                    while p < end:
-                        key, p = _string(body, p)
-                        record[key], p = _string(body, p)
-                    out[name] = record
-    except OSError as e:
-        raise AnalysisError(f"cannot read {path}: {e.strerror}") from None
-    except (struct.error, UnicodeDecodeError):
-        raise AnalysisError(f"{path}: damaged MCAP file (its first records do not parse)") from None
-    return out
-
-
 def check_log(path: Path) -> dict[str, dict[str, str]]:
     """The head metadata of a grounding log of this schema version, or an AnalysisError."""
     metadata = head_metadata(path)
@@ -137,37 +90,15 @@ def check_log(path: Path) -> dict[str, dict[str, str]]:
     return metadata
 
 
-def _json(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except OSError as e:
-        raise AnalysisError(f"cannot read {path}: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise AnalysisError(f"{path} is not JSON: {e}") from None
-    if not isinstance(data, dict):
-        raise AnalysisError(f"{path} is not a JSON object")
-    return data
-
-
 def _folder_logs(folder: Path, notes: list[str]) -> tuple[list[Path], dict | None]:
-    manifest_path = folder / MANIFEST
-    if not manifest_path.exists():
-        found = sorted(folder.glob("rep-*.mcap"))
-        if not found:
+    listed, manifest = runfolder.listed_logs(folder)
+    if manifest is None:
+        if not listed:
             raise AnalysisError(f"{folder} is not a run folder: no {MANIFEST} and no "
                                 "rep-*.mcap logs in it")
         notes.append(f"The folder has no {MANIFEST} (killed before the runner wrote it?); "
-                     f"analysed the {len(found)} rep-*.mcap logs found in it.")
-        return found, None
-    manifest = _json(manifest_path)
-    if manifest.get("format") != RUN_FORMAT:
-        raise AnalysisError(f"{manifest_path}: not a grounding run manifest (format "
-                            f"{manifest.get('format')!r}, expected {RUN_FORMAT!r})")
-    if manifest.get("format_version") != RUN_FORMAT_VERSION:
-        raise AnalysisError(f"{manifest_path}: run format version "
-                            f"{manifest.get('format_version')}, this analysis reads "
-                            f"version {RUN_FORMAT_VERSION}")
-    listed = [folder / str(name) for name in manifest.get("logs", [])]
+                     f"analysed the {len(listed)} rep-*.mcap logs found in it.")
+        return listed, None
     missing = [p.name for p in listed if not p.exists()]
     if missing:
         notes.append(f"Logs listed in the manifest are missing: {', '.join(missing)}.")
@@ -182,8 +113,8 @@ def _replication(metadata: dict, path: Path, default: int) -> int:
     value = metadata.get("run", {}).get("replication")
     if value is not None and str(value).isdigit():
         return int(value)
-    m = _REP_NAME.search(path.name)
-    return int(m.group(1)) if m else default
+    named = runfolder.replication_of(path)
+    return default if named is None else named
 
 
 def open_run(path: str | Path) -> Run:
@@ -206,6 +137,8 @@ def open_run(path: str | Path) -> Run:
         logs = [LogRef(i, r.path) for i, r in enumerate(logs)]
         notes.append("Logs disagree on their replication numbers; numbered them in file order.")
     meta = run_meta(heads[0], str(paths[0]))
+    if meta.outputs.note:
+        notes.append(f"{paths[0].name}: {meta.outputs.note}.")
     for p, h in zip(paths[1:], heads[1:], strict=True):
         other = run_meta(h, str(p))
         if other.words != meta.words or other.epochs != meta.epochs:
@@ -215,7 +148,8 @@ def open_run(path: str | Path) -> Run:
             notes.append(f"{p.name}'s config differs from {paths[0].name}'s (beyond the "
                          "lexicon and curriculum); the report shows the first.")
     summary = None
-    if path.is_dir() and (path / SUMMARY).exists():
-        summary = _json(path / SUMMARY)
+    folder = runfolder.RunFolder(path)
+    if path.is_dir() and folder.summary.exists():
+        summary = runfolder.read_json(folder.summary)
     return Run(path=path, is_folder=path.is_dir(), logs=logs, meta=meta, manifest=manifest,
                summary=summary, notes=notes)

@@ -1,7 +1,8 @@
 """A sweep folder as one polars table and a short report, read from the tasks' json files.
 
 ``grounding sweep`` (``grounding.experiment.sweep``) leaves ``sweep.json`` (the grid, the seeds,
-one entry per task) and, per task, the runner's ``rep-XXX.json`` in its combination folder.
+one entry per task) and, per task, the runner's ``rep-XXX.json`` in its combination folder
+(the file names are grounding.core.runfolder's).
 This module reads only those files, never a learner object, and writes:
 
 * ``results.parquet``: one row per task: ``combination``, one column per grid key (its
@@ -23,18 +24,21 @@ from typing import Any
 
 import polars as pl
 
-from .errors import AnalysisError
+from grounding.core.names import LEVELS, PAPER_FINAL_RMS
+from grounding.core.runfolder import (
+    SWEEP,
+    SWEEP_FORMAT,
+    SWEEP_REPORT,
+    SWEEP_RESULTS,
+    read_result,
+    write_text,
+)
 
-SWEEP_FILE = "sweep.json"
-SWEEP_FORMAT = "grounding-sweep"
-RESULTS_FILE = "results.parquet"
-REPORT_FILE = "report.md"
-LEVEL_ORDER = ("BG", "HG1", "HG2")
-PAPER_FINAL = {"BG": 0.08, "HG1": 0.05, "HG2": 0.09}
+from .errors import AnalysisError
 
 
 def read_sweep(folder: str | Path) -> dict:
-    path = Path(folder) / SWEEP_FILE
+    path = Path(folder) / SWEEP
     try:
         meta = json.loads(path.read_text())
     except OSError as e:
@@ -58,22 +62,14 @@ def _task_status(result: dict | None) -> str:
     return "complete" if result.get("completed") else "interrupted"
 
 
-def _read_result(path: Path) -> dict | None:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
-
-
 def sweep_table(folder: str | Path) -> pl.DataFrame:
     """One row per task of the sweep in ``folder``."""
     folder = Path(folder)
     meta = read_sweep(folder)
     values = {c["name"]: c["values"] for c in meta.get("combinations", [])}
     keys = list(meta.get("grid", {}))
-    results = [(t, _read_result(folder / t["result"])) for t in meta.get("tasks", [])]
-    levels = [lv for lv in LEVEL_ORDER
+    results = [(t, read_result(folder / t["result"])) for t in meta.get("tasks", [])]
+    levels = [lv for lv in LEVELS
               if any(lv in (r or {}).get("levels", {}) for _, r in results)]
     words: list[str] = []
     for _, r in results:
@@ -104,7 +100,7 @@ def sweep_table(folder: str | Path) -> pl.DataFrame:
             row[f"success_{w}"] = bool(ws[w]["success"]) if w in ws else None
         rows.append(row)
     if not rows:
-        raise AnalysisError(f"{folder / SWEEP_FILE}: the sweep has no tasks")
+        raise AnalysisError(f"{folder / SWEEP}: the sweep has no tasks")
     schema_overrides = {c: pl.Float64 for c in rows[0]
                         if c.startswith(("final_rms_", "average_rms_", "success_rate"))}
     schema_overrides.update({f"success_{w}": pl.Boolean for w in words})
@@ -134,7 +130,7 @@ def _cell(v: Any) -> str:
 def sweep_report(table: pl.DataFrame, meta: dict) -> str:
     """The sweep's short report (markdown)."""
     keys = [_grid_column(k) for k in meta.get("grid", {})]
-    levels = [lv for lv in LEVEL_ORDER if f"final_rms_{lv}" in table.columns]
+    levels = [lv for lv in LEVELS if f"final_rms_{lv}" in table.columns]
     counts = table["status"].value_counts()
     count = dict(zip(counts["status"].to_list(), counts["count"].to_list(), strict=True))
     n_combos = table["combination"].n_unique()
@@ -149,7 +145,7 @@ def sweep_report(table: pl.DataFrame, meta: dict) -> str:
                                       for k, vs in meta.get("grid", {}).items()) + ".")
     lines.append("Seeds: task s of a combination is its replication s (seed "
                  "`SeedSequence([config.seed, s])`), as in `grounding run --replications N`.")
-    lines.append(f"One row per task: `{RESULTS_FILE}`.")
+    lines.append(f"One row per task: `{SWEEP_RESULTS}`.")
     lines.append("")
 
     done = table.filter(pl.col("status") == "complete")
@@ -167,7 +163,7 @@ def sweep_report(table: pl.DataFrame, meta: dict) -> str:
     lines.append("## Test RMS posture error per level (rad)")
     lines.append("")
     lines.append("Mean ± sd over the complete seeds of each combination; the paper's final "
-                 "errors: " + ", ".join(f"{lv} {PAPER_FINAL[lv]:.2f}" for lv in levels) + ".")
+                 "errors: " + ", ".join(f"{lv} {PAPER_FINAL_RMS[lv]:.2f}" for lv in levels) + ".")
     lines.append("")
     head = [*keys, "n"] + [f"{lv} {m}" for lv in levels for m in ("final", "average")]
     lines.append("| " + " | ".join(head) + " |")
@@ -213,6 +209,6 @@ def write_sweep_results(folder: str | Path) -> tuple[Path, Path]:
     folder = Path(folder)
     meta = read_sweep(folder)
     table = sweep_table(folder)
-    table.write_parquet(folder / RESULTS_FILE)
-    (folder / REPORT_FILE).write_text(sweep_report(table, meta))
-    return folder / RESULTS_FILE, folder / REPORT_FILE
+    table.write_parquet(folder / SWEEP_RESULTS)
+    write_text(folder / SWEEP_REPORT, sweep_report(table, meta))
+    return folder / SWEEP_RESULTS, folder / SWEEP_REPORT

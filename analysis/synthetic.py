@@ -10,7 +10,6 @@ something to find.  ``kill_at`` cuts a log part-way as a SIGKILLed writer would.
 
 from __future__ import annotations
 
-import json
 import statistics
 from dataclasses import dataclass
 from importlib import resources
@@ -18,6 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.core import runfolder
+from grounding.core.body import BODY_RECORD, body_record
+from grounding.core.names import LEVELS, level_name
 from grounding.logging import schema
 from grounding.logging.synthetic import FAKE_URDF
 from grounding.logging.writer import McapLogWriter
@@ -141,7 +143,8 @@ def write_fake_replication(path: Path, fake: FakeRun, index: int,
     n = fake.steps_per_action
     metadata = {"config": {"toml": fake.config_toml()}, "lexicon": {"toml": lexicon_toml},
                 "run": {"seed": str(fake.seed), "replication": str(index),
-                        "replication_seed": str(index), "grounding": "fake"}}
+                        "replication_seed": str(index), "grounding": "fake"},
+                BODY_RECORD: body_record()}
     results: dict = {"index": index, "completed": True, "words": {}}
     epochs = {"BG": fake.bg_epochs, "HG1": fake.hg1_epochs, "HG2": fake.hg2_epochs, "TEST": 1}
     step, ge = 0, 0
@@ -196,57 +199,42 @@ def write_fake_replication(path: Path, fake: FakeRun, index: int,
                         err = (scored["demonstrator_angles"][-1].astype(np.float64)
                                - scored["imitator_angles"][-1])
                         results["words"][word] = {
-                            "level": ("BG", "HG1", "HG2")[level], "final_rms": float(pe[-1]),
+                            "level": level_name(level), "final_rms": float(pe[-1]),
                             "average_rms": float(pe.mean()),
                             "success": bool(np.abs(err).max() <= 0.1),
                             "final_joint_errors": err.tolist()}
                 ge += 1
     results["steps"] = step
+    results["levels"] = {
+        lv: {key: statistics.fmean(w[key] for w in ws) for key in ("final_rms", "average_rms")}
+        for lv in LEVELS
+        if (ws := [w for w in results["words"].values() if w["level"] == lv])}
     return results
-
-
-def _spread(values: list[float]) -> dict:
-    return {"mean": statistics.fmean(values),
-            "sd": statistics.stdev(values) if len(values) > 1 else 0.0}
 
 
 def write_fake_run(folder: str | Path, fake: FakeRun = FakeRun(), *,
                    kill_at: float | None = None) -> Path:
     """A run folder as ``grounding run`` writes it.  ``kill_at`` (0-1): the last replication's
     log is cut at that fraction of its bytes and the manifest says "interrupted"."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "config.toml").write_text(fake.config_toml())
-    results, logs = [], []
+    folder = runfolder.RunFolder(Path(folder))
+    folder.path.mkdir(parents=True, exist_ok=True)
+    runfolder.write_text(folder.config, fake.config_toml())
+    results = []
     for i in range(fake.replications):
-        name = f"rep-{i:03d}.mcap"
-        res = write_fake_replication(folder / name, fake, i)
-        (folder / f"rep-{i:03d}.json").write_text(json.dumps(res, indent=1))
+        res = write_fake_replication(folder.log(i), fake, i)
+        runfolder.write_json(folder.result(i), res)
         results.append(res)
-        logs.append(name)
     status = "complete"
     if kill_at is not None:
-        last = folder / logs[-1]
+        last = folder.log(fake.replications - 1)
         data = last.read_bytes()
         last.write_bytes(data[: int(len(data) * kill_at)])
         status = "interrupted"
         results = results[:-1]
-    manifest = {"format": "grounding-run", "format_version": 1,
-                "replications": fake.replications, "seed": fake.seed, "logs": logs,
-                "status": status}
-    (folder / "manifest.json").write_text(json.dumps(manifest, indent=1))
-    levels: dict = {}
-    word_names = list(results[0]["words"]) if results else []
-    for level in ("BG", "HG1", "HG2"):
-        per_rep = [[w for w in r["words"].values() if w["level"] == level] for r in results]
-        if per_rep and per_rep[0]:
-            levels[level] = {key: _spread([statistics.fmean(w[key] for w in ws) for ws in per_rep])
-                             for key in ("final_rms", "average_rms")}
-    words = {w: {"level": results[0]["words"][w]["level"],
-                 **{key: statistics.fmean(r["words"][w][key] for r in results)
-                    for key in ("final_rms", "average_rms")},
-                 "success_rate": statistics.fmean(r["words"][w]["success"] for r in results)}
-             for w in word_names}
-    (folder / "summary.json").write_text(json.dumps({"levels": levels, "words": words},
-                                                    indent=1))
-    return folder
+    runfolder.write_json(folder.manifest, runfolder.manifest(
+        replications=fake.replications, seed=fake.seed, log_level="steps", status=status,
+        command="grounding.analysis.synthetic"))
+    words = list(results[0]["words"]) if results else []
+    runfolder.write_json(folder.summary, runfolder.summary(
+        results, words, asked=fake.replications, status=status))
+    return folder.path

@@ -20,9 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from grounding.experiment.runner import Job, load_lexicon
-from grounding.experiment.sweep import SweepError, connect_ray, ray_module, run_local, run_ray
+from grounding.core.errors import GroundingError
+from grounding.experiment.engines import connect_ray, ray_module, run_local, run_ray
+from grounding.experiment.runner import Job
+from grounding.experiment.sweep import run_task
 from grounding.learner.config import load_config
+from grounding.learner.curriculum import load_lexicon
 
 
 def jobs_for(config, n: int, folder: Path) -> list[tuple[int, Job]]:
@@ -37,7 +40,8 @@ def timed(engine, items, width) -> tuple[float, dict[int, dict]]:
         results[key] = result
 
     t = time.perf_counter()
-    (run_ray if engine == "ray" else run_local)(items, width if engine != "ray" else 0, keep)
+    (run_ray if engine == "ray" else run_local)(items, width if engine != "ray" else 0, keep,
+                                                 run_task)
     return time.perf_counter() - t, results
 
 
@@ -69,7 +73,7 @@ def main() -> None:
                 t = time.perf_counter()
                 connect_ray(None, 2)
                 init = time.perf_counter() - t
-            except SweepError as e:
+            except GroundingError as e:  # no Ray here (the extra [ray]), or it will not start
                 rows.append(("Ray, local instance", 2, float("nan"), str(e)))
             else:
                 try:

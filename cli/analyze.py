@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from grounding.core.errors import UsageError
+
 
 def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run", metavar="RUN",
@@ -17,12 +19,11 @@ def add(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.analysis.errors import AnalysisError
     from grounding.analysis.report import write_report
     from grounding.analysis.source import open_run
 
     if args.jobs is not None and args.jobs < 1:
-        raise AnalysisError("--jobs must be >= 1")
+        raise UsageError("--jobs must be >= 1")
     run = open_run(args.run)  # bad input fails here, before any waiting
     if len(run.logs) > 1:
         print(f"analysing {len(run.logs)} logs of {run.path} (about a second each)...",

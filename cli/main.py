@@ -2,6 +2,9 @@
 
 Each subcommand lives in its own module with ``add(subparsers)`` and ``run(args)``; modules are
 imported only when their subcommand runs, so ``grounding --help`` stays instant.
+
+Bad input, and anything else a user can act on, is a GroundingError: one line on stderr and
+exit status 2.  Any other exception is a bug, and shows as one (a traceback).
 """
 
 from __future__ import annotations
@@ -10,6 +13,8 @@ import argparse
 import importlib
 import os
 import sys
+
+from grounding.core.errors import GroundingError
 
 SUBCOMMANDS = {
     "run": "run a logged experiment (the paper's curriculum) and write its report and replay",
@@ -22,34 +27,6 @@ SUBCOMMANDS = {
 }
 
 
-class UserError(Exception):
-    """Raised by a subcommand for bad input: printed as one line, exit status 2."""
-
-
-def _user_errors() -> tuple[type[BaseException], ...]:
-    """Every part's own 'bad input' exception: shown as one line, never a traceback."""
-    errors: list[type[BaseException]] = [UserError]
-    for module, names in (
-        ("grounding.learner.lexicon", ["LexiconError"]),
-        ("grounding.learner.config", ["ConfigError"]),
-        ("grounding.learner.errors", ["TrainingError"]),
-        ("grounding.experiment.runner", ["RunFolderError"]),
-        ("grounding.learner.checkpoint", ["CheckpointError"]),
-        ("grounding.talk.operator", ["OperatorError"]),
-        ("grounding.sim.motor", ["MotorCommandError"]),
-        ("grounding.sim.world", ["DisplayError"]),
-        ("grounding.sim.demonstrator", ["UnknownWordError"]),
-        ("grounding.logging.errors", ["LogError"]),
-        ("grounding.analysis.errors", ["AnalysisError"]),
-    ):
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        errors += [getattr(mod, n) for n in names if hasattr(mod, n)]
-    return tuple(errors)
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="grounding",
@@ -58,12 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, help_ in SUBCOMMANDS.items():
-        try:
-            module = importlib.import_module(f"grounding.cli.{name}")
-        except ModuleNotFoundError as e:
-            if e.name == f"grounding.cli.{name}":
-                continue  # not built yet
-            raise
+        module = importlib.import_module(f"grounding.cli.{name}")
         module.add(sub.add_parser(name, help=help_, description=help_))
     return parser
 
@@ -85,14 +57,10 @@ def main(argv: list[str] | None = None) -> int:
         # stdout at nothing so that the exit's flush does not raise again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
-    except _user_errors() as e:
+    except GroundingError as e:
         print(f"grounding {args.command}: error: {e}", file=sys.stderr)
         return 2
 
 
 if __name__ == "__main__":
-    # Run the importable module's main, so that its UserError is the one subcommands raise
-    # (under `python -m`, this file is __main__, a second copy of the module).
-    from grounding.cli.main import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

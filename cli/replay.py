@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 
@@ -25,33 +24,17 @@ def add(parser: argparse.ArgumentParser) -> None:
                         help="open the replay in the rerun viewer (needs a display)")
 
 
-def default_name(args: argparse.Namespace) -> str:
-    parts = [f"rep{args.replication:03d}", (args.stage or "TEST").upper()]
-    if args.epoch is not None:
-        parts.append(f"e{args.epoch}")
-    if args.word:
-        parts.append(args.word.upper())
-    if args.every != 1:
-        parts.append(f"every{args.every}")
-    return "replay-" + re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts)) + ".rrd"
-
-
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from grounding.logging.rerun.export import find_viewer, open_in_viewer, write_replay
+    from grounding.logging.rerun.export import write_replay
+    from grounding.logging.rerun.viewer import find_viewer, open_in_viewer
 
-    run_path = Path(args.run)
     if args.spawn:
         find_viewer()  # fail before the work, not after it
-    if args.out:
-        out = Path(args.out)
-    else:
-        folder = run_path if run_path.is_dir() else run_path.parent
-        out = folder / default_name(args)
     start = time.perf_counter()
-    written = write_replay(run_path, out, replication=args.replication, stage=args.stage,
-                           epoch=args.epoch, word=args.word, every=args.every)
+    written = write_replay(Path(args.run), args.out, replication=args.replication,
+                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every)
     size = written.stat().st_size / 1e6
     print(f"wrote {written} ({size:.1f} MB, {time.perf_counter() - start:.1f} s); "
           f"open it with: rerun {written}")

@@ -6,6 +6,11 @@ import argparse
 import shlex
 import sys
 
+from grounding.core.errors import UsageError
+from grounding.core.names import ENGINES
+
+from . import args as common
+
 
 def add(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -22,48 +27,36 @@ replication s of that combination's config (seed SeedSequence([config.seed, s]),
 sweep.json, one run folder per combination (DIR/<key=value,...>/rep-XXX.mcap, rep-XXX.json),
 results.parquet (one row per task) and report.md.  Running the same command again skips the
 finished tasks.  A failing task is reported with its combination and the others go on."""
-    parser.add_argument("--config", metavar="FILE",
-                        help="experiment config TOML under the grid (default: the paper's)")
-    parser.add_argument("--preset", metavar="NAME",
-                        help="a built-in preset applied before --config (e.g. smoke)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override one config value for every combination (repeatable)")
+    common.add_config(parser)
     parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                         help="a config key and the values to sweep, read as TOML "
                              "(repeatable: the grid is the product)")
     parser.add_argument("--seeds", type=int, metavar="N",
                         help="replications per combination, s = 0..N-1 "
                              "(default: the config's replications, 1)")
-    parser.add_argument("--engine", choices=("local", "ray"), default="local",
-                        help="local process pool (default) or Ray (extra: "
-                             "pip install 'grounding-transfer[ray]')")
+    parser.add_argument("--engine", choices=ENGINES, default="local",
+                        help="local process pool (default) or Ray (the extra [ray]: "
+                             "pip install -e '.[ray]')")
     parser.add_argument("--address", metavar="ADDR",
                         help="with --engine ray: a running cluster, HOST:PORT or "
                              "ray://HOST:PORT (default: start a local Ray instance)")
-    parser.add_argument("--jobs", type=int, default=0, metavar="J",
-                        help="worker processes (local pool or local Ray; default: all cores)")
-    parser.add_argument("--log", choices=("steps", "trials", "off"), default="steps",
-                        help="what each task writes to MCAP (default: every step)")
+    common.add_run(parser, live=False)
     parser.add_argument("--out", metavar="DIR", required=True,
                         help="the sweep folder (created, or an earlier sweep's to resume)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
     from grounding.analysis.sweep_table import write_sweep_results
-    from grounding.experiment.sweep import SweepError, parse_grid, plan_sweep, run_sweep
-    from grounding.learner.config import parse_overrides
+    from grounding.experiment.grid import parse_grid
+    from grounding.experiment.sweep import plan_sweep, run_sweep
 
-    # bad input raises SweepError, a ConfigError: the CLI prints it as one line, exit 2
-    if args.jobs < 0:
-        raise SweepError("--jobs must be >= 0")
     if args.address and args.engine != "ray":
-        raise SweepError("--address needs --engine ray")
-    overrides = parse_overrides(args.set)
+        raise UsageError("--address needs --engine ray")
     plan = plan_sweep(parse_grid(args.grid), args.out, seeds=args.seeds,
-                      config_path=args.config, preset=args.preset, overrides=overrides)
-    outcome = run_sweep(plan, engine=args.engine, address=args.address, jobs=args.jobs,
-                        log_level=args.log, show_progress=not args.quiet,
+                      config_path=args.config, preset=args.preset,
+                      overrides=common.overrides(args))
+    outcome = run_sweep(plan, engine=args.engine, address=args.address,
+                        show_progress=not args.quiet,
                         command=shlex.join(["grounding", *sys.argv[1:]]))
     for line in outcome.errors:
         print(f"grounding sweep: error: {line}", file=sys.stderr)

@@ -2,7 +2,7 @@
 
 The terminal side only: arguments, the prompt (line editing, history and word completion from
 the standard library's readline), a progress bar while a word is taught, Ctrl-C, and scripts.
-What a line means is cli/conversation.py; what the robot does is learner/operator.py.
+What a line means is talk/conversation.py; what the robot does is talk/operator.py.
 """
 
 from __future__ import annotations
@@ -10,9 +10,12 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import traceback
 from pathlib import Path
 
-HISTORY_FILE = "talk-history"  # in the run folder, one per run
+from grounding.core.errors import UsageError
+from grounding.core.names import STAGES
+
 HISTORY_LENGTH = 1000
 PROMPT = "talk> "
 
@@ -36,7 +39,7 @@ folder as talk-NNN.mcap (a new file whenever a word is added), which `grounding 
     parser.add_argument("--replication", type=int, default=0, metavar="I",
                         help="which replication's imitator to talk to (default: 0)")
     parser.add_argument("--stage", metavar="S", type=str.upper,
-                        choices=("BG", "HG1", "HG2", "TEST"),
+                        choices=STAGES,
                         help="the checkpoint of stage S: BG, HG1, HG2 or TEST "
                              "(default: the last stage the replication reached)")
     parser.add_argument("--script", metavar="FILE",
@@ -54,20 +57,16 @@ folder as talk-NNN.mcap (a new file whenever a word is added), which `grounding 
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.cli.main import UserError
     from grounding.talk.conversation import Conversation
-    from grounding.talk.operator import Operator, OperatorError
+    from grounding.talk.operator import Operator
 
     if args.epochs is not None and args.epochs < 0:
-        raise UserError("--epochs must be >= 0")
+        raise UsageError("--epochs must be >= 0")
     if args.replication < 0:
-        raise UserError("--replication must be >= 0")
+        raise UsageError("--replication must be >= 0")
     script = _read_script(args.script) if args.script else None
-    try:
-        operator = Operator.open(args.run, args.replication, args.stage, epochs=args.epochs,
-                                 log=not args.no_log, live=args.rerun)
-    except OperatorError as e:
-        raise UserError(str(e)) from None
+    operator = Operator.open(args.run, args.replication, args.stage, epochs=args.epochs,
+                             log=not args.no_log, live=args.rerun)
     with operator:
         conversation = Conversation(operator, teacher=_teacher)
         print(_banner(operator), flush=True)
@@ -78,16 +77,14 @@ def run(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- modes
 def _read_script(name: str) -> list[str]:
-    from grounding.cli.main import UserError
-
     if name == "-":
         return sys.stdin.read().splitlines()
     try:
         return Path(name).read_text().splitlines()
     except OSError as e:
-        raise UserError(f"cannot read script {name}: {e.strerror}") from None
+        raise UsageError(f"cannot read script {name}: {e.strerror}") from None
     except UnicodeDecodeError:
-        raise UserError(f"script {name} is not a text file") from None
+        raise UsageError(f"script {name} is not a text file") from None
 
 
 def _run_script(conversation, lines: list[str]) -> int:
@@ -126,7 +123,8 @@ def _interactive(conversation, operator) -> int:
             except KeyboardInterrupt:
                 print("\ninterrupted; what was learned so far is kept")
                 continue
-            except Exception as e:  # a bug must not take the session's learning with it
+            except Exception as e:  # a bug: shown as one, but it must not take the learning
+                traceback.print_exc()
                 print(f"internal error: {type(e).__name__}: {e}; the session goes on "
                       "(:save PATH keeps what was learned)", flush=True)
                 continue
@@ -153,8 +151,8 @@ def _setup_readline(operator) -> Path | None:
         import readline
     except ImportError:  # not every Python has it; input() still works
         return None
+    from grounding.core.runfolder import RunFolder
     from grounding.talk.conversation import META_COMMANDS
-    from grounding.talk.operator import run_folder_of
 
     def complete(text: str, state: int):
         fillers = list(operator.lexicon.filler_words)
@@ -171,7 +169,7 @@ def _setup_readline(operator) -> Path | None:
     else:
         readline.parse_and_bind("tab: complete")
     readline.set_history_length(HISTORY_LENGTH)
-    history = run_folder_of(Path(operator.source)) / HISTORY_FILE
+    history = RunFolder.of_checkpoint(Path(operator.source)).talk_history
     try:
         if history.exists():
             readline.read_history_file(history)

@@ -1,157 +1,104 @@
-"""Running an experiment: replications as separate processes, one run folder, one summary.
+"""One run of the experiment: its replications, its run folder, its report and its replay.
 
-Replications share nothing, so each runs in its own process (DESIGN.md: two cores give
-~1.95x).  The parent only shows progress and collects results; a Ctrl-C asks every worker to
-stop after its current trial, so every log is closed properly and every finished replication
-is kept.
+``run(config)`` is what `grounding run` does and what a Python caller gets: the run folder
+(grounding.core.runfolder), then, from its logs, ``report/`` and ``replay.rrd``.  How it runs
+is the config's ``[run]`` table: the processes (``jobs``), what is logged, a live view, and
+whether the report and the replay follow.
+
+Replications share nothing, so each runs in its own process on the local pool
+(experiment/engines.py; DESIGN.md: two cores give ~1.95x).  The parent only shows progress and
+collects results; a Ctrl-C asks every replication to stop after its current trial, so every
+log is closed properly and every finished replication is kept.
 """
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
-import platform
-import queue as queue_mod
-import signal
-import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 
-from grounding.learner.checkpoint import Checkpoint, checkpoint_path
-from grounding.learner.config import ConfigError, ExperimentConfig, to_toml
-from grounding.learner.curriculum import check_lexicon, total_steps
-from grounding.learner.errors import TrainingError
-from grounding.learner.lexicon import LEVEL_NAMES, Lexicon
+from grounding.core import runfolder
+from grounding.core.body import BODY_RECORD, body_record
+from grounding.core.errors import GroundingError
+from grounding.core.names import PAPER_FINAL_RMS
+from grounding.core.runfolder import RunFolder
+from grounding.learner.checkpoint import Checkpoint
+from grounding.learner.config import ExperimentConfig, to_toml
+from grounding.learner.curriculum import load_lexicon, total_steps
+from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import ReplicationResult, replication_seed, run_replication
-from grounding.logging.errors import LogError
 from grounding.logging.writer import open_sink
 from grounding.sim.urdf import UrdfOptions, robot_urdf
 
-RUN_FORMAT = "grounding-run"
-RUN_FORMAT_VERSION = 1
-LOG_LEVELS = ("steps", "trials", "off")
-
-
-class RunFolderError(ValueError):
-    """The output folder cannot be used (it exists: a run is never overwritten)."""
-
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for dist in ("grounding-transfer", "numpy", "pybullet", "mcap", "rerun-sdk", "polars"):
-        try:
-            out[dist] = importlib_metadata.version(dist)
-        except importlib_metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
-
-
-def log_name(index: int) -> str:
-    return f"rep-{index:03d}.mcap"
-
-
-def load_lexicon(config: ExperimentConfig) -> Lexicon:
-    lexicon = Lexicon.load(config.lexicon or None)
-    if lexicon.input_units != config.network.input_units:
-        raise ConfigError(f"the lexicon has {lexicon.input_units} input units but "
-                          f"network.input_units is {config.network.input_units}")
-    check_lexicon(lexicon)
-    return lexicon
-
-
-def new_run_folder(out: str | Path | None) -> Path:
-    """A fresh folder: ``out`` if given and absent (or empty), else runs/<time stamp>."""
-    if out is None:
-        base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
-        path, k = base, 1
-        while path.exists():
-            k += 1
-            path = base.with_name(f"{base.name}-{k}")
-    else:
-        path = Path(out)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise RunFolderError(f"{path} already exists and is not empty; a run is never "
-                                 "overwritten (choose another --out)")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunFolderError(f"cannot create run folder {path}: {e.strerror}") from None
-    return path
+from . import engines
 
 
 # ---------------------------------------------------------------------- worker side
-_progress: mp.Queue | None = None
-_stop = None
-
-
-def _init_worker(progress_queue, stop_event) -> None:
-    """Workers leave Ctrl-C to the parent, which asks them to stop between trials."""
-    global _progress, _stop
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _progress, _stop = progress_queue, stop_event
-
-
 @dataclass
 class Job:
+    """One replication of a config, written into ``run_dir``: a task of any engine."""
+
     config: ExperimentConfig
     lexicon_toml: str
     index: int
     run_dir: str
     log_level: str
     checkpoints: bool = True
-    rerun: str = ""  # live view target for this replication (see grounding.logging.rerun.live)
+    live: str = ""  # live view target for this replication (grounding.logging.rerun.live)
+
+
+def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int) -> dict:
+    """The metadata records of a replication's log: what a reader needs besides the steps."""
+    return {
+        "config": {"toml": to_toml(config)},
+        "lexicon": {"toml": lexicon.to_toml()},
+        "run": {"seed": str(config.seed), "replication": str(index),
+                "replication_seed": str(replication_seed(config.seed, index)),
+                **runfolder.versions()},
+        BODY_RECORD: body_record(),
+    }
 
 
 def replicate(job: Job) -> dict:
     """One replication in this process; returns its result as JSON-ready data."""
     config = job.config
     lexicon = Lexicon.from_toml(job.lexicon_toml)
-    run_dir = Path(job.run_dir)
+    folder = RunFolder(Path(job.run_dir))
     seed = replication_seed(config.seed, job.index)
     urdf = robot_urdf(options=UrdfOptions(wheel_collision=config.sim.wheel_collision))
     words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
-    metadata = {
-        "config": {"toml": to_toml(config)},
-        "lexicon": {"toml": lexicon.to_toml()},
-        "run": {"seed": str(config.seed), "replication": str(job.index),
-                "replication_seed": str(seed), **versions()},
-    }
+    metadata = log_metadata(config, lexicon, job.index)
 
     def progress(n: int) -> None:
-        if _progress is not None:
-            _progress.put((job.index, n))
-
-    def should_stop() -> bool:
-        return _stop is not None and _stop.is_set()
+        engines.report_progress(job.index, n)
 
     def on_stage_end(stage, network, rng) -> None:
         if job.checkpoints:
             Checkpoint(network, lexicon, to_toml(config), rng.bit_generator.state, stage,
-                       job.index, seed).save(checkpoint_path(run_dir, job.index, stage))
+                       job.index, seed).save(folder.checkpoint(job.index, stage))
 
     error = ""
     result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0)
     try:
-        with open_sink(run_dir / log_name(job.index), job.log_level, urdf=urdf, words=words,
+        with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
                        metadata=metadata) as sink:
-            if job.rerun:
+            if job.live:
                 from grounding.logging.rerun.live import LiveSink
 
-                sink = LiveSink(sink, job.rerun, urdf=urdf, words=words, metadata=metadata,
+                sink = LiveSink(sink, job.live, urdf=urdf, words=words, metadata=metadata,
                                 replication=job.index)
             result, _ = run_replication(config, lexicon, job.index, sink,
-                                        log_steps=job.log_level == "steps" or bool(job.rerun),
-                                        progress=progress, should_stop=should_stop,
+                                        log_steps=job.log_level == "steps" or bool(job.live),
+                                        progress=progress,
+                                        should_stop=engines.stop_requested,
                                         on_stage_end=on_stage_end)
-    except (TrainingError, LogError) as e:
+    except GroundingError as e:  # a NaN weight, a full disk: this replication failed
         error = str(e)
     out = result.to_json()
     out["error"] = error
-    (run_dir / f"rep-{job.index:03d}.json").write_text(json.dumps(out, indent=2))
+    runfolder.write_json(folder.result(job.index), out)
     return out
 
 
@@ -162,14 +109,17 @@ class RunOutcome:
     summary: dict
     status: str  # complete, interrupted, failed
     errors: list[str] = field(default_factory=list)
+    report: Path | None = None  # the report folder, if written
+    replay: Path | None = None  # the replay file, if written
+    skipped: dict[str, str] = field(default_factory=dict)  # output -> why it was not written
 
 
-def live_targets(target: str, n: int, jobs: int) -> list[str]:
+def live_targets(target: str, n: int) -> list[str]:
     """Each replication's live-view target: one shared viewer for ``spawn`` (started here, so
     the workers connect to it), a file per replication for ``save=FILE`` with several."""
     if not target:
         return [""] * n
-    from grounding.logging.rerun.live import parse_target, spawn_viewer
+    from grounding.logging.rerun.viewer import parse_target, spawn_viewer
 
     mode, arg = parse_target(target)
     if mode == "spawn":
@@ -181,88 +131,77 @@ def live_targets(target: str, n: int, jobs: int) -> list[str]:
     return [target] * n
 
 
-def run_experiment(config: ExperimentConfig, out: str | Path | None = None, jobs: int = 0,
-                   log_level: str = "steps", show_progress: bool = True,
-                   command: str = "", rerun: str = "") -> RunOutcome:
-    if log_level not in LOG_LEVELS:
-        raise ConfigError(f"--log must be one of {', '.join(LOG_LEVELS)}")
+def config_facts(config: ExperimentConfig) -> dict:
+    """What a summary.json says of the config it was run with."""
+    return {"success_tolerance_rad": config.scoring.success_tolerance,
+            "transfer": config.curriculum.transfer, "architecture": config.network.architecture}
+
+
+def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progress: bool = True,
+        command: str = "") -> RunOutcome:
+    """Run the experiment ``config`` describes into a new run folder (``out``, or
+    runs/<date-time>), then write its report and replay as ``config.run`` asks."""
+    opts = config.run
     lexicon = load_lexicon(config)
     n = config.replications
-    jobs = min(n, jobs or mp.cpu_count() or 1)
-    live = live_targets(rerun, n, jobs)  # a bad target fails here, before any work
-    run_dir = new_run_folder(out)
-    (run_dir / "config.toml").write_text(to_toml(config))
-    manifest = {
-        "format": RUN_FORMAT, "format_version": RUN_FORMAT_VERSION, "replications": n,
-        "seed": config.seed, "log_level": log_level,
-        "logs": [log_name(i) for i in range(n)] if log_level != "off" else [],
-        "status": "running", "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "command": command, "versions": versions(),
-    }
-    _write_manifest(run_dir, manifest)
+    jobs = min(n, opts.jobs or mp.cpu_count() or 1)
+    live = live_targets(opts.live, n)  # a bad target fails here, before any work
+    folder = runfolder.new_run_folder(out)
+    runfolder.write_text(folder.config, to_toml(config))
+    head = dict(replications=n, seed=config.seed, log_level=opts.log, command=command)
+    created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    runfolder.write_json(folder.manifest, runfolder.manifest(**head, status="running",
+                                                             created=created))
 
-    per_rep = total_steps(lexicon, config.curriculum)
-    ctx = mp.get_context("spawn")
-    progress_queue, stop = ctx.Queue(), ctx.Event()
     results: dict[int, dict] = {}
-    interrupted = False
     started = time.perf_counter()
-    bar = _progress_bar(per_rep * n, show_progress, n, jobs)
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                             initargs=(progress_queue, stop)) as pool:
-        futures = {pool.submit(replicate, Job(config, lexicon.to_toml(), i, str(run_dir),
-                                              log_level, rerun=live[i])): i for i in range(n)}
-        pending = set(futures)
-        while pending:
-            try:
-                try:
-                    _, k = progress_queue.get(timeout=0.2)
-                    bar.update(k)
-                except queue_mod.Empty:
-                    pass
-                for f in [f for f in pending if f.done()]:
-                    pending.discard(f)
-                    results[futures[f]] = f.result()
-            except KeyboardInterrupt:
-                if not interrupted:
-                    interrupted = True
-                    stop.set()
-                    bar.write("stopping after the current trials (logs are being closed)...")
-        while True:  # drain what is left so the bar ends where the run did
-            try:
-                bar.update(progress_queue.get_nowait()[1])
-            except queue_mod.Empty:
-                break
-    bar.close()
+    bar = _progress_bar(total_steps(lexicon, config.curriculum) * n, show_progress, n, jobs)
+    items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i]))
+             for i in range(n)]
+    try:
+        completed = engines.run_local(items, jobs, lambda i, job, r: results.__setitem__(i, r),
+                                      replicate, progress=bar.update, notice=bar.write)
+    finally:
+        bar.close()
     elapsed = time.perf_counter() - started
 
-    errors = [f"replication {i}: {r['error']}" for i, r in sorted(results.items())
-              if r.get("error")]
-    done = [r for _, r in sorted(results.items()) if r["completed"]]
-    status = "failed" if errors else "interrupted" if interrupted or len(done) < n else "complete"
-    summary = summarise(done, lexicon)
-    total = sum(r["steps"] for r in results.values())
-    summary.update({
-        "status": status, "replications_completed": len(done), "replications_asked": n,
-        "replications": [{"index": r["index"], "seed": r["seed"], "completed": r["completed"],
-                          "steps": r["steps"], "stopped_at": r.get("stopped_at", ""),
-                          "error": r.get("error", "")} for _, r in sorted(results.items())],
-        "run_seed": config.seed, "elapsed_s": round(elapsed, 2),
-        "steps_per_s": round(total / elapsed) if elapsed > 0 else 0,
-        "success_tolerance_rad": config.scoring.success_tolerance,
-        "transfer": config.curriculum.transfer, "architecture": config.network.architecture,
-    })
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    manifest["status"] = status
-    manifest["elapsed_s"] = round(elapsed, 2)
-    _write_manifest(run_dir, manifest)
-    return RunOutcome(run_dir, summary, status, errors)
+    ordered = [r for _, r in sorted(results.items())]
+    errors = [f"replication {r['index']}: {r['error']}" for r in ordered if r.get("error")]
+    done = [r for r in ordered if r["completed"] and not r.get("error")]
+    status = ("failed" if errors else "interrupted" if not completed or len(done) < n
+              else "complete")
+    total = sum(r["steps"] for r in ordered)
+    summary = runfolder.summary(
+        ordered, lexicon.by_unit(), asked=n, status=status, run_seed=config.seed,
+        elapsed_s=round(elapsed, 2),
+        steps_per_s=round(total / elapsed) if elapsed > 0 else 0, **config_facts(config))
+    runfolder.write_json(folder.summary, summary)
+    runfolder.write_json(folder.manifest, runfolder.manifest(
+        **head, status=status, created=created, elapsed_s=round(elapsed, 2)))
+    outcome = RunOutcome(folder.path, summary, status, errors)
+    if opts.log == "steps" and ordered:
+        _follow_ups(outcome, folder, config)
+    return outcome
 
 
-def _write_manifest(run_dir: Path, manifest: dict) -> None:
-    tmp = run_dir / "manifest.json.tmp"
-    tmp.write_text(json.dumps(manifest, indent=2))
-    tmp.replace(run_dir / "manifest.json")
+def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig) -> None:
+    """The report and the replay, from the logs.  The run is done and kept whatever happens
+    here, so what cannot be written (say, an interrupted run never reached the test) is noted
+    as skipped rather than failing the run."""
+    if config.run.report:
+        from grounding.analysis.report import write_report
+
+        try:
+            outcome.report = write_report(folder.path)
+        except GroundingError as e:
+            outcome.skipped["report"] = str(e)
+    if config.run.replay:
+        from grounding.logging.rerun.export import write_replay
+
+        try:
+            outcome.replay = write_replay(folder.path, folder.replay)
+        except GroundingError as e:
+            outcome.skipped["replay"] = str(e)
 
 
 def _progress_bar(total: int, show: bool, n: int, jobs: int):
@@ -273,29 +212,39 @@ def _progress_bar(total: int, show: bool, n: int, jobs: int):
                      f"{'es' if jobs > 1 else ''}", smoothing=0.1)
 
 
-def _mean_sd(values: list[float]) -> dict[str, float]:
-    if not values:
-        return {"mean": float("nan"), "sd": float("nan")}
-    sd = statistics.stdev(values) if len(values) > 1 else 0.0
-    return {"mean": statistics.fmean(values), "sd": sd}
+# ---------------------------------------------------------------------- what it says
+def outcome_lines(outcome: RunOutcome) -> list[str]:
+    """What `grounding run` prints of a run: the errors per level beside the paper's, where
+    the run folder is, and the report and replay."""
+    s = outcome.summary
+    lines = [levels_table(s),
+             f"run folder: {outcome.run_dir} ({outcome.status}; {s['elapsed_s']:.0f} s, "
+             f"{s['steps_per_s']} steps/s)"]
+    if outcome.report is not None:
+        lines.append(f"report: {outcome.report / 'report.html'}  (and report.md)")
+    if "report" in outcome.skipped:
+        lines.append(f"report: skipped ({outcome.skipped['report']}); try: grounding analyze "
+                     f"{outcome.run_dir}")
+    if outcome.replay is not None:
+        lines.append(f"replay: {outcome.replay}  (open with: rerun {outcome.replay})")
+    if "replay" in outcome.skipped:
+        lines.append(f"replay: skipped ({outcome.skipped['replay']})")
+    return lines
 
 
-def summarise(results: list[dict], lexicon: Lexicon) -> dict:
-    """Test-stage errors per level and per word over the completed replications."""
-    levels = {}
-    for level in LEVEL_NAMES:
-        per_rep = [r["levels"][level] for r in results if level in r["levels"]]
-        if per_rep:
-            levels[level] = {m: _mean_sd([x[m] for x in per_rep])
-                             for m in ("final_rms", "average_rms")}
-    words = {}
-    for name in lexicon.by_unit():
-        rs = [r["words"][name] for r in results if name in r["words"]]
-        if rs:
-            words[name] = {
-                "level": rs[0]["level"],
-                "final_rms": statistics.fmean(w["final_rms"] for w in rs),
-                "average_rms": statistics.fmean(w["average_rms"] for w in rs),
-                "success_rate": sum(w["success"] for w in rs) / len(rs),
-            }
-    return {"levels": levels, "words": words}
+def levels_table(summary: dict) -> str:
+    levels = summary.get("levels", {})
+    if not levels:
+        return "no replication finished"
+    rows = ["level  final RMS (rad)   average RMS (rad)   paper final"]
+    for name, m in levels.items():
+        f, a = m["final_rms"], m["average_rms"]
+        paper = PAPER_FINAL_RMS.get(name, float("nan"))
+        rows.append(f"{name:5s}  {f['mean']:.3f} ± {f['sd']:.3f}     "
+                    f"{a['mean']:.3f} ± {a['sd']:.3f}       {paper:.2f}")
+    words = summary.get("words", {})
+    failed = [w for w, r in words.items() if r["success_rate"] < 1]
+    rows.append(f"words executed successfully in every replication: "
+                f"{len(words) - len(failed)}/{len(words)}"
+                + (f" (not: {', '.join(failed)})" if failed else ""))
+    return "\n".join(rows)

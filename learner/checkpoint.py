@@ -16,12 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.core.errors import GroundingError
+
 from .lexicon import Lexicon
 from .network import Network, Weights
 
 
-class CheckpointError(ValueError):
-    pass
+class CheckpointError(GroundingError):
+    """A file that is not a checkpoint this version reads, or one that does not fit."""
 
 
 @dataclass
@@ -72,7 +74,3 @@ class Checkpoint:
         g = np.random.default_rng()
         g.bit_generator.state = self.rng_state
         return g
-
-
-def checkpoint_path(run_dir: str | Path, replication: int, stage: str) -> Path:
-    return Path(run_dir) / "checkpoints" / f"rep-{replication:03d}-{stage}.npz"

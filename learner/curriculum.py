@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ConfigError, CurriculumConfig
-from .lexicon import Lexicon
+from grounding.core.config import ConfigError
+from grounding.core.names import STAGES, TEST, TRAINING_STAGES
 
-STAGE_LEVEL = {"BG": 0, "HG1": 1, "HG2": 2}
+from .config import CurriculumConfig, ExperimentConfig
+from .lexicon import Lexicon, Word
 
 
 @dataclass(frozen=True)
@@ -30,9 +31,9 @@ class Trial:
 def stage_words(stage: str, lexicon: Lexicon, cfg: CurriculumConfig) -> list[str]:
     """The words of one epoch of ``stage``, in lexicon order."""
     names = lexicon.by_unit()
-    if stage == "TEST":
+    if stage == TEST:
         return names
-    top = STAGE_LEVEL[stage]
+    top = TRAINING_STAGES.index(stage)  # stage i teaches the words of level i
     lowest = top if stage == "HG2" and not cfg.rehearse_in_hg2 else 0
     return [n for n in names if lowest <= lexicon.words[n].level <= top]
 
@@ -46,8 +47,43 @@ def check_lexicon(lexicon: Lexicon) -> None:
         raise ConfigError("the lexicon has no basic words to ground by imitation")
 
 
+def load_lexicon(config: ExperimentConfig) -> Lexicon:
+    """The lexicon a config names (the paper's by default), checked against its network and
+    against the curriculum's stages."""
+    lexicon = Lexicon.load(config.lexicon or None)
+    if lexicon.input_units != config.network.input_units:
+        raise ConfigError(f"the lexicon has {lexicon.input_units} input units but "
+                          f"network.input_units is {config.network.input_units}")
+    check_lexicon(lexicon)
+    return lexicon
+
+
 def epochs(cfg: CurriculumConfig) -> dict[str, int]:
-    return {"BG": cfg.bg_epochs, "HG1": cfg.hg1_epochs, "HG2": cfg.hg2_epochs, "TEST": 1}
+    n = {"BG": cfg.bg_epochs, "HG1": cfg.hg1_epochs, "HG2": cfg.hg2_epochs, TEST: 1}
+    return {stage: n[stage] for stage in STAGES}
+
+
+def learning_rate(stage: str, cfg: CurriculumConfig) -> float:
+    """Section 3: 0.05 in BG, 0.01 in HG (the test does not learn)."""
+    return cfg.bg_learning_rate if stage == "BG" else cfg.hg_learning_rate
+
+
+def trial_kind(stage: str, word: Word) -> str:
+    """How a trial teaches its word: a test, imitation (a basic word) or grounding transfer."""
+    if stage == TEST:
+        return "test"
+    return "imitate" if word.level == 0 else "transfer"
+
+
+def epoch_trials(stage: str, epoch: int, words: list[str], lexicon: Lexicon,
+                 cfg: CurriculumConfig, rng: np.random.Generator) -> list[Trial]:
+    """The trials of one epoch of ``stage`` over ``words``, shuffled from ``rng`` (one
+    permutation an epoch) unless the config says not to or it is the test."""
+    order = list(words)
+    if cfg.shuffle_trials and stage != TEST:
+        order = [order[i] for i in rng.permutation(len(order))]
+    return [Trial(stage, epoch, index, word, trial_kind(stage, lexicon.words[word]))
+            for index, word in enumerate(order)]
 
 
 def trials(lexicon: Lexicon, cfg: CurriculumConfig, rng: np.random.Generator):
@@ -57,17 +93,7 @@ def trials(lexicon: Lexicon, cfg: CurriculumConfig, rng: np.random.Generator):
     for stage, n_epochs in epochs(cfg).items():
         words = stage_words(stage, lexicon, cfg)
         for epoch in range(n_epochs):
-            order = list(words)
-            if cfg.shuffle_trials and stage != "TEST":
-                order = [order[i] for i in rng.permutation(len(order))]
-            for index, word in enumerate(order):
-                if stage == "TEST":
-                    kind = "test"
-                elif lexicon.words[word].level == 0:
-                    kind = "imitate"
-                else:
-                    kind = "transfer"
-                yield Trial(stage, epoch, index, word, kind)
+            yield from epoch_trials(stage, epoch, words, lexicon, cfg, rng)
 
 
 def steps_of(trial: Trial, lexicon: Lexicon, cfg: CurriculumConfig) -> int:
@@ -87,13 +113,25 @@ def steps_through(stage: str, lexicon: Lexicon, cfg: CurriculumConfig) -> int:
     total = 0
     for name, n_epochs in epochs(cfg).items():
         for word in stage_words(name, lexicon, cfg):
-            kind = ("test" if name == "TEST" else
-                    "imitate" if lexicon.words[word].level == 0 else "transfer")
+            kind = trial_kind(name, lexicon.words[word])
             total += n_epochs * steps_of(Trial(name, 0, 0, word, kind), lexicon, cfg)
         if name == stage:
             break
     return total
 
 
+def taught_through(stage: str, lexicon: Lexicon, cfg: CurriculumConfig) -> set[str]:
+    """The words a replication has been taught by the end of ``stage``: those of every stage
+    up to it that ran at least one epoch (a BG checkpoint knows only the basic words, although
+    its lexicon holds all of them)."""
+    taught: set[str] = set()
+    for name, n_epochs in epochs(cfg).items():
+        if name != TEST and n_epochs > 0:
+            taught.update(stage_words(name, lexicon, cfg))
+        if name == stage:
+            break
+    return taught
+
+
 def total_steps(lexicon: Lexicon, cfg: CurriculumConfig) -> int:
-    return steps_through("TEST", lexicon, cfg)
+    return steps_through(TEST, lexicon, cfg)

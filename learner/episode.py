@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grounding.core.errors import GroundingError
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
 from grounding.sim.motor import MotorCommandError
@@ -26,12 +27,16 @@ from grounding.sim.programs import program_for
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
-from .errors import TrainingError
+from .curriculum import Trial
 from .imitation import imitation_target
 from .lexicon import Lexicon
 from .network import Network
 
 NAN8 = [math.nan] * 8
+
+
+class TrainingError(GroundingError):
+    """Training cannot go on, e.g. a weight became NaN; the message says where."""
 
 
 @dataclass
@@ -41,6 +46,11 @@ class ActionScore:
     final: float  # RMS posture error at the last step, rad
     average: float  # RMS posture error averaged over the steps
     final_joint_errors: list[float]  # demonstrator - imitator per joint at the last step
+
+    def success(self, tolerance: float) -> bool:
+        """Executed successfully: every joint within ``tolerance`` rad of the demonstrator's
+        at the action's last step (the paper does not define success; README)."""
+        return all(abs(e) <= tolerance for e in self.final_joint_errors)
 
 
 @dataclass
@@ -105,9 +115,12 @@ def _rms(x: list[float], y: list[float]) -> float:
 
 
 class Session:
+    """``keep_actions``: keep both robots' last action as Recordings (``last_demonstration``,
+    ``last_imitation``), for whoever reports what they did (the operator)."""
+
     def __init__(self, world: World, network: Network, lexicon: Lexicon,
                  config: ExperimentConfig, sink: StepSink, log_steps: bool = True,
-                 first_step: int = 0):
+                 first_step: int = 0, keep_actions: bool = False):
         self.world = world
         self.net = network
         self.lexicon = lexicon
@@ -123,6 +136,8 @@ class Session:
         # The recording the last action replayed (None: the demonstrator acted live), for
         # whoever reports what it did: the world itself holds it asleep at its start.
         self.last_demonstration: Recording | None = None
+        self.keep_actions = keep_actions
+        self.last_imitation: Recording | None = None
 
     # ------------------------------------------------------------ helpers
     def program(self, word: str) -> np.ndarray:
@@ -184,7 +199,7 @@ class Session:
             changed = np.ones(len(program), dtype=bool)
             changed[1:] = np.any(program[1:] != program[:-1], axis=1)
             changed, rows = changed.tolist(), program.tolist()  # Python values, hot path
-        rec = _Recorder(poses=self.log_steps)
+        rec = _Recorder(poses=self.log_steps or self.keep_actions)
         imitator_base, imitator_object = world.robots[1], world.objects[1]
         world.reset()
         if replay is not None:
@@ -193,6 +208,7 @@ class Session:
         else:
             x = world.angles_list(0)
         y = world.angles_list(1)
+        start = (world.poses(), x, y) if self.keep_actions else None
         learn = teacher is not None and lr > 0
         try:
             for t in range(len(program)):
@@ -217,12 +233,12 @@ class Session:
                 pose = None
                 if replay is not None:
                     x = replay.angles[t]
-                    if self.log_steps:  # the sleeping demonstrator's own poses are stale
+                    if rec.poses:  # the sleeping demonstrator's own poses are stale
                         pose = [replay.base[t], world.pose_tuple(imitator_base),
                                 replay.object[t], world.pose_tuple(imitator_object)]
                 else:
                     x = world.angles_list(0)
-                    if self.log_steps:
+                    if rec.poses:
                         pose = world.poses()
                 rec.add(x, y, o, target, h, _rms(x, y), pose)
         except Exception:
@@ -230,9 +246,26 @@ class Session:
                 self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
             raise
         self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
+        if start is not None:
+            self._keep(rec, start, replay)
         pe = rec.pe
         final_err = [a - b for a, b in zip(rec.x[-1], rec.y[-1], strict=True)]
         return ActionScore(pe[-1], sum(pe) / len(pe), final_err)
+
+    def _keep(self, rec: _Recorder, start: tuple, replay: Recording | None) -> None:
+        """Both robots' action as Recordings (the replayed demonstrator's is its own)."""
+        poses, x0, y0 = start
+        w = self.world
+
+        def recording(role: int, first: list[float], angles: list) -> Recording:
+            touching = {side: w.contact(role, f"forearm_{side}") for side in ("left", "right")}
+            return Recording(first, angles, [p[role] for p in rec.pose],
+                             [p[2 + role] for p in rec.pose], poses[role], poses[2 + role],
+                             touching)
+
+        self.last_imitation = recording(1, y0, rec.y)
+        if replay is None:
+            self.last_demonstration = recording(0, x0, rec.x)
 
     def _recall(self, ctx: TrialContext, unit: int, cycle: int) -> list[list[float]]:
         """Fig. 3's first phase: the defining word's output, recorded for the action's steps
@@ -289,6 +322,15 @@ class Session:
         score = self._act(ctx, unit, ctx.word, "test", 0.0, None)
         self._trial_record(ctx, "test", first, score)
         return score
+
+    def trial(self, trial: Trial, lr: float) -> ActionScore:
+        """One trial of a curriculum (or of a teaching at the prompt), as its kind says."""
+        ctx = TrialContext(trial.stage, trial.epoch, trial.index, trial.word)
+        if trial.kind == "imitate":
+            return self.imitate(ctx, lr)
+        if trial.kind == "transfer":
+            return self.transfer(ctx, lr)
+        return self.test(ctx)
 
 
 def merge(records: list[list[list[float]]]) -> list[list[float]]:

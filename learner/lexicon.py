@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-LEVEL_NAMES = ("BG", "HG1", "HG2")
+from grounding.core.errors import GroundingError
+from grounding.core.names import level_name
 
 
-class LexiconError(ValueError):
+class LexiconError(GroundingError):
     """A bad utterance or lexicon file; the message is one line meant for the user."""
 
 
@@ -31,7 +32,7 @@ class Word:
 
     @property
     def level_name(self) -> str:
-        return LEVEL_NAMES[self.level] if self.level < len(LEVEL_NAMES) else f"HG{self.level}"
+        return level_name(self.level)
 
     @property
     def definition(self) -> str:

@@ -17,15 +17,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
-ARCHITECTURES = ("modular", "full")
-
-
-def bipolar_sigmoid(x: float) -> float:
-    """2 / (1 + e^-x) - 1, which equals tanh(x / 2); its derivative is (1 - f^2) / 2."""
-    return math.tanh(0.5 * x)
+# The bipolar sigmoid 2 / (1 + e^-x) - 1 is tanh(x / 2), and its derivative (1 - f^2) / 2:
+# forward and backward below use it in that form.
+Architecture = Literal["modular", "full"]
+ARCHITECTURES: tuple[str, ...] = get_args(Architecture)
 
 
 @dataclass

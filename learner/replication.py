@@ -13,13 +13,14 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from grounding.core.names import LEVELS, TEST
 from grounding.logging.sink import StepSink
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
-from .curriculum import trials
-from .episode import ActionScore, Session, TrialContext
-from .lexicon import LEVEL_NAMES, Lexicon
+from .curriculum import learning_rate, trials
+from .episode import ActionScore, Session
+from .lexicon import Lexicon
 from .network import Network
 
 
@@ -56,10 +57,6 @@ class ReplicationResult:
         return asdict(self)
 
 
-class Stop(Exception):
-    """Raised between trials when the run was asked to stop (Ctrl-C)."""
-
-
 def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink: StepSink,
                     log_steps: bool = True,
                     progress: Callable[[int], None] | None = None,
@@ -83,14 +80,8 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
             if should_stop and should_stop():
                 result.stopped_at = f"{trial.stage} epoch {trial.epoch}"
                 break
-            ctx = TrialContext(trial.stage, trial.epoch, trial.index, trial.word)
-            lr = cur.bg_learning_rate if trial.stage == "BG" else cur.hg_learning_rate
-            if trial.kind == "imitate":
-                session.imitate(ctx, lr)
-            elif trial.kind == "transfer":
-                session.transfer(ctx, lr)
-            else:
-                score = session.test(ctx)
+            score = session.trial(trial, learning_rate(trial.stage, cur))
+            if trial.kind == "test":
                 result.words[trial.word] = _word_result(score, lexicon, trial.word, config)
             if progress:
                 progress(session.step - last)
@@ -98,7 +89,7 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
         else:
             result.completed = True
             if on_stage_end:
-                on_stage_end("TEST", network, rng)
+                on_stage_end(TEST, network, rng)
         result.steps = session.step
     result.levels = level_means(result.words)
     return result, network
@@ -111,7 +102,7 @@ def _word_result(score: ActionScore, lexicon: Lexicon, word: str,
         level=lexicon.words[word].level_name,
         final_rms=score.final,
         average_rms=score.average,
-        success=all(abs(e) <= tol for e in score.final_joint_errors),
+        success=score.success(tol),
         final_joint_errors=score.final_joint_errors,
     )
 
@@ -119,7 +110,7 @@ def _word_result(score: ActionScore, lexicon: Lexicon, word: str,
 def level_means(words: dict[str, WordResult]) -> dict[str, dict[str, float]]:
     """Per level, the mean over its words of the test errors (the paper's Fig. 4 bars)."""
     out = {}
-    for level in LEVEL_NAMES:
+    for level in LEVELS:
         ws = [w for w in words.values() if w.level == level]
         if ws:
             out[level] = {"final_rms": statistics.fmean(w.final_rms for w in ws),

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grounding.logging.errors import LogFormatError
 from grounding.logging.schema import (
     SCHEMA_NAME,
     STEP_DTYPE,
@@ -35,7 +36,7 @@ HEADER_SIZE = len(ENCAPSULATION)
 _HEADER_FIELD = "_cdr_encapsulation"
 
 
-class CdrError(ValueError):
+class CdrError(LogFormatError):
     """Bytes that are not payloads of the expected layout (wrong length or header)."""
 
 

@@ -1,4 +1,4 @@
-"""The log's exception types, so a CLI can catch one base class and print one line.
+"""The log's exception types, all GroundingErrors, so the CLI prints them as one line.
 
 Each message is complete on its own (path and cause), because ``grounding`` prints
 ``str(exc)`` and exits non-zero rather than showing a traceback for an ordinary failure such as a
@@ -7,8 +7,10 @@ full disk or a file that is not a log.
 
 from __future__ import annotations
 
+from grounding.core.errors import GroundingError
 
-class LogError(Exception):
+
+class LogError(GroundingError):
     """Base of every error the logging layer raises on purpose."""
 
 

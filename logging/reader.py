@@ -22,15 +22,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import zstandard
+from mcap.opcode import Opcode
 
 from grounding.logging import cdr, schema
 from grounding.logging.container import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
+from grounding.logging.records import Records, metadata, string
 from grounding.logging.writer import ROBOT_TOPIC, SCHEMA_RECORD, STEP_TOPIC, TRIAL_TOPIC
 
-_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
-_OP_CHUNK, _OP_METADATA, _OP_DATA_END = 0x06, 0x0C, 0x0F
-_FOOTER_SIZE = RECORD_PREFIX + 20
+# What damaged bytes make the decoders raise (zstd, lz4, struct and numpy have no common base)
+_DAMAGE = (struct.error, ValueError, IndexError, OverflowError, RuntimeError, zstandard.ZstdError)
 _RUN_WINDOW = 1024  # step records in the first vectorised look-ahead (a trial is ~100)
 _u16 = struct.Struct("<H").unpack_from
 _u32 = struct.Struct("<I").unpack_from
@@ -50,7 +52,6 @@ class LogData:
     urdf: str
     words: list[str]
     complete: bool
-    schema_version: int = schema.SCHEMA_VERSION
     chunks: int = 0
     notes: list[str] = field(default_factory=list)
 
@@ -83,21 +84,6 @@ _RUN_HEAD = np.dtype(
 )
 
 
-def _string(buf, pos: int) -> tuple[str, int]:
-    n = _u32(buf, pos)[0]
-    return bytes(buf[pos + 4 : pos + 4 + n]).decode("utf-8"), pos + 4 + n
-
-
-def _string_map(buf, pos: int) -> tuple[dict[str, str], int]:
-    end = pos + 4 + _u32(buf, pos)[0]
-    pos += 4
-    out: dict[str, str] = {}
-    while pos < end:
-        key, pos = _string(buf, pos)
-        out[key], pos = _string(buf, pos)
-    return out, end
-
-
 class _Walk:
     """State of one front-to-back pass over a file's records."""
 
@@ -123,12 +109,12 @@ class _Walk:
 
     def schema(self, buf, pos: int) -> None:
         sid = _u16(buf, pos)[0]
-        self.schemas[sid], _ = _string(buf, pos + 2)
+        self.schemas[sid], _ = string(buf, pos + 2)
 
     def channel(self, buf, pos: int) -> None:
         cid, sid = _u16(buf, pos)[0], _u16(buf, pos + 2)[0]
-        topic, p = _string(buf, pos + 4)
-        encoding, _ = _string(buf, p)
+        topic, p = string(buf, pos + 4)
+        encoding, _ = string(buf, p)
         name = self.schemas.get(sid, "")
         expected = {
             STEP_TOPIC: schema.SCHEMA_NAME,
@@ -149,8 +135,8 @@ class _Walk:
             )
 
     def metadata_record(self, buf, pos: int) -> None:
-        name, p = _string(buf, pos)
-        self.metadata[name], _ = _string_map(buf, p)
+        name, record = metadata(buf, pos)
+        self.metadata[name] = record
 
     def check_version(self) -> None:
         if self.version_checked:
@@ -181,14 +167,12 @@ class _Walk:
     def chunk(self, buf, pos: int, end: int) -> None:
         self.check_version()
         size, crc = _u64(buf, pos + 16)[0], _u32(buf, pos + 24)[0]
-        compression, p = _string(buf, pos + 28)
+        compression, p = string(buf, pos + 28)
         n = _u64(buf, p)[0]
         body = buf[p + 8 : p + 8 + n]
         if p + 8 + n > end:
             raise self.fail("chunk record longer than its stated length")
         if compression == "zstd":
-            import zstandard
-
             data = zstandard.ZstdDecompressor().decompress(body, max_output_size=size)
         elif compression == "lz4":
             import lz4.frame
@@ -218,7 +202,7 @@ class _Walk:
             end = p + RECORD_PREFIX + length
             if end > n:
                 raise self.fail("record runs past the end of its chunk")
-            if op == _OP_MESSAGE and _u16(data, p + RECORD_PREFIX)[0] == self.step_channel:
+            if op == Opcode.MESSAGE and _u16(data, p + RECORD_PREFIX)[0] == self.step_channel:
                 if length != body:
                     raise self.fail(
                         f"/step message of {length - 22} bytes, expected "
@@ -228,11 +212,11 @@ class _Walk:
                 runs.append(u8[p : p + m * size])
                 p += m * size
                 continue
-            if op == _OP_MESSAGE:
+            if op == Opcode.MESSAGE:
                 self.message(data, p + RECORD_PREFIX, end)
-            elif op == _OP_SCHEMA:
+            elif op == Opcode.SCHEMA:
                 self.schema(data, p + RECORD_PREFIX)
-            elif op == _OP_CHANNEL:
+            elif op == Opcode.CHANNEL:
                 self.channel(data, p + RECORD_PREFIX)
             p = end
         self.step_blocks.extend(run.view(_STEP_RECORD) for run in runs)
@@ -247,7 +231,7 @@ class _Walk:
             window = min(2 * window, 1 << 14)
             head = np.ndarray((k,), _RUN_HEAD, buffer=data, offset=p + done * size, strides=(size,))
             ok = (
-                (head["opcode"] == _OP_MESSAGE)
+                (head["opcode"] == Opcode.MESSAGE)
                 & (head["record_length"] == size - RECORD_PREFIX)
                 & (head["channel_id"] == self.step_channel)
             )
@@ -261,39 +245,20 @@ class _Walk:
 
     def run(self, buf) -> tuple[bool, str]:
         """Walk the data section; returns (complete, why not)."""
-        n = len(buf)
-        p = len(MAGIC)
-        while True:
-            if p + RECORD_PREFIX > n:
-                return False, f"ends without a Data End record ({n - p} stray bytes at the end)"
-            op, length = buf[p], _u64(buf, p + 1)[0]
-            end = p + RECORD_PREFIX + length
-            if end > n:
-                return False, f"its last record is cut off ({n - p} bytes ignored)"
-            if op == 0:
-                return False, f"garbage from offset {p} ({n - p} bytes ignored)"
-            body = p + RECORD_PREFIX
-            if op == _OP_CHUNK:
+        records = Records(buf)
+        for op, body, end in records:
+            if op == Opcode.CHUNK:
                 self.chunk(buf, body, end)
-            elif op == _OP_SCHEMA:
+            elif op == Opcode.SCHEMA:
                 self.schema(buf, body)
-            elif op == _OP_CHANNEL:
+            elif op == Opcode.CHANNEL:
                 self.channel(buf, body)
-            elif op == _OP_METADATA:
+            elif op == Opcode.METADATA:
                 self.metadata_record(buf, body)
-            elif op == _OP_MESSAGE:
+            elif op == Opcode.MESSAGE:
                 self.check_version()
                 self.message(buf, body, end)
-            elif op == _OP_DATA_END:
-                tail_ok = (
-                    n - end >= _FOOTER_SIZE + len(MAGIC)
-                    and bytes(buf[n - len(MAGIC) :]) == MAGIC
-                    and buf[n - len(MAGIC) - _FOOTER_SIZE] == _OP_FOOTER
-                )
-                return tail_ok, "" if tail_ok else "its summary or footer is cut off"
-            elif op == _OP_FOOTER:
-                return False, "it has a footer but no Data End record"
-            p = end
+        return records.complete, records.why
 
 
 def _gather_steps(walk: _Walk) -> tuple[np.ndarray, np.ndarray]:
@@ -332,14 +297,15 @@ def read_log(path: str | os.PathLike, *, verify_crc: bool = False) -> LogData:
             error = None
             try:
                 complete, why = walk.run(view)
-            except Exception as exc:  # zstd/lz4/struct errors have no common base class
+            except Exception as exc:
                 # the failing frames hold slices of the map, which could then not be closed
                 traceback.clear_frames(exc.__traceback__)
-                error = (
-                    exc
-                    if isinstance(exc, LogFormatError)
-                    else walk.fail(f"damaged log ({type(exc).__name__}: {exc})")
-                )
+                if isinstance(exc, LogFormatError):
+                    error = exc
+                elif isinstance(exc, _DAMAGE):
+                    error = walk.fail(f"damaged log ({type(exc).__name__}: {exc})")
+                else:  # a bug of ours, not damage: raised as it is, below
+                    error = exc
             finally:
                 view.release()
     if error is not None:

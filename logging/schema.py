@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grounding.core.names import PHASES, STAGES
+
 SCHEMA_NAME = "grounding_msgs/msg/Step"
 TRIAL_SCHEMA_NAME = "grounding_msgs/msg/Trial"
 # Bumped whenever a field is added, removed or changes type; readers refuse other versions.
@@ -22,8 +24,8 @@ N_JOINTS = 8  # driven joints = network outputs (DESIGN.md "Output pairs")
 N_HIDDEN = 8
 POSE = 7  # x y z qx qy qz qw (pybullet's quaternion order)
 
-STAGES = ("BG", "HG1", "HG2", "TEST")
-PHASES = ("imitate", "recall", "transfer", "test")
+# a stage's or a phase's code in the log is its index in core.names' tuples; the writer puts the
+# names into every log's ``schema`` record, so a reader decodes them from the log
 STAGE_CODE = {name: i for i, name in enumerate(STAGES)}
 PHASE_CODE = {name: i for i, name in enumerate(PHASES)}
 

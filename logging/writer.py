@@ -17,12 +17,12 @@ from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
 
+from grounding.core.names import LOG_LEVELS
 from grounding.logging import cdr, schema
 from grounding.logging.container import McapContainer
 from grounding.logging.errors import LogWriteError
 from grounding.logging.sink import NullSink, StepSink
 
-LEVELS = ("steps", "trials", "off")
 STEP_TOPIC = "/step"
 TRIAL_TOPIC = "/trial"
 ROBOT_TOPIC = "/robot_description"
@@ -200,8 +200,8 @@ def _finish(container: McapContainer, owner_pid: int) -> None:
 
 def open_sink(path: str | os.PathLike, level: str = "steps", **kwargs) -> StepSink:
     """The sink for a ``--log`` level: a NullSink for ``"off"``, else an McapLogWriter."""
-    if level not in LEVELS:
-        raise ValueError(f"log level must be one of {LEVELS}, not {level!r}")
+    if level not in LOG_LEVELS:
+        raise ValueError(f"log level must be one of {LOG_LEVELS}, not {level!r}")
     if level == "off":
         return NullSink()
     return McapLogWriter(path, level=level, **kwargs)

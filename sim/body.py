@@ -12,6 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from grounding.core.body import OUTPUT_JOINTS as OUTPUT_JOINTS
+from grounding.core.body import OUTPUT_NAMES as OUTPUT_NAMES
+
 DEG = math.pi / 180.0
 
 
@@ -94,31 +97,8 @@ JOINTS: tuple[JointInfo, ...] = (
     JointInfo("neck_head", "head", ""),
 )
 
-# Names of the 8 driven quantities, in network-output order.
-OUTPUT_NAMES: tuple[str, ...] = (
-    "left_shoulder_upper_arm",
-    "left_upper_arm_forearm",
-    "right_shoulder_upper_arm",
-    "right_upper_arm_forearm",
-    "left_torso_shoulder",
-    "right_torso_shoulder",
-    "left_wheels",
-    "right_wheels",
-)
-
-# Which URDF joints each output drives (wheels: both of a side get the same command; the
-# readout is their mean angle since the action began).
-OUTPUT_JOINTS: tuple[tuple[str, ...], ...] = (
-    ("shoulder_upper_arm_left",),
-    ("upper_arm_forearm_left",),
-    ("shoulder_upper_arm_right",),
-    ("upper_arm_forearm_right",),
-    ("torso_shoulder_left",),
-    ("torso_shoulder_right",),
-    ("wheel_front_left", "wheel_back_left"),
-    ("wheel_front_right", "wheel_back_right"),
-)
-
+# The 8 network outputs' names (OUTPUT_NAMES) and the URDF joints each drives (OUTPUT_JOINTS)
+# are grounding.core.body's: every log carries them, so a log is read without the simulator.
 OUTPUT_KINDS: tuple[str, ...] = ("shoulder", "elbow", "shoulder", "elbow", "lift", "lift",
                                  "wheel", "wheel")
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from grounding.core.errors import GroundingError
+
 from .body import OUTPUT_KINDS, OUTPUT_NAMES
 from .config import SimConfig
 
@@ -54,9 +56,8 @@ def _push(steps: int, fraction: float) -> np.ndarray:
     return np.where(t < length, np.sin(np.pi * (t + 0.5) / length), 0.0)
 
 
-class UnknownWordError(KeyError):
-    def __str__(self) -> str:
-        return str(self.args[0])
+class UnknownWordError(GroundingError):
+    """A word the demonstrator has no program for."""
 
 
 def basic_program(word: str, steps: int = STEPS_PER_ACTION,

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from grounding.core.errors import GroundingError
+
 from .body import OUTPUT_KINDS
 from .config import SimConfig
 
 
-class MotorCommandError(ValueError):
+class MotorCommandError(GroundingError):
     """A command outside [-1, 1] or not a number: refused before it reaches the physics."""
 
 

@@ -18,6 +18,8 @@ import pybullet as p
 from .body import OUTPUT_NAMES
 from .world import World, tilt
 
+MOVED_RAD = 0.05  # a joint "moved" in an action if its angle changed by more than this
+
 
 @dataclass(frozen=True)
 class Recording:
@@ -60,6 +62,11 @@ class ActionSummary:
     object_forward_m: float  # the robot's object, along the same axis
     forearms_touch_object: dict[str, bool]
 
+    @property
+    def moved(self) -> dict[str, float]:
+        """The joints that moved (by more than MOVED_RAD), and by how much."""
+        return {k: v for k, v in self.angle_change.items() if abs(v) > MOVED_RAD}
+
     def to_json(self) -> dict:
         return asdict(self)
 
@@ -73,7 +80,11 @@ def forward_axis(orientation: tuple[float, ...]) -> np.ndarray:
 
 def perform(world: World, role: int, program: np.ndarray) -> ActionSummary:
     """Record robot ``role`` running ``program`` alone and summarise what it did."""
-    rec = record(world, role, program)
+    return summarise(record(world, role, program))
+
+
+def summarise(rec: Recording) -> ActionSummary:
+    """What a robot did in a recorded action: where its joints, base and object ended up."""
     start, final = np.array(rec.start), np.array(rec.angles[-1])
     base0, base1 = np.array(rec.base_start), np.array(rec.base[-1])
     obj0, obj1 = np.array(rec.object_start), np.array(rec.object[-1])

@@ -15,6 +15,8 @@ import tempfile
 import numpy as np
 import pybullet as p
 
+from grounding.core.errors import GroundingError
+
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor, TorqueMotor
@@ -23,7 +25,7 @@ from .urdf import UrdfOptions, robot_urdf
 ROLES = ("demonstrator", "imitator")
 
 
-class DisplayError(RuntimeError):
+class DisplayError(GroundingError):
     """The GUI was asked for where no display exists."""
 
 

@@ -4,7 +4,7 @@ The prompt and a script both feed lines here.  A line is an utterance of the pid
 (a command or a description, parsed by the lexicon) or a ``:command`` of the session.  A bad
 line is answered with one line saying what is wrong, and changes nothing.  The work itself is
 done by `grounding.talk.operator.Operator`; this module only chooses what to call and turns
-the results into text.
+the results into text (the terminal around it is cli/talk.py).
 """
 
 from __future__ import annotations
@@ -14,11 +14,12 @@ import shlex
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from grounding.learner.checkpoint import CheckpointError
-from grounding.learner.errors import TrainingError
-from grounding.learner.lexicon import Command, LexiconError
+from grounding.core.errors import GroundingError
+from grounding.learner.episode import TrainingError
+from grounding.learner.lexicon import Command
 from grounding.logging.errors import LogError
-from grounding.talk.operator import Operator, OperatorError, Performance, Teaching
+
+from .operator import Operator, OperatorError, Performance, Teaching
 
 HELP = """\
   WORD                      perform a known word, beside the demonstrator performing it too
@@ -59,13 +60,13 @@ class Conversation:
             if stripped.startswith(":"):
                 return Reply(True, self._meta(stripped))
             return Reply(True, self._utterance(line))
-        except (LexiconError, OperatorError, CheckpointError) as e:
-            return Reply(False, f"error: {e}")
         except TrainingError as e:
             return Reply(False, f"error: {e}; the network, words and random state are back to "
                                 "what they were before")
         except LogError as e:  # a full disk, say: what was learned is still here
             return Reply(False, f"error: {e} (what was learned is kept: :save PATH writes it)")
+        except GroundingError as e:  # a bad line: an unknown word, a bad description, ...
+            return Reply(False, f"error: {e}")
 
     # ------------------------------------------------------------ utterances
     def _utterance(self, line: str) -> str:

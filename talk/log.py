@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from grounding.experiment.runner import versions
+from grounding.core.body import BODY_RECORD, body_record
+from grounding.core.runfolder import RunFolder, versions
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.errors import LogExistsError
 from grounding.logging.sink import NullSink, StepSink
 from grounding.logging.writer import open_sink
 
-LOG_PATTERN = "talk-{:03d}.mcap"
 MAX_LOGS = 1000
 
 
@@ -53,7 +53,7 @@ class TalkLog:
                  run: dict[str, str], talk: dict[str, str], live: str | None = None,
                  replication: int = 0):
         if live is not None:  # a bad target is refused before any file is made
-            from grounding.logging.rerun.live import parse_target
+            from grounding.logging.rerun.viewer import parse_target
 
             parse_target(live)
         self.folder = Path(folder) if folder is not None else None
@@ -76,7 +76,8 @@ class TalkLog:
         return {"config": {"toml": self.config_toml},
                 "lexicon": {"toml": lexicon.to_toml()},
                 "run": {**self.run, **versions()},
-                "talk": talk}
+                "talk": talk,
+                BODY_RECORD: body_record()}
 
     def open(self, lexicon: Lexicon, first_step: int) -> StepSink:
         """Go on in the next free ``talk-NNN.mcap`` (closing the current one), whose head names
@@ -103,7 +104,7 @@ class TalkLog:
     def _next_file(self, lexicon: Lexicon, words: list[str], first_step: int) -> StepSink:
         part = len(self.paths)
         for index in range(MAX_LOGS):
-            path = self.folder / LOG_PATTERN.format(index)
+            path = RunFolder(self.folder).talk_log(index)
             if path.exists():
                 continue
             talk = {**self.talk, "session": (self.paths[0] if self.paths else path).name,

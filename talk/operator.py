@@ -26,42 +26,29 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
-from grounding.learner.checkpoint import Checkpoint, CheckpointError, checkpoint_path
-from grounding.learner.config import ExperimentConfig, config_from_toml
-from grounding.learner.curriculum import epochs as stage_epochs
-from grounding.learner.curriculum import stage_words, steps_through
-from grounding.learner.episode import ActionScore, Session, TrialContext
-from grounding.learner.errors import TrainingError
-from grounding.learner.lexicon import Command, Description, Lexicon, LexiconError, Word
+from grounding.core.body import OUTPUT_NAMES
+from grounding.core.errors import GroundingError
+from grounding.core.names import STAGES, TEST
+from grounding.core.runfolder import RunFolder
+from grounding.learner.checkpoint import Checkpoint, CheckpointError
+from grounding.learner.config import config_from_toml
+from grounding.learner.curriculum import epoch_trials, learning_rate, steps_through, taught_through
+from grounding.learner.episode import ActionScore, Session, TrainingError, TrialContext
+from grounding.learner.lexicon import Command, Description, LexiconError, Word
 from grounding.logging.sink import NullSink, StepSink
-from grounding.sim.body import OUTPUT_NAMES
-from grounding.sim.perform import forward_axis
+from grounding.sim.perform import ActionSummary, summarise
 from grounding.sim.world import World
 
 from .log import TalkLog
 
-STAGES = ("BG", "HG1", "HG2", "TEST")  # in the order a run reaches them
-MOVED_RAD = 0.05  # a joint "moved" if its angle changed by more than this during the action
 TALK_STAGE = "TALK"  # the stage a checkpoint written by `:save` says it was taken at
 
 
-class OperatorError(ValueError):
+class OperatorError(GroundingError):
     """Bad operator input that is not an utterance (a path, an option); one line."""
 
 
 # ---------------------------------------------------------------------- results
-@dataclass
-class Movement:
-    """What one robot did in one action (measured as sim/perform.py measures a program)."""
-
-    final_angles: dict[str, float]  # the 8 driven angles at the last step, rad
-    moved: dict[str, float]  # joints whose angle changed by more than MOVED_RAD: the change
-    base_forward_m: float  # base displacement along the robot's forward axis
-    object_forward_m: float  # its object's, along the same axis
-    forearms_touch_object: dict[str, bool]
-
 
 @dataclass
 class Performance:
@@ -74,8 +61,8 @@ class Performance:
     success: bool  # every joint within the config's success_tolerance at the last step
     taught: bool  # False: the word is in the lexicon but this imitator was never taught it
     final_joint_errors: dict[str, float]  # demonstrator - imitator per joint, last step
-    imitator: Movement
-    demonstrator: Movement
+    imitator: ActionSummary  # what each robot did (sim/perform.py, as `grounding demo` says)
+    demonstrator: ActionSummary
 
 
 @dataclass
@@ -113,7 +100,7 @@ def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = N
         stage = stage.upper()
         if stage not in STAGES:
             raise OperatorError(f"unknown stage {stage}; stages: {', '.join(STAGES)}")
-        path = checkpoint_path(run, replication, stage)
+        path = RunFolder(run).checkpoint(replication, stage)
         if not path.exists():
             have = _stages_saved(run, replication)
             raise OperatorError(f"{run} has no checkpoint of replication {replication} at stage "
@@ -122,33 +109,13 @@ def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = N
     have = _stages_saved(run, replication)
     if not have:
         raise OperatorError(f"{run} has no checkpoints of replication {replication} "
-                            f"(looked for {checkpoint_path(run, replication, 'S').name} "
+                            f"(looked for {RunFolder(run).checkpoint(replication, 'S').name} "
                             "with S one of " + ", ".join(STAGES) + ")")
-    return checkpoint_path(run, replication, have[-1])
+    return RunFolder(run).checkpoint(replication, have[-1])
 
 
 def _stages_saved(run: Path, replication: int) -> list[str]:
-    return [s for s in STAGES if checkpoint_path(run, replication, s).exists()]
-
-
-def run_folder_of(checkpoint: Path) -> Path:
-    """Where a session's logs go: the run folder a checkpoint belongs to."""
-    folder = checkpoint.resolve().parent
-    return folder.parent if folder.name == "checkpoints" else folder
-
-
-def taught_through(stage: str, lexicon: Lexicon, config: ExperimentConfig) -> set[str]:
-    """The words a replication has been taught by the end of ``stage``: those of every stage
-    up to it that ran at least one epoch (a BG checkpoint knows only the basic words, although
-    its lexicon holds all of them)."""
-    cur = config.curriculum
-    taught: set[str] = set()
-    for name, n_epochs in stage_epochs(cur).items():
-        if name != "TEST" and n_epochs > 0:
-            taught.update(stage_words(name, lexicon, cur))
-        if name == stage:
-            break
-    return taught
+    return [s for s in STAGES if RunFolder(run).checkpoint(replication, s).exists()]
 
 
 def _teaching_stage(word: Word) -> str:
@@ -162,7 +129,7 @@ class Operator:
     ``epochs``: teaching epochs for every description (None: the config's ``hg1_epochs`` for a
     level-1 word, ``hg2_epochs`` for a higher one).  ``log_dir``: where the session's MCAP logs
     go (None: no log).  ``live``: a rerun live view of the session (spawn, connect[=URL] or
-    save=FILE.rrd; logging/rerun_live.py).
+    save=FILE.rrd; grounding.logging.rerun.live).
     """
 
     def __init__(self, checkpoint: Checkpoint, *, source: str = "",
@@ -184,7 +151,8 @@ class Operator:
         if checkpoint.taught is not None:
             self.taught = set(checkpoint.taught)
         else:
-            self.taught = taught_through(checkpoint.stage, self.lexicon, self.config)
+            self.taught = taught_through(checkpoint.stage, self.lexicon,
+                                         self.config.curriculum)
         self.tolerance = self.config.scoring.success_tolerance
         first = checkpoint.step
         if first is None:
@@ -204,7 +172,8 @@ class Operator:
                     live=live, replication=checkpoint.replication)
                 sink = self.log.open(self.lexicon, first)
             self.session = Session(self.world, self.network, self.lexicon, self.config, sink,
-                                   log_steps=self.log is not None, first_step=first)
+                                   log_steps=self.log is not None, first_step=first,
+                                   keep_actions=True)
         except BaseException:
             if self.log is not None:
                 self.log.close()
@@ -212,7 +181,6 @@ class Operator:
             raise
         self._epoch = {"HG1": 0, "HG2": 0}  # epochs logged so far, per stage, this session
         self._tests = 0  # TEST trials logged so far this session
-        self._start = {role: self._rest(role) for role in (0, 1)}
 
     @classmethod
     def open(cls, run: str | Path, replication: int = 0, stage: str | None = None, *,
@@ -222,7 +190,7 @@ class Operator:
         path = find_checkpoint(run, replication, stage)
         checkpoint = Checkpoint.load(path)
         return cls(checkpoint, source=str(path), epochs=epochs,
-                   log_dir=run_folder_of(path) if log else None, live=live)
+                   log_dir=RunFolder.of_checkpoint(path).path if log else None, live=live)
 
     # ------------------------------------------------------------ state
     @property
@@ -279,47 +247,18 @@ class Operator:
         return None
 
     # ------------------------------------------------------------ acting
-    def _rest(self, role: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Angles, base pose and object pose of a robot before any action (the reset)."""
-        w = self.world
-        w.reset()
-        return w.angles(role), w.pose(w.robots[role]), w.pose(w.objects[role])
-
-    def _movement(self, role: int) -> Movement:
-        w = self.world
-        start, base0, obj0 = self._start[role]
-        replayed = self.session.last_demonstration if role == 0 else None
-        if replayed is not None:
-            final = np.array(replayed.angles[-1])
-            base1, obj1 = np.array(replayed.base[-1]), np.array(replayed.object[-1])
-            touching = replayed.forearms_touch_object
-        else:
-            final = w.angles(role)
-            base1, obj1 = w.pose(w.robots[role]), w.pose(w.objects[role])
-            touching = {side: w.contact(role, f"forearm_{side}") for side in ("left", "right")}
-        fwd = forward_axis(tuple(base0[3:]))
-        change = final - start
-        return Movement(
-            final_angles=dict(zip(OUTPUT_NAMES, final.round(6).tolist(), strict=True)),
-            moved={n: round(float(c), 6) for n, c in zip(OUTPUT_NAMES, change, strict=True)
-                   if abs(c) > MOVED_RAD},
-            base_forward_m=round(float((base1[:3] - base0[:3]) @ fwd), 6),
-            object_forward_m=round(float((obj1[:3] - obj0[:3]) @ fwd), 6),
-            forearms_touch_object=touching,
-        )
-
     def _performance(self, name: str, score: ActionScore) -> Performance:
         word = self.lexicon.words[name]
         return Performance(
             word=name, level=word.level_name, final_rms=score.final,
-            average_rms=score.average,
-            success=all(abs(e) <= self.tolerance for e in score.final_joint_errors),
+            average_rms=score.average, success=score.success(self.tolerance),
             taught=name in self.taught,
             final_joint_errors=dict(zip(OUTPUT_NAMES, score.final_joint_errors, strict=True)),
-            imitator=self._movement(1), demonstrator=self._movement(0))
+            imitator=summarise(self.session.last_imitation),
+            demonstrator=summarise(self.session.last_demonstration))
 
     def _test(self, name: str) -> Performance:
-        ctx = TrialContext("TEST", 0, self._tests % 65536, name)
+        ctx = TrialContext(TEST, 0, self._tests % 65536, name)
         self._tests += 1
         score = self.session.test(ctx)
         return self._performance(name, score)  # read before the next action resets the world
@@ -379,7 +318,7 @@ class Operator:
     def _teach(self, word: Word, epochs: int | None, progress, should_stop) -> Teaching:
         n_epochs = self.default_epochs(word) if epochs is None else epochs
         stage = _teaching_stage(word)
-        lr = self.config.curriculum.hg_learning_rate
+        lr = learning_rate(stage, self.config.curriculum)
         self.taught.add(word.name)
         names = [w.name for w in self.words() if w.name in self.taught]
         others = [n for n in names if n != word.name]
@@ -391,18 +330,12 @@ class Operator:
             progress(0, n_epochs)
         for _ in range(n_epochs):
             epoch = self._epoch[stage]
-            order = names
-            if self.config.curriculum.shuffle_trials:
-                order = [names[i] for i in self.rng.permutation(len(names))]
-            for index, name in enumerate(order):
+            for trial in epoch_trials(stage, epoch % 65536, names, self.lexicon,
+                                      self.config.curriculum, self.rng):
                 if should_stop is not None and should_stop():
                     stopped = True
                     break
-                ctx = TrialContext(stage, epoch % 65536, index, name)
-                if self.lexicon.words[name].parts:
-                    self.session.transfer(ctx, lr)
-                else:
-                    self.session.imitate(ctx, lr)
+                self.session.trial(trial, lr)
                 trials += 1
             self._epoch[stage] += 1
             if stopped:
@@ -431,7 +364,7 @@ class Operator:
         # a fresh session forgets the demonstrator programs of words that no longer exist
         self.session = Session(self.world, self.network, self.lexicon, self.config,
                                self.session.sink, log_steps=self.session.log_steps,
-                               first_step=self.session.step)
+                               first_step=self.session.step, keep_actions=True)
 
     # ------------------------------------------------------------ keeping
     def save(self, path: str | Path) -> Path:

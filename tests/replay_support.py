@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 from rerun.chunk import RrdReader
 
+from grounding.core import runfolder
+from grounding.core.body import BODY_RECORD, body_record
 from grounding.logging import schema
 from grounding.logging.synthetic import block_times, trial_block, trial_row
 from grounding.logging.writer import McapLogWriter
@@ -31,17 +33,19 @@ PLAN = (
 )
 
 
-def write_run(folder: Path, replications: int = 1) -> Path:
-    """A run folder (manifest + logs) following PLAN, with the real URDF and a config."""
+def write_run(folder: Path, replications: int = 1, body: bool = True) -> Path:
+    """A run folder (manifest + logs) following PLAN, with the real URDF and a config (and
+    the output map, unless ``body`` is false: a log written before logs carried it)."""
     folder.mkdir(parents=True, exist_ok=True)
-    logs = []
     for r in range(replications):
         rng = np.random.default_rng(r)
-        name = f"rep-{r:03d}.mcap"
-        logs.append(name)
+        name = runfolder.log_name(r)
         step = 0
+        metadata = {"config": {"toml": CONFIG_TOML}}
+        if body:
+            metadata[BODY_RECORD] = body_record()
         with McapLogWriter(folder / name, urdf=robot_urdf(), words=WORDS,
-                           metadata={"config": {"toml": CONFIG_TOML}}) as w:
+                           metadata=metadata) as w:
             for stage, epoch, trial, word, parts in PLAN:
                 first = step
                 blocks = []
@@ -61,7 +65,8 @@ def write_run(folder: Path, replications: int = 1) -> Path:
                 row["first_step"] = first
                 row["n_steps"] = step - first
                 w.write_trial(row, int(block_times(blocks[-1])[-1]))
-    (folder / "manifest.json").write_text(json.dumps({"logs": logs}))
+    runfolder.write_json(folder / runfolder.MANIFEST, runfolder.manifest(
+        replications=replications, seed=0, log_level="steps", status="complete", command=""))
     return folder
 
 

@@ -21,8 +21,9 @@ import termios
 import time
 from pathlib import Path
 
-from grounding.experiment.runner import Job, load_lexicon, replicate
+from grounding.experiment.runner import Job, replicate
 from grounding.learner.config import load_config, to_toml
+from grounding.learner.curriculum import load_lexicon
 
 # Measured (seeds 0-4): after 30 BG epochs, 20 teaching epochs bring a new arm-and-lift word
 # within 0.08 rad of the demonstrator on every joint (20 BG epochs: seed 1 still fails).

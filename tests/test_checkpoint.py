@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
-from grounding.experiment.runner import Job, load_lexicon, replicate
-from grounding.learner.checkpoint import Checkpoint, CheckpointError, checkpoint_path
+from grounding.core.runfolder import RunFolder
+from grounding.experiment.runner import Job, replicate
+from grounding.learner.checkpoint import Checkpoint, CheckpointError
 from grounding.learner.config import config_from_toml, load_config, to_toml
+from grounding.learner.curriculum import load_lexicon
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.learner.replication import run_replication
@@ -68,11 +70,11 @@ def test_the_runner_checkpoint_is_the_network_the_run_ended_with(tmp_path):
     lexicon = load_lexicon(config)
     replicate(Job(config, lexicon.to_toml(), 0, str(tmp_path), "off"))
     stages = [s for s in ("BG", "HG1", "HG2", "TEST")
-              if checkpoint_path(tmp_path, 0, s).exists()]
+              if RunFolder(tmp_path).checkpoint(0, s).exists()]
     assert stages == ["BG", "HG1", "HG2", "TEST"]
 
     _, network = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
-    back = Checkpoint.load(checkpoint_path(tmp_path, 0, "TEST"))
+    back = Checkpoint.load(RunFolder(tmp_path).checkpoint(0, "TEST"))
     _same_network(network, back.network)
     # the runner leaves these to the curriculum (curriculum.steps_through, operator.taught_through)
     assert back.step is None and back.taught is None

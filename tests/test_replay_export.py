@@ -12,9 +12,12 @@ import pytest
 import rerun.urdf as rru
 from replay_support import OBJECT_SIZE, PLAN, STEPS, WORDS, Rrd, write_run
 
-from grounding.logging.rerun import export as X
-from grounding.logging.errors import LogFormatError, ReplaySelectionError
+from grounding.core.body import OutputMap
+from grounding.logging.errors import LogFormatError, LogWriteError, ReplaySelectionError
 from grounding.logging.reader import read_log
+from grounding.logging.rerun import export as X
+from grounding.logging.rerun.scene import ROLES, Scene, module_names, plot_names
+from grounding.logging.rerun.select import select_steps
 from grounding.logging.schema import STAGE_CODE
 from grounding.sim.body import OUTPUT_JOINTS
 from grounding.sim.urdf import robot_urdf
@@ -42,8 +45,17 @@ def _angle(q: list[float], axis: np.ndarray) -> float:
     return 2 * math.atan2(float(np.dot(q[:3], axis)), q[3])
 
 
-def test_output_joint_map_is_the_sims():
-    assert X.OUTPUT_JOINTS == OUTPUT_JOINTS
+def test_output_joint_map_is_the_sims(log):
+    # the replay reads the map from the log, and the log carries the simulator's
+    outputs = OutputMap.from_metadata(log.metadata)
+    assert outputs.logged and outputs.joints == OUTPUT_JOINTS
+
+
+def test_a_log_without_an_output_map_replays_with_a_note(tmp_path):
+    log = write_run(tmp_path / "old", body=False) / "rep-000.mcap"
+    out = X.write_replay(log, tmp_path / "old.rrd")
+    _, texts = Rrd(out).column("/events", "TextLog:text")
+    assert any("no 'body' metadata record" in t[0] for t in texts)
 
 
 def test_default_is_the_test_stage_of_replication_0(test_rrd, log):
@@ -53,24 +65,25 @@ def test_default_is_the_test_stage_of_replication_0(test_rrd, log):
     assert len(test_rrd.recordings) == 1 and len(test_rrd.blueprints) == 1
 
 
-def test_entity_paths_and_frames(test_rrd):
+def test_entity_paths_and_frames(test_rrd, log):
+    outputs = OutputMap.from_metadata(log.metadata)
     ents = test_rrd.entities
-    for role in X.ROLES:
+    for role in ROLES:
         assert f"/world/{role}/base_pose" in ents
         assert f"/world/objects/{role}" in ents
         assert any(e.startswith(f"/world/{role}/visual_geometries/forearm_left") for e in ents)
         for group in OUTPUT_JOINTS:
             for joint in group:
                 assert f"/world/{role}/joints/{joint}" in ents
-    for name in X.OUTPUT_NAMES:
+    for name in plot_names(outputs):
         assert f"/signals/angle/{name}" in ents and f"/signals/command/{name}" in ents
-    for name in X.MODULE_NAMES:
+    for name in module_names(outputs):
         assert f"/signals/hidden/{name}" in ents
     assert {"/signals/posture_error", "/signals/trial_error", "/events"} <= ents
     frames = test_rrd.all_values("CoordinateFrame:frame")
     children = test_rrd.all_values("Transform3D:child_frame")
     parents = test_rrd.all_values("Transform3D:parent_frame")
-    for role in X.ROLES:
+    for role in ROLES:
         for link in ("base", "torso", "upper_arm_left", "forearm_right", "wheel_back_left_link"):
             assert f"{role}/{link}" in frames
         assert f"{role}/base" in children  # the base pose ties the robot to the world
@@ -85,7 +98,7 @@ def test_entity_paths_and_frames(test_rrd):
 def test_joint_values_equal_the_log(test_rrd, log):
     sel = log.steps[log.steps["stage"] == STAGE_CODE["TEST"]]
     axes = {joint: _axis(joint) for group in OUTPUT_JOINTS for joint in group}
-    for role in X.ROLES:
+    for role in ROLES:
         for out, group in enumerate(OUTPUT_JOINTS):
             for joint in group:
                 steps, quats = test_rrd.column(f"/world/{role}/joints/{joint}",
@@ -97,7 +110,7 @@ def test_joint_values_equal_the_log(test_rrd, log):
                                            "Transform3D:translation")
                 assert len(np.unique(np.array(shift)[:, 0], axis=0)) == 1  # the joint origin
         # the plotted angles are the logged float32 values, exactly
-        for out, name in enumerate(X.OUTPUT_NAMES):
+        for out, name in enumerate(plot_names(OutputMap.from_metadata(log.metadata))):
             _, rows = test_rrd.column(f"/signals/angle/{name}", "Scalars:scalars")
             got = np.array(rows, dtype=np.float64)
             assert np.array_equal(got[:, 0], sel["demonstrator_angles"][:, out].astype(float))
@@ -119,7 +132,7 @@ def test_quaternions_match_rerun_urdf_transforms(tmp_path):
     path = tmp_path / "robot.urdf"
     path.write_text(robot_urdf())
     tree = rru.UrdfTree.from_file_path(path, None, frame_prefix="d/")
-    scene = X.Scene(robot_urdf())
+    scene = Scene(robot_urdf())
     angles = np.array([-1.3, -0.2, 0.0, 0.4, 1.2])
     for joints in scene.joints["demonstrator"]:
         for j in joints:
@@ -133,7 +146,7 @@ def test_quaternions_match_rerun_urdf_transforms(tmp_path):
 
 
 def test_objects_and_scene_come_from_the_log(test_rrd):
-    for role in X.ROLES:
+    for role in ROLES:
         half = test_rrd.static_values(f"/world/objects/{role}", "Boxes3D:half_sizes")
         assert np.allclose(np.array(half[0][0]) * 2, OBJECT_SIZE)
 
@@ -159,7 +172,7 @@ def test_filters_select_what_exists(run, log, tmp_path):
     steps, _ = Rrd(out).column("/signals/posture_error", "Scalars:scalars")
     # the GRAB transfer trial of HG1 epoch 1: its three cycles, recall steps included
     assert len(steps) == 3 * STEPS
-    sel = X.select_steps(log, stage="BG", epoch=1)
+    sel = select_steps(log, stage="BG", epoch=1)
     assert set(log.steps["epoch"][sel.index]) == {1} and len(sel.index) == 3 * STEPS
     every = X.write_replay(log, tmp_path / "b.rrd", stage="all", every=7)
     steps, _ = Rrd(every).column("/signals/posture_error", "Scalars:scalars")
@@ -220,7 +233,7 @@ def test_cli_spawn_without_a_display_fails_in_one_line(run, cli):
 
 
 def test_refuses_to_overwrite_a_log(run):
-    with pytest.raises(X.LogWriteError, match="not an .rrd"):
+    with pytest.raises(LogWriteError, match="not an .rrd"):
         X.write_replay(run, run / "rep-001.mcap")
     assert read_log(run / "rep-001.mcap").complete
 

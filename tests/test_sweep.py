@@ -9,8 +9,9 @@ import polars as pl
 import pytest
 from sweep_support import TINY_TOML, echo_or_die
 
+from grounding.experiment.engines import run_local
+from grounding.experiment.grid import SweepError, parse_grid, split_values
 from grounding.experiment.runner import Job
-from grounding.experiment.sweep import SweepError, parse_grid, run_local, split_values
 from grounding.learner.config import ExperimentConfig
 from grounding.learner.replication import replication_seed
 from grounding.logging.reader import read_log

@@ -6,19 +6,14 @@ import numpy as np
 import pytest
 
 from grounding.learner.checkpoint import Checkpoint
-from grounding.learner.curriculum import steps_through
-from grounding.learner.errors import TrainingError
+from grounding.learner.curriculum import steps_through, taught_through
+from grounding.learner.episode import TrainingError
 from grounding.learner.lexicon import LexiconError
 from grounding.logging.reader import read_log
 from grounding.logging.schema import STAGE_CODE
 from grounding.sim.perform import perform
 from grounding.sim.world import World
-from grounding.talk.operator import (
-    Operator,
-    OperatorError,
-    find_checkpoint,
-    taught_through,
-)
+from grounding.talk.operator import Operator, OperatorError, find_checkpoint
 
 
 def _state(op: Operator):
@@ -35,7 +30,7 @@ def test_the_session_goes_on_from_the_checkpoint_step_and_knows_what_was_taught(
         assert op.taught == set(op.lexicon.words)
     with Operator.open(run, stage="BG") as op:
         assert op.taught == {w.name for w in op.lexicon.words.values() if w.level == 0}
-        assert taught_through("HG1", op.lexicon, op.config) == {
+        assert taught_through("HG1", op.lexicon, op.config.curriculum) == {
             w.name for w in op.lexicon.words.values() if w.level <= 1}
 
 

@@ -23,50 +23,21 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-
 import rerun as rr
+
 from grounding.logging import schema
 from grounding.logging.errors import ViewerError
-from grounding.logging.rerun.export import (
-    APPLICATION_ID,
-    DEFAULT_OBJECT_SIZE,
-    Scene,
-    blueprint,
-    describe_changes,
-    find_viewer,
-    object_size,
-)
 from grounding.logging.sink import StepSink
 
-MODES = ("spawn", "connect", "save")
+from .blueprint import blueprint
+from .events import describe_changes
+from .scene import APPLICATION_ID, Scene
+from .viewer import find_viewer, parse_target
+
 # Thinning keeps the steps whose global step is a multiple of the stride.  Strides are primes
 # (after 1 and 2) so that the steps shown walk through every step of an action: a stride of
 # 100 or 500 would show step 0 of each action, the reset posture, again and again.
 _STRIDES = (1, 2, 3, 5, 11, 23, 53, 101, 211, 503, 1009, 2003, 5003, 10007, 20011, 50021, 100003)
-
-
-def parse_target(target: str) -> tuple[str, str | None]:
-    """``spawn`` | ``connect`` | ``connect=URL`` | ``save=FILE`` → (mode, argument)."""
-    mode, _, arg = str(target).partition("=")
-    mode = mode.strip().lower()
-    if mode not in MODES or (mode == "save" and not arg) or (mode == "spawn" and arg):
-        raise ViewerError(
-            f"live view target {target!r}: use spawn, connect, connect=URL or save=FILE.rrd"
-        )
-    return mode, (arg or None)
-
-
-def spawn_viewer(port: int = 9876) -> str:
-    """Start a rerun viewer (or find the one already listening on ``port``) and return the URL
-    that ``connect=URL`` takes.  For a run of several replication processes: spawn once in the
-    parent, then give every worker ``connect=URL``, so they share one viewer."""
-    try:
-        rr.spawn(port=port, connect=False, executable_path=find_viewer())
-    except ViewerError:
-        raise
-    except Exception as exc:
-        raise ViewerError(f"could not start the rerun viewer: {exc}") from None
-    return f"rerun+http://127.0.0.1:{port}/proxy"
 
 
 class LiveSink:
@@ -75,8 +46,9 @@ class LiveSink:
     ``target``: ``spawn`` (start a viewer, or join the one already on the port),
     ``connect`` / ``connect=URL`` (a running viewer, default ``rerun+http://127.0.0.1:9876/proxy``),
     or ``save=FILE.rrd``.  ``urdf``, ``words`` and ``metadata`` are what the run gives its log
-    writer (the scene needs the robot and ``sim.object_size``).  ``replication`` names the
-    recording (each replication is a recording of its own in the viewer).
+    writer (the scene needs the robot, ``sim.object_size`` and the ``body`` record).
+    ``replication`` names the recording (each replication is a recording of its own in the
+    viewer).
     """
 
     def __init__(
@@ -109,7 +81,6 @@ class LiveSink:
         self._events: list[tuple[np.ndarray, np.ndarray, list[str], list[str]]] = []
         self._trials: list[tuple[np.ndarray, int]] = []
         self._previous: np.ndarray | None = None  # the last row seen, for change detection
-        self._steps_seen = 0
         self._steps_shown = 0
         self._window_steps = 0
         self._window_start = clock()
@@ -117,10 +88,9 @@ class LiveSink:
         self._next_flush = self._window_start + min(0.05, self.flush_s)
         self._last_trial = self._window_start
 
-        size = object_size(metadata or {}) if metadata else DEFAULT_OBJECT_SIZE
-        self.scene = Scene(urdf, size)
+        self.scene = Scene.from_metadata(urdf, metadata or {})
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
-        bp = blueprint(live=True)
+        bp = blueprint(self.scene, live=True)
         try:
             if mode == "spawn":
                 self.rec.spawn(executable_path=find_viewer(), default_blueprint=bp)
@@ -145,7 +115,6 @@ class LiveSink:
         n = len(steps)
         if n == 0 or self._failed or self._closed:
             return
-        self._steps_seen += n
         self._window_steps += n
         prev = self._previous
         if prev is None or any(  # a stage or epoch begins in this block (they only go up)

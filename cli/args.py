@@ -1,0 +1,61 @@
+"""The arguments several subcommands share, declared once: where the config comes from
+(``--config``, ``--preset``, ``--set``, ``--seed``) and how a run is carried out (``--jobs``,
+``--log``, ``--rerun``: the config's ``[run]`` table).  A flag given on the command line wins
+over ``--set``, which wins over the config file."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from grounding.core.names import LOG_LEVELS
+
+
+def add_config(parser: argparse.ArgumentParser, *, preset: bool = True,
+               seed: bool = True) -> None:
+    parser.add_argument("--config", metavar="FILE",
+                        help="experiment config TOML (default: configs/paper.toml, the paper)")
+    if preset:
+        parser.add_argument("--preset", metavar="NAME",
+                            help="a built-in preset applied before --config (e.g. smoke)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one config value, e.g. curriculum.transfer=sequential "
+                             "or sim.motor=torque (repeatable)")
+    if seed:
+        parser.add_argument("--seed", type=int, metavar="S",
+                            help="run seed; replication i uses a seed derived from (S, i)")
+
+
+def add_run(parser: argparse.ArgumentParser, *, live: bool = True) -> None:
+    parser.add_argument("--jobs", type=int, metavar="J",
+                        help="processes to run replications on (run.jobs; default: all cores)")
+    parser.add_argument("--log", choices=LOG_LEVELS,
+                        help="what goes to MCAP (run.log): every step (default), trials only, "
+                             "nothing")
+    if live:
+        parser.add_argument("--rerun", metavar="MODE",
+                            help="live view while training (run.live): spawn, connect[=URL] or "
+                                 "save=FILE")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def overrides(args: argparse.Namespace, **more: Any) -> dict[str, Any]:
+    """One nested override table from ``--set`` and the flags that name config values
+    (``more``: further ``key=value`` of the subcommand's own, ``None`` meaning not given)."""
+    from grounding.core.config import deep_update, nested, parse_overrides
+
+    out = parse_overrides(getattr(args, "set", []))
+    flags = {"seed": getattr(args, "seed", None), "run.jobs": getattr(args, "jobs", None),
+             "run.log": getattr(args, "log", None), "run.live": getattr(args, "rerun", None),
+             **more}
+    for key, value in flags.items():
+        if value is not None:
+            deep_update(out, nested(key, value))
+    return out
+
+
+def load(args: argparse.Namespace, **more: Any):
+    """The config the arguments ask for: defaults, preset, file, then ``--set`` and flags."""
+    from grounding.learner.config import load_config
+
+    return load_config(args.config, getattr(args, "preset", None), overrides(args, **more))

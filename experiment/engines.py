@@ -1,0 +1,250 @@
+"""Where replications run: a local process pool, or Ray; Ctrl-C and dying workers, once.
+
+A task is ``fn(job)`` for a picklable ``Job``, returning its result (a replication's
+rep-XXX.json data).  Both engines call ``on_result(key, job, result)`` in the parent as each
+task ends, and return False if the user interrupted them.
+
+Local pool.  Spawn processes, at most ``workers`` tasks in flight.  A Ctrl-C asks every worker
+to stop after its current trial (``stop_requested``), so every log is closed properly and
+every finished replication is kept; workers ignore SIGINT themselves.  When a worker dies (the
+pool breaks: a crash, the OOM killer) the tasks that were in flight are the suspects: each is
+run again alone, and one that kills its worker alone is reported as failed, while the others
+go on.  Any other exception out of a task is a bug and is raised here, after asking the other
+workers to stop.  Workers may report progress (``report_progress``, e.g. steps done), which the
+parent hands to ``progress``.
+
+Ray.  ``connect_ray`` joins a running cluster (checked first with a short TCP connect, because
+Ray itself waits minutes for a missing head) or starts a local instance; ``run_ray`` runs the
+tasks there, 1 CPU each.  Ray is the optional extra ``[ray]``, imported only here.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import multiprocessing as mp
+import os
+import queue as queue_mod
+import signal
+import socket
+import sys
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from grounding.core.errors import GroundingError, MissingExtraError
+from grounding.learner.replication import ReplicationResult, replication_seed
+
+RAY_CONNECT_TIMEOUT_S = 3.0
+POLL_S = 0.2
+
+OnResult = Callable[[Any, Any, dict], None]
+
+
+class EngineError(GroundingError):
+    """An engine that cannot start: an unreachable Ray address, a Ray that will not start."""
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+# ---------------------------------------------------------------------- worker side
+_progress: Any = None
+_stop: Any = None
+
+
+def _init_worker(progress_queue, stop_event) -> None:
+    """Workers leave Ctrl-C to the parent, which asks them to stop between trials."""
+    global _progress, _stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _progress, _stop = progress_queue, stop_event
+
+
+def report_progress(key: Any, n: int) -> None:
+    """From a task: ``n`` more units done (nothing happens outside a pool that asked)."""
+    if _progress is not None:
+        _progress.put((key, n))
+
+
+def stop_requested() -> bool:
+    """From a task: the parent was interrupted; stop after the current trial."""
+    return _stop is not None and _stop.is_set()
+
+
+def failure(job, error: str, tb: str = "") -> dict:
+    """The result of a replication that did not run through (rep-XXX.json's fields)."""
+    seed = replication_seed(job.config.seed, job.index)
+    result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0).to_json()
+    return {**result, "error": error, "traceback": tb}
+
+
+# ---------------------------------------------------------------------- the local pool
+def run_local(items: list[tuple[Any, Any]], workers: int, on_result: OnResult,
+              fn: Callable[[Any], dict], *, progress: Callable[[int], None] | None = None,
+              notice: Callable[[str], None] = _stderr) -> bool:
+    """Run ``fn(job)`` for every ``(key, job)`` on a spawn process pool; False if interrupted."""
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    updates = ctx.Queue() if progress is not None else None
+    todo = deque(items)
+    suspects: deque = deque()
+    interrupted = False
+    while (todo or suspects) and not interrupted:
+        alone = bool(suspects)
+        source = deque([suspects.popleft()]) if alone else todo
+        pool = _Pass(ctx, stop, updates, progress, notice, 1 if alone else workers)
+        crashed, interrupted = pool.run(source, on_result, fn)
+        for key, job in crashed:
+            if alone:
+                on_result(key, job, failure(job, "the worker process died while running this "
+                                                 "task (a crash or out of memory)"))
+            else:
+                suspects.append((key, job))
+    return not interrupted
+
+
+class _Pass:
+    """One pool, until its source is empty, a worker dies, or the user interrupts."""
+
+    def __init__(self, ctx, stop, updates, progress, notice, width: int):
+        self.ctx, self.stop, self.updates = ctx, stop, updates
+        self.progress, self.notice, self.width = progress, notice, width
+
+    def run(self, source: deque, on_result: OnResult, fn) -> tuple[list, bool]:
+        running: dict = {}
+        crashed: list = []
+        interrupted = False
+        with ProcessPoolExecutor(max_workers=self.width, mp_context=self.ctx,
+                                 initializer=_init_worker,
+                                 initargs=(self.updates, self.stop)) as pool:
+            try:
+                while source or running:
+                    try:
+                        while (source and len(running) < self.width and not interrupted
+                               and not crashed):
+                            key, job = source.popleft()
+                            running[pool.submit(fn, job)] = (key, job)
+                        if not running:
+                            break
+                        done, _ = wait(list(running), timeout=POLL_S,
+                                       return_when=FIRST_COMPLETED)
+                        self._drain()
+                        for f in done:
+                            key, job = running.pop(f)
+                            try:
+                                result = f.result()
+                            except BrokenProcessPool:
+                                crashed.append((key, job))
+                                continue
+                            on_result(key, job, result)
+                        if crashed and not running:
+                            break
+                    except KeyboardInterrupt:
+                        if not interrupted:
+                            interrupted = True
+                            self.stop.set()  # running tasks stop after their current trial
+                            self.notice("stopping after the current trials "
+                                        "(logs are being closed)...")
+            except BaseException:
+                self.stop.set()  # a bug in a task or here: the others stop soon, then raise
+                raise
+        self._drain()  # what the last tasks reported before they ended
+        return crashed, interrupted  # what was never submitted stays in ``source``
+
+    def _drain(self) -> None:
+        """Hand on the progress the workers reported so far."""
+        if self.updates is None:
+            return
+        while True:
+            try:
+                _, n = self.updates.get_nowait()
+            except queue_mod.Empty:
+                return
+            self.progress(n)
+
+
+# ---------------------------------------------------------------------- Ray
+def check_ray_address(address: str, timeout: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Fail fast (one line) when nothing listens at a Ray address; Ray itself waits minutes."""
+    if address in ("auto", "local"):
+        return
+    rest, default_port = address, 6379
+    if rest.startswith("ray://"):
+        rest, default_port = rest[len("ray://"):], 10001
+    if "://" in rest:
+        raise EngineError(f"--address {address!r} must be HOST:PORT or ray://HOST:PORT")
+    host, sep, port = rest.rpartition(":")
+    if not sep or "]" in port:
+        host, port = rest, str(default_port)
+    host = host.strip("[]")
+    if not host or not port.isdigit():
+        raise EngineError(f"--address {address!r} must be HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as e:
+        why = e.strerror or str(e) or type(e).__name__
+        raise EngineError(f"cannot reach a Ray cluster at {address}: {why} (start one with "
+                          "`ray start --head`, or leave out --address for a local one)") from None
+
+
+def ray_module():
+    """Ray, or a MissingExtraError saying which pip line installs it."""
+    if importlib.util.find_spec("ray") is None:
+        raise MissingExtraError("--engine ray", "ray")
+    import ray
+
+    return ray
+
+
+def connect_ray(address: str | None, jobs: int) -> bool:
+    """Ray up for this process; True if this call started (and so must stop) it."""
+    import logging
+
+    if address:
+        check_ray_address(address)
+    ray = ray_module()
+    if ray.is_initialized():
+        return False
+    kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING,
+                              "include_dashboard": False}
+    if address:
+        kwargs["address"] = address
+    else:
+        kwargs.update(address="local", num_cpus=jobs or os.cpu_count() or 1)
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        raise EngineError(f"cannot start Ray ({address or 'local'}): "
+                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+    return True
+
+
+def run_ray(items: list[tuple[Any, Any]], limit: int, on_result: OnResult,
+            fn: Callable[[Any], dict]) -> bool:
+    """Run ``fn(job)`` for every item as Ray tasks (1 CPU each); False if interrupted."""
+    ray = ray_module()
+    remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+    todo = deque(items)
+    pending: dict = {}
+    limit = limit or len(items) or 1
+    try:
+        while todo or pending:
+            while todo and len(pending) < limit:
+                key, job = todo.popleft()
+                pending[remote.remote(job)] = (key, job)
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+            for ref in done:
+                key, job = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except Exception as e:  # the worker died, or Ray could not run the task
+                    first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                    result = failure(job, f"Ray: {type(e).__name__}: {first}")
+                on_result(key, job, result)
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        return False
+    return True

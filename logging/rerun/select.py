@@ -1,0 +1,176 @@
+"""Choosing what to replay: one replication of a run folder (or a log), and the steps of a
+stage, an epoch or a word in it.  Anything the run does not have is refused with one line
+(ReplaySelectionError) that lists what it does have.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from grounding.core import runfolder
+from grounding.logging import schema
+from grounding.logging.errors import ReplaySelectionError
+from grounding.logging.reader import LogData, read_log
+
+from .events import stage_name, word_name
+
+
+@dataclass
+class Selection:
+    """Rows of ``log.steps`` to replay, in log order, and a one-line description of them."""
+
+    index: np.ndarray
+    label: str
+
+
+def _ranges(values: Iterable[int]) -> str:
+    """``[0, 1, 2, 5, 7, 8]`` → ``'0-2, 5, 7-8'``."""
+    vals = sorted(set(int(v) for v in values))
+    parts: list[str] = []
+    start = prev = None
+    for v in vals + [None]:
+        if start is not None and (v is None or v != prev + 1):
+            parts.append(f"{start}" if start == prev else f"{start}-{prev}")
+            start = None
+        if v is not None and start is None:
+            start = v
+        prev = v
+    return ", ".join(parts) or "none"
+
+
+def trial_words(log: LogData) -> np.ndarray:
+    """Per step, the word of the trial it belongs to (a recall step's own input is the defining
+    word, not the trial's).  From /trial; a trial without a row (a cut log) uses its steps'."""
+    steps = log.steps
+    out = steps["word"].copy()
+    if len(log.trials) == 0 or len(steps) == 0:
+        return out
+
+    def key(a: np.ndarray) -> np.ndarray:
+        return (
+            (a["stage"].astype(np.uint64) << np.uint64(32))
+            | (a["epoch"].astype(np.uint64) << np.uint64(16))
+            | a["trial"].astype(np.uint64)
+        )
+
+    tkeys = key(log.trials)
+    order = np.argsort(tkeys, kind="stable")
+    tkeys = tkeys[order]
+    skeys = key(steps)
+    pos = np.clip(np.searchsorted(tkeys, skeys), 0, len(tkeys) - 1)
+    found = tkeys[pos] == skeys
+    out[found] = log.trials["word"][order][pos[found]]
+    return out
+
+
+def select_steps(
+    log: LogData,
+    *,
+    stage: str | None = None,
+    epoch: int | str | None = None,
+    word: str | None = None,
+    where: str | None = None,
+) -> Selection:
+    """The steps of ``stage`` (default ``TEST``; ``all`` for every stage), ``epoch`` (a number or
+    ``last``: the last the stage has) and ``word`` (the trials of that word).  Raises
+    ReplaySelectionError, one line listing what the log does have, for anything it has not."""
+    where = where or str(log.path)
+    steps = log.steps
+    if len(steps) == 0:
+        raise ReplaySelectionError(
+            f"{where} has no steps to replay (a log written at level 'trials'?)"
+        )
+    codes = [int(c) for c in np.unique(steps["stage"])]
+    present = [stage_name(c) for c in codes]
+    stage_text = "TEST" if stage is None else str(stage)
+    if stage_text.lower() in ("all", "*"):
+        mask = np.ones(len(steps), bool)
+        label = "all stages"
+    else:
+        name = stage_text.upper()
+        if name not in present:
+            raise ReplaySelectionError(
+                f"{where} has no stage {stage_text!r}; it has {', '.join(present)} (or 'all')"
+            )
+        mask = steps["stage"] == schema.STAGE_CODE[name]
+        label = name
+    chosen_stages = [c for c in codes if mask[steps["stage"] == c].any()]
+
+    if epoch is not None:
+        ep = steps["epoch"]
+        if str(epoch).lower() == "last":
+            keep = np.zeros(len(steps), bool)
+            for c in chosen_stages:
+                in_stage = mask & (steps["stage"] == c)
+                keep |= in_stage & (ep == ep[in_stage].max())
+            mask = keep
+            label += " last epoch"
+        else:
+            listing = "; ".join(
+                f"{stage_name(c)} epochs {_ranges(ep[mask & (steps['stage'] == c)])}"
+                for c in chosen_stages
+            )
+            try:
+                e = int(epoch)
+            except (TypeError, ValueError):
+                raise ReplaySelectionError(
+                    f"epoch must be a number or 'last', not {epoch!r}; {where}: {listing}"
+                ) from None
+            if not (mask & (ep == e)).any():
+                raise ReplaySelectionError(f"{where} has no epoch {e} in {label}; it has {listing}")
+            mask &= ep == e
+            label += f" epoch {e}"
+
+    if word is not None:
+        tw = trial_words(log)
+        here = sorted({int(w) for w in np.unique(tw[mask])})
+        here_names = [word_name(log.words, w) for w in here]
+        name = str(word).upper()
+        codes_for = [i for i, w in enumerate(log.words) if w.upper() == name]
+        if not codes_for or not (mask & (tw == codes_for[0])).any():
+            what = "no word" if not codes_for else "no trial of"
+            raise ReplaySelectionError(
+                f"{where} has {what} {word!r} in {label}; words there: {', '.join(here_names)}"
+            )
+        mask &= tw == codes_for[0]
+        label += f" {log.words[codes_for[0]]}"
+    return Selection(np.flatnonzero(mask), label)
+
+
+def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0
+                     ) -> tuple[LogData, str]:
+    """The log of ``replication`` of a run folder (or the log file / LogData itself), and a
+    name for it in messages."""
+    if isinstance(run_or_log, LogData):
+        if replication not in (0, None):
+            raise ReplaySelectionError(
+                f"{run_or_log.path} is a single log: replication 0 only, not {replication}"
+            )
+        return run_or_log, str(run_or_log.path)
+    path = Path(run_or_log)
+    if path.is_dir():
+        logs, _ = runfolder.listed_logs(path)
+        have = [i for i, p in enumerate(logs) if p.is_file()]
+        if not have:
+            raise ReplaySelectionError(f"{path}: no replication logs (no manifest.json, no .mcap)")
+        try:
+            r = int(replication)
+        except (TypeError, ValueError):
+            r = -1
+        if r not in have:
+            raise ReplaySelectionError(
+                f"{path} has no replication {replication!r}; it has {_ranges(have)}"
+            )
+        return read_log(logs[r]), f"replication {r} of {path}"
+    if path.is_file():
+        if replication not in (0, None):
+            raise ReplaySelectionError(
+                f"{path} is a single log: replication 0 only, not {replication}"
+            )
+        return read_log(path), str(path)
+    raise ReplaySelectionError(f"{path}: no such run folder or log file")
