@@ -17,7 +17,7 @@ from typing import Any
 import polars as pl
 
 from grounding.core.body import OutputMap
-from grounding.core.names import STAGES, TRAINING_STAGES, level_name
+from grounding.core.names import STAGES, TRAINING_STAGES, Word, level_name
 from grounding.logging import schema
 
 from .errors import AnalysisError
@@ -27,22 +27,6 @@ def level_names(levels: pl.Expr) -> pl.Expr:
     """A level code column as names (BG, HG1, HG2, HG3...)."""
     return levels.replace_strict({i: level_name(i) for i in range(16)}, return_dtype=pl.String,
                                  default=None)
-
-
-@dataclass(frozen=True)
-class Word:
-    name: str
-    unit: int
-    level: int
-    parts: tuple[str, ...] = ()
-
-    @property
-    def level_name(self) -> str:
-        return level_name(self.level)
-
-    @property
-    def definition(self) -> str:
-        return " + ".join(self.parts) if self.parts else "basic (imitation)"
 
 
 @dataclass(frozen=True)

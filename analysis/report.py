@@ -12,22 +12,23 @@ import time
 from pathlib import Path
 
 from grounding.core.names import TRAINING_STAGES
+from grounding.core.runfolder import REPORT
 
-from . import sections
+from . import sections, studies
 from .collect import collect
 from .document import Block, Code, Heading, Notes, Para, Table, to_html, to_markdown
 from .errors import AnalysisError
 from .sections import Context
 from .source import Run, open_run
 
-STUDIES = (sections.hidden_at_test, sections.transfer_signature,
-           sections.categorical_perception, sections.pca, sections.module_activity)
+STUDIES = (studies.hidden_at_test, studies.transfer_signature,
+           studies.categorical_perception, studies.pca, studies.module_activity)
 
 
 def default_out(run: Run) -> Path:
     """``<run>/report`` for a run folder, ``<folder>/<log name>-report`` for a single log."""
     if run.is_folder:
-        return run.path / "report"
+        return run.path / REPORT
     return run.path.parent / f"{run.path.stem}-report"
 
 

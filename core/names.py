@@ -8,6 +8,7 @@ the training stages and the levels share their names.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, get_args
 
 STAGES: tuple[str, ...] = ("BG", "HG1", "HG2", "TEST")  # in the order a run reaches them
@@ -35,3 +36,20 @@ def level_name(level: int) -> str:
     """BG, HG1, HG2 and, beyond the curriculum's stages (words taught at the prompt), HG3..."""
     return LEVELS[level] if 0 <= level < len(LEVELS) else f"HG{level}"
 
+
+@dataclass(frozen=True)
+class Word:
+    """A word of a lexicon, as the learner holds it and as a log's lexicon record says."""
+
+    name: str
+    unit: int  # localist input unit
+    level: int  # 0 basic, 1 first order, 2 second order, ...
+    parts: tuple[str, ...] = ()  # defining words; empty for a basic word
+
+    @property
+    def level_name(self) -> str:
+        return level_name(self.level)
+
+    @property
+    def definition(self) -> str:
+        return " and ".join(self.parts) if self.parts else "basic (imitation)"

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import GroundingError
-from .names import LEVELS, TEST
+from .names import LEVELS, STAGES, TEST
 
 RUN_FORMAT = "grounding-run"
 RUN_FORMAT_VERSION = 1
@@ -134,6 +134,11 @@ class RunFolder:
 
     def talk_log(self, index: int) -> Path:
         return self.path / talk_log_name(index)
+
+    def saved_stages(self, replication: int) -> list[str]:
+        """The stages whose checkpoint of ``replication`` is here, in the order a run reaches
+        them."""
+        return [s for s in STAGES if self.checkpoint(replication, s).exists()]
 
     @classmethod
     def of_checkpoint(cls, checkpoint: Path) -> RunFolder:

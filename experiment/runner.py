@@ -28,9 +28,13 @@ from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.config import ExperimentConfig, to_toml
 from grounding.learner.curriculum import load_lexicon, total_steps
 from grounding.learner.lexicon import Lexicon
-from grounding.learner.replication import ReplicationResult, replication_seed, run_replication
+from grounding.learner.replication import (
+    ReplicationResult,
+    replication_seed,
+    robot_description,
+    run_replication,
+)
 from grounding.logging.writer import open_sink
-from grounding.sim.urdf import UrdfOptions, robot_urdf
 
 from . import engines
 
@@ -67,7 +71,7 @@ def replicate(job: Job) -> dict:
     lexicon = Lexicon.from_toml(job.lexicon_toml)
     folder = RunFolder(Path(job.run_dir))
     seed = replication_seed(config.seed, job.index)
-    urdf = robot_urdf(options=UrdfOptions(wheel_collision=config.sim.wheel_collision))
+    urdf = robot_description(config)
     words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
     metadata = log_metadata(config, lexicon, job.index)
 

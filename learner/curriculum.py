@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.core.config import ConfigError
-from grounding.core.names import STAGES, TEST, TRAINING_STAGES
+from grounding.core.names import STAGES, TEST, TRAINING_STAGES, Word
 
 from .config import CurriculumConfig, ExperimentConfig
-from .lexicon import Lexicon, Word
+from .lexicon import Lexicon
 
 
 @dataclass(frozen=True)

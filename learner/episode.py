@@ -22,7 +22,7 @@ from grounding.core.errors import GroundingError
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
 from grounding.sim.motor import MotorCommandError
-from grounding.sim.perform import Recording, record
+from grounding.sim.perform import ActionSummary, Recording, record, summarise
 from grounding.sim.programs import program_for
 from grounding.sim.world import World
 
@@ -266,6 +266,11 @@ class Session:
         self.last_imitation = recording(1, y0, rec.y)
         if replay is None:
             self.last_demonstration = recording(0, x0, rec.x)
+
+    def summary(self, role: int) -> ActionSummary:
+        """What robot ``role`` (0 the demonstrator, 1 the imitator) did in the last action, as
+        `grounding demo` measures it (needs ``keep_actions``)."""
+        return summarise(self.last_demonstration if role == 0 else self.last_imitation)
 
     def _recall(self, ctx: TrialContext, unit: int, cycle: int) -> list[list[float]]:
         """Fig. 3's first phase: the defining word's output, recorded for the action's steps

@@ -16,27 +16,11 @@ from importlib import resources
 from pathlib import Path
 
 from grounding.core.errors import GroundingError
-from grounding.core.names import level_name
+from grounding.core.names import Word
 
 
 class LexiconError(GroundingError):
     """A bad utterance or lexicon file; the message is one line meant for the user."""
-
-
-@dataclass(frozen=True)
-class Word:
-    name: str
-    unit: int  # localist input unit
-    level: int  # 0 basic, 1 first order, 2 second order, ...
-    parts: tuple[str, ...] = ()  # defining words; empty for a basic word
-
-    @property
-    def level_name(self) -> str:
-        return level_name(self.level)
-
-    @property
-    def definition(self) -> str:
-        return " and ".join(self.parts) if self.parts else "basic (imitation)"
 
 
 @dataclass(frozen=True)

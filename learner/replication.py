@@ -15,6 +15,7 @@ import numpy as np
 
 from grounding.core.names import LEVELS, TEST
 from grounding.logging.sink import StepSink
+from grounding.sim.urdf import UrdfOptions, robot_urdf
 from grounding.sim.world import World
 
 from .config import ExperimentConfig
@@ -26,6 +27,16 @@ from .network import Network
 
 def replication_seed(run_seed: int, index: int) -> int:
     return int(np.random.SeedSequence([run_seed, index]).generate_state(1)[0])
+
+
+def open_world(config: ExperimentConfig) -> World:
+    """The world a replication of ``config`` (or a talk with its imitator) acts in."""
+    return World(config.sim)
+
+
+def robot_description(config: ExperimentConfig) -> str:
+    """The URDF of the robots of that world: what every log of ``config`` carries."""
+    return robot_urdf(options=UrdfOptions(wheel_collision=config.sim.wheel_collision))
 
 
 def new_network(config: ExperimentConfig, rng: np.random.Generator) -> Network:
@@ -68,7 +79,7 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
     network = new_network(config, rng)
     result = ReplicationResult(index=index, seed=seed, completed=False, steps=0)
     cur = config.curriculum
-    with World(config.sim) as world:
+    with open_world(config) as world:
         session = Session(world, network, lexicon, config, sink, log_steps=log_steps)
         stage = None
         last = 0

@@ -279,10 +279,6 @@ class McapContainer:
     def closed(self) -> bool:
         return self._closed
 
-    @property
-    def bytes_written(self) -> int:
-        return self._end
-
     # -- internals --------------------------------------------------------------------------
 
     def _summary(self) -> bytes:

@@ -10,7 +10,7 @@ with epochs of rehearsal of every known word (basic words by imitation, describe
 their descriptions, all at the HG learning rate) so that old words are not forgotten; then the
 new word is tested by its name alone.
 
-Every action goes through the `Session` and so is logged exactly as training is (talk_log.py):
+Every action goes through the `Session` and so is logged exactly as training is (talk/log.py):
 commands and tests under stage TEST, a taught word's epochs under HG1 or HG2 by its level, the
 global step going on from where the checkpoint's network stood.
 
@@ -28,16 +28,21 @@ from pathlib import Path
 
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.errors import GroundingError
-from grounding.core.names import STAGES, TEST
+from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.checkpoint import Checkpoint, CheckpointError
 from grounding.learner.config import config_from_toml
 from grounding.learner.curriculum import epoch_trials, learning_rate, steps_through, taught_through
-from grounding.learner.episode import ActionScore, Session, TrainingError, TrialContext
-from grounding.learner.lexicon import Command, Description, LexiconError, Word
+from grounding.learner.episode import (
+    ActionScore,
+    ActionSummary,
+    Session,
+    TrainingError,
+    TrialContext,
+)
+from grounding.learner.lexicon import Command, Description, LexiconError
+from grounding.learner.replication import open_world, robot_description
 from grounding.logging.sink import NullSink, StepSink
-from grounding.sim.perform import ActionSummary, summarise
-from grounding.sim.world import World
 
 from .log import TalkLog
 
@@ -49,7 +54,6 @@ class OperatorError(GroundingError):
 
 
 # ---------------------------------------------------------------------- results
-
 @dataclass
 class Performance:
     """A word performed by name: the paper's two posture errors and what moved."""
@@ -96,26 +100,21 @@ def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = N
         return run
     if not run.is_dir():
         raise OperatorError(f"{run}: no such run folder or checkpoint")
+    folder = RunFolder(run)
+    have = folder.saved_stages(replication)
     if stage is not None:
         stage = stage.upper()
         if stage not in STAGES:
             raise OperatorError(f"unknown stage {stage}; stages: {', '.join(STAGES)}")
-        path = RunFolder(run).checkpoint(replication, stage)
-        if not path.exists():
-            have = _stages_saved(run, replication)
+        if stage not in have:
             raise OperatorError(f"{run} has no checkpoint of replication {replication} at stage "
                                 f"{stage}" + (f" (it has {', '.join(have)})" if have else ""))
-        return path
-    have = _stages_saved(run, replication)
+        return folder.checkpoint(replication, stage)
     if not have:
         raise OperatorError(f"{run} has no checkpoints of replication {replication} "
-                            f"(looked for {RunFolder(run).checkpoint(replication, 'S').name} "
+                            f"(looked for {folder.checkpoint(replication, 'S').name} "
                             "with S one of " + ", ".join(STAGES) + ")")
-    return RunFolder(run).checkpoint(replication, have[-1])
-
-
-def _stages_saved(run: Path, replication: int) -> list[str]:
-    return [s for s in STAGES if RunFolder(run).checkpoint(replication, s).exists()]
+    return folder.checkpoint(replication, have[-1])
 
 
 def _teaching_stage(word: Word) -> str:
@@ -157,13 +156,14 @@ class Operator:
         first = checkpoint.step
         if first is None:
             first = steps_through(checkpoint.stage, self.lexicon, self.config.curriculum)
-        self.world = World(self.config.sim)
+        self.world = open_world(self.config)
         self.log: TalkLog | None = None
         sink: StepSink = NullSink()
         try:
             if log_dir is not None or live is not None:
                 self.log = TalkLog(
-                    Path(log_dir) if log_dir is not None else None, urdf=self.world.urdf,
+                    Path(log_dir) if log_dir is not None else None,
+                    urdf=robot_description(self.config),
                     config_toml=checkpoint.config_toml,
                     run={"seed": str(self.config.seed),
                          "replication": str(checkpoint.replication),
@@ -254,8 +254,7 @@ class Operator:
             average_rms=score.average, success=score.success(self.tolerance),
             taught=name in self.taught,
             final_joint_errors=dict(zip(OUTPUT_NAMES, score.final_joint_errors, strict=True)),
-            imitator=summarise(self.session.last_imitation),
-            demonstrator=summarise(self.session.last_demonstration))
+            imitator=self.session.summary(1), demonstrator=self.session.summary(0))
 
     def _test(self, name: str) -> Performance:
         ctx = TrialContext(TEST, 0, self._tests % 65536, name)

@@ -1,14 +1,77 @@
-"""The repository layout must never shadow the standard library (DESIGN.md, Layout)."""
+"""The repository layout: one folder a job, imports one way, and no shadowed standard library
+(DESIGN.md, Layout)."""
 
+import ast
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
+
+# What each folder's modules may import of the project (DESIGN.md's table).  Everything else of
+# `grounding` is forbidden to it; what is not `grounding` is not this test's business.
+MAY_IMPORT = {
+    "core": set(),
+    "sim": {"core"},
+    "logging": {"core"},
+    "learner": {"core", "sim", "logging"},
+    "analysis": {"core", "logging"},
+    "experiment": {"core", "learner", "logging", "analysis"},
+    "talk": {"core", "learner", "logging"},
+    "cli": {"core", "sim", "learner", "logging", "analysis", "experiment", "talk", "configs"},
+    "configs": set(),
+}
+# core holds shared names and formats: the standard library only
+CORE_MAY_IMPORT = set(sys.stdlib_module_names) | {"grounding"}
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """Every absolute import in a module (function-level ones too), with its line."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.append((node.lineno, node.module))
+    return out
+
+
+def _modules(folder: str) -> list[Path]:
+    return sorted((ROOT / folder).rglob("*.py"))
+
+
+def test_every_package_folder_has_a_row():
+    folders = {p.parent.relative_to(ROOT).parts[0] for p in ROOT.glob("*/*.py")
+               if p.parent.name not in ("tests", "bench", ".venv")}
+    assert folders <= set(MAY_IMPORT), folders - set(MAY_IMPORT)
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    for folder in MAY_IMPORT:
+        assert f'"grounding.{folder}" = "{folder}"' in pyproject, folder
+
+
+@pytest.mark.parametrize("folder", sorted(MAY_IMPORT))
+def test_imports_point_one_way(folder):
+    allowed = MAY_IMPORT[folder] | {folder}
+    for path in _modules(folder):
+        for line, name in _imports(path):
+            parts = name.split(".")
+            if parts[0] == "grounding" and len(parts) > 1:
+                assert parts[1] in allowed, \
+                    f"{path.relative_to(ROOT)}:{line} imports {name} ({folder} may not)"
+
+
+def test_core_needs_only_the_standard_library():
+    for path in _modules("core"):
+        for line, name in _imports(path):
+            assert name.split(".")[0] in CORE_MAY_IMPORT, \
+                f"{path.relative_to(ROOT)}:{line} imports {name}"
 
 
 def test_stdlib_logging_is_imported_from_the_repository_root():
     code = ("import logging, sys; import grounding.logging.schema; "
+            "import grounding.logging.rerun.export; "
             "print(logging.__file__); print(hasattr(logging, 'getLogger'))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, check=True).stdout.split()
@@ -21,13 +84,15 @@ def test_logging_folder_has_no_init():
 
 
 def test_parts_do_not_import_upwards():
-    """sim and logging know nothing of learner or analysis; analysis never imports sim or
-    learner (DESIGN.md: arrows point one way)."""
-    forbidden = {"sim": ("grounding.learner", "grounding.analysis", "grounding.logging"),
-                 "logging": ("grounding.learner", "grounding.analysis", "grounding.sim"),
-                 "analysis": ("grounding.learner", "grounding.sim")}
+    """sim and logging know nothing of learner, experiment, talk or analysis; analysis never
+    imports sim, learner, experiment or talk (DESIGN.md: arrows point one way)."""
+    upper = ("grounding.learner", "grounding.experiment", "grounding.talk", "grounding.analysis")
+    forbidden = {"sim": (*upper, "grounding.logging"),
+                 "logging": (*upper, "grounding.sim"),
+                 "analysis": ("grounding.learner", "grounding.experiment", "grounding.talk",
+                              "grounding.sim")}
     for folder, names in forbidden.items():
-        for path in (ROOT / folder).glob("*.py"):
+        for path in _modules(folder):
             text = path.read_text()
             for name in names:
                 assert f"import {name}" not in text and f"from {name}" not in text, \
