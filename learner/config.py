@@ -17,23 +17,26 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from grounding.core.config import (  # noqa: F401  (the config API, re-exported)
+from grounding.core.config import (
     ConfigError,
     OneOf,
     Range,
     constrain,
-    deep_update,
     merge,
     parse_override,
     parse_overrides,
     read_toml,
-    to_dict,
     to_toml,
 )
 from grounding.core.names import LogLevel
 from grounding.sim.config import SimConfig
 
 from .network import Architecture
+
+# the config API: ours, and the mechanism's (grounding.core.config) that callers use with it
+__all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConfig",
+           "NetworkConfig", "RunConfig", "ScoringConfig", "config_from_toml", "load_config",
+           "parse_override", "parse_overrides", "preset_names", "to_toml"]
 
 Positive = Range(gt=0)
 NonNegative = Range(ge=0)

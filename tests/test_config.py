@@ -53,3 +53,29 @@ def test_bad_values_are_refused_with_the_key(override, message):
 def test_smoke_preset_is_short():
     c = load_config(preset="smoke")
     assert c.curriculum.bg_epochs <= 2 and c.curriculum.steps_per_action <= 20
+
+
+def test_checks_sit_beside_their_fields():
+    import dataclasses
+    import typing
+
+    from grounding.core.config import Range, constrain
+    from grounding.learner.config import CurriculumConfig, NetworkConfig
+
+    hints = typing.get_type_hints(CurriculumConfig, include_extras=True)
+    assert Range(ge=0) in typing.get_args(hints["bg_epochs"])
+    assert typing.get_args(typing.get_type_hints(NetworkConfig)["architecture"]) == (
+        "modular", "full")
+    with pytest.raises(TypeError, match="no field 'nope'"):  # a renamed field fails loudly
+        constrain(CurriculumConfig, nope=Range(gt=0))
+    assert {f.name for f in dataclasses.fields(ExperimentConfig())} >= {"run", "sim"}
+
+
+@pytest.mark.parametrize("override, message", [
+    ("run.jobs=-1", "run.jobs must be >= 0"),
+    ("run.log=\"all\"", "run.log must be one of steps, trials, off"),
+    ("sim.solver_iterations=0", "sim.solver_iterations must be > 0"),
+])
+def test_run_options_and_sim_fields_are_checked(override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(overrides=parse_override(override))

@@ -132,3 +132,35 @@ def test_a_killed_run_leaves_a_readable_log(tmp_path):
     assert not log.complete and caught
     assert len(log.steps) > 1000
     assert np.array_equal(log.steps["step"], np.arange(len(log.steps)))
+
+
+def test_a_python_caller_gets_what_the_command_gives(tmp_path):
+    """grounding.experiment.run writes the run folder, its report and its replay, and every
+    log carries the resolved config ([run] included) and the output map."""
+    import tomllib
+
+    from grounding.core.body import OUTPUT_JOINTS, OutputMap
+    from grounding.experiment import run
+    from grounding.learner.config import load_config
+
+    config = load_config(preset="smoke", overrides={"run": {"jobs": 1}})
+    outcome = run(config, tmp_path / "run", show_progress=False)
+    assert outcome.status == "complete" and not outcome.errors and not outcome.skipped
+    assert outcome.report == tmp_path / "run" / "report"
+    assert (outcome.report / "report.html").exists()
+    assert outcome.replay == tmp_path / "run" / "replay.rrd" and outcome.replay.exists()
+    log = read_log(tmp_path / "run" / "rep-000.mcap")
+    assert tomllib.loads(log.metadata["config"]["toml"])["run"]["jobs"] == 1
+    assert OutputMap.from_metadata(log.metadata).joints == OUTPUT_JOINTS
+
+
+def test_run_options_come_from_the_config(cli, tmp_path):
+    config = tmp_path / "c.toml"
+    config.write_text('[run]\nlog = "trials"\nreport = false\nreplay = false\n')
+    r = cli("run", "--preset", "smoke", "--config", str(config), "--quiet",
+            "--out", str(tmp_path / "run"))
+    assert r.returncode == 0, r.stderr
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert manifest["log_level"] == "trials"
+    assert not (tmp_path / "run" / "report").exists()
+    assert not (tmp_path / "run" / "replay.rrd").exists()
