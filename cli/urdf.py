@@ -7,12 +7,15 @@ import sys
 
 
 def add(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--wheel-collision", choices=("sphere", "cylinder"), default="sphere",
-                        help="wheel contact shape (default: sphere, see README 'Choices')")
+    parser.add_argument("--wheel-collision", metavar="SHAPE",
+                        help="wheel contact shape, sphere or cylinder (sim.wheel_collision; "
+                             "default: the config's, sphere; see README 'Choices')")
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.sim.urdf import UrdfOptions, robot_urdf
+    from grounding.learner.config import load_config
+    from grounding.learner.replication import robot_description
 
-    sys.stdout.write(robot_urdf(options=UrdfOptions(wheel_collision=args.wheel_collision)))
+    sim = {} if args.wheel_collision is None else {"wheel_collision": args.wheel_collision}
+    sys.stdout.write(robot_description(load_config(overrides={"sim": sim})))
     return 0

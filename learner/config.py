@@ -30,6 +30,7 @@ from grounding.core.config import (
 )
 from grounding.core.names import LogLevel
 from grounding.sim.config import SimConfig
+from grounding.sim.urdf import WHEEL_COLLISIONS
 
 from .network import Architecture
 
@@ -118,7 +119,7 @@ class ExperimentConfig:
 
 # SimConfig's field lines are the simulator's; until they carry their own checks, these are
 # attached from here (``constrain`` fails at import if a field is renamed, never silently).
-constrain(SimConfig, wheel_collision=OneOf(("sphere", "cylinder")), time_step=Positive,
+constrain(SimConfig, wheel_collision=OneOf(WHEEL_COLLISIONS), time_step=Positive,
           solver_iterations=Positive, settle_steps=NonNegative)
 
 

@@ -65,9 +65,8 @@ def copy_run(run: Path, into: Path) -> Path:
 
 
 def grounding_command(*args: str) -> list[str]:
-    """The `grounding` console script's command line (its entry point, not ``-m``: run as
-    ``__main__``, cli/main.py's UserError would be a different class from the one the
-    subcommands import, and escape as a traceback)."""
+    """The `grounding` console script's command line (its entry point, as an installed
+    `grounding` runs it, rather than ``-m``)."""
     entry = "import sys; from grounding.cli.main import main; sys.exit(main(sys.argv[1:]))"
     return [sys.executable, "-c", entry, *args]
 
