@@ -11,21 +11,24 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from . import excess, sections
+from grounding.core.names import TRAINING_STAGES
+from grounding.core.runfolder import REPORT
+
+from . import excess, sections, studies
 from .collect import collect
 from .document import Block, Code, Heading, Notes, Para, Table, to_html, to_markdown
 from .errors import AnalysisError
 from .sections import Context
 from .source import Run, open_run
 
-STUDIES = (sections.hidden_at_test, sections.transfer_signature,
-           sections.categorical_perception, sections.pca, sections.module_activity)
+STUDIES = (studies.hidden_at_test, studies.transfer_signature,
+           studies.categorical_perception, studies.pca, studies.module_activity)
 
 
 def default_out(run: Run) -> Path:
     """``<run>/report`` for a run folder, ``<folder>/<log name>-report`` for a single log."""
     if run.is_folder:
-        return run.path / "report"
+        return run.path / REPORT
     return run.path.parent / f"{run.path.stem}-report"
 
 
@@ -58,7 +61,7 @@ def _config(ctx: Context) -> list[Block]:
     cur = meta.config.get("curriculum", {})
     net = meta.config.get("network", {})
     imit = meta.config.get("imitation", {})
-    epochs = ", ".join(f"{s} {meta.epochs[s]}" for s in ("BG", "HG1", "HG2"))
+    epochs = ", ".join(f"{s} {meta.epochs[s]}" for s in TRAINING_STAGES)
     rows = [
         ["seed", str(meta.config.get("seed", meta.run.get("seed", "?")))],
         ["replications (config)", str(meta.config.get("replications", "?"))],

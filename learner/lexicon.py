@@ -15,27 +15,12 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-LEVEL_NAMES = ("BG", "HG1", "HG2")
+from grounding.core.errors import GroundingError
+from grounding.core.names import Word
 
 
-class LexiconError(ValueError):
+class LexiconError(GroundingError):
     """A bad utterance or lexicon file; the message is one line meant for the user."""
-
-
-@dataclass(frozen=True)
-class Word:
-    name: str
-    unit: int  # localist input unit
-    level: int  # 0 basic, 1 first order, 2 second order, ...
-    parts: tuple[str, ...] = ()  # defining words; empty for a basic word
-
-    @property
-    def level_name(self) -> str:
-        return LEVEL_NAMES[self.level] if self.level < len(LEVEL_NAMES) else f"HG{self.level}"
-
-    @property
-    def definition(self) -> str:
-        return " and ".join(self.parts) if self.parts else "basic (imitation)"
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,23 @@
 """The simulator's choices where the paper (section 2.1) is silent, as one dataclass.
 
-Each field is a reading of a silence, named so that a config file can change it and a log
-records it.  The experiment config carries it as its ``[sim]`` table.
+Each field is a reading of a silence (or, for ``motor = "servo"``, a departure), named so that a
+config file can change it and a log records it, and carries its own check (``Annotated``, the
+mechanism of grounding.core.config).  The experiment config carries it as its ``[sim]`` table.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
+
+from grounding.core.config import Range
+
+Positive = Range(gt=0)
+NonNegative = Range(ge=0)
+Command = Range(ge=0, le=1)  # a motor command's size
+Share = Range(gt=0, le=1)  # a fraction of the action
+Length = Annotated[float, Positive]
+Size = tuple[Length, Length, Length]
 
 
 @dataclass(frozen=True)
@@ -15,7 +25,7 @@ class SimConfig:
     # One control step = one physics step.  The paper gives 100 steps an action but no duration;
     # 0.01 s makes an action 1 s long, slow enough for contacts to stay stable and quick enough
     # for an arm to reach its limit inside the action.
-    time_step: float = 0.01
+    time_step: Annotated[float, Positive] = 0.01
     # Section 2.1: the demonstrator performs "with prespecified forces", so a word's
     # performance should be the same every time; live beside a learning imitator it is not:
     # the imitator's rolling reorders the solver's contacts and shifts the demonstrator's
@@ -29,17 +39,17 @@ class SimConfig:
     # with `grounding demo --json --config`); each iteration
     # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
     # steps/s (bench/bench_sim.py measures 10 beside it).  Under the servo.
-    solver_iterations: int = 4
+    solver_iterations: Annotated[int, Positive] = 4
     # Under torque nothing holds a joint but the solver: at 4 iterations the dry-friction
     # motors do not converge and an idle arm creeps 0.028 rad an action, at 10 0.004
     # (tests/test_sim_torque.py).
-    torque_solver_iterations: int = 10
+    torque_solver_iterations: Annotated[int, Positive] = 10
     # Physics steps the world takes once, at build, to let the bodies come to rest on the
     # floor before the start state is saved.
-    settle_steps: int = 100
-    gravity: float = -9.81
+    settle_steps: Annotated[int, NonNegative] = 100
+    gravity: Annotated[float, Range(le=0)] = -9.81
     # Wheel contact shape: "cylinder" (the paper's wheel) or "sphere" (cheaper; see bench/).
-    wheel_collision: str = "sphere"
+    wheel_collision: Literal["sphere", "cylinder"] = "sphere"
 
     # What an output does to its joint.  Section 2.2: "the output value of each motor neuron
     # corresponds to the force applied to the corresponding motorized joint".
@@ -53,39 +63,39 @@ class SimConfig:
     # --- the servo (motor = "servo"; a departure, see above) ---
     # An output in [-1, 1] sets the joint's target speed to output * max speed, pushed by at most
     # max_force.  So an output of zero holds the joint where it is against gravity.
-    arm_max_speed: float = 3.0  # rad/s, shoulder-upper-arm and upper-arm-forearm
-    lift_max_speed: float = 4.0  # rad/s, torso-shoulder
-    wheel_max_speed: float = 4.0  # rad/s
-    arm_max_force: float = 10.0  # N m
-    lift_max_force: float = 25.0  # N m
-    wheel_max_force: float = 40.0  # N m
-    hold_force: float = 80.0  # N m that keeps the undriven neck and head still
+    arm_max_speed: Annotated[float, Positive] = 3.0  # rad/s, both arm joints
+    lift_max_speed: Annotated[float, Positive] = 4.0  # rad/s, torso-shoulder
+    wheel_max_speed: Annotated[float, Positive] = 4.0  # rad/s
+    arm_max_force: Annotated[float, Positive] = 10.0  # N m
+    lift_max_force: Annotated[float, Positive] = 25.0  # N m
+    wheel_max_force: Annotated[float, Positive] = 40.0  # N m
+    hold_force: Annotated[float, NonNegative] = 80.0  # N m holding the undriven neck and head
     # Commands smaller than this in magnitude are exactly zero (hold), and speed grows from 0
     # at the band's edge, so a network's residue of a few hundredths on an idle joint does not
     # drift it (DESIGN.md: posture error residue).
-    deadband: float = 0.05
+    deadband: Annotated[float, Range(ge=0, lt=1)] = 0.05
     # Position gains (pybullet's positionGain) of the servo: holding a joint whose command is
     # zero, and tracking the reference of a moving one (0 = a plain velocity motor).
-    hold_gain: float = 1.0
-    track_gain: float = 0.2
+    hold_gain: Annotated[float, NonNegative] = 1.0
+    track_gain: Annotated[float, NonNegative] = 0.2
 
     # --- forces (motor = "torque"; the paper as printed) ---
     # Torque at output +-1, N m.  The lifts carry the whole arm in the vertical plane: holding
     # it level takes ~4.1 N m (0.16 of 25), so gravity is a load the network must learn to
     # carry.  A wheel side's 10 N m rolls the 16.6 kg robot 0.5 m in one action at ~0.3.
-    arm_max_torque: float = 10.0  # shoulder-upper-arm and upper-arm-forearm
-    lift_max_torque: float = 25.0  # torso-shoulder
-    wheel_max_torque: float = 10.0  # each wheel
+    arm_max_torque: Annotated[float, Positive] = 10.0  # shoulder-upper-arm and upper-arm-forearm
+    lift_max_torque: Annotated[float, Positive] = 25.0  # torso-shoulder
+    wheel_max_torque: Annotated[float, Positive] = 10.0  # each wheel
     # Viscous joint damping (N m s/rad; pybullet jointDamping) and dry joint friction (a
     # zero-speed velocity motor that can push with joint_friction times the joint's max torque,
     # pybullet's idiom for joint friction): the paper's ODE joints give neither, and a geared
     # joint has both.  At 10 % an unpowered lift still falls (gravity is 4.1 N m against
     # 2.5), a held arm does not creep, and an idle wheel is not rolled by the arms' reaction.
     # (2 % and 5 % were measured too: docs/REPRODUCTION.md, "The torque world".)
-    arm_joint_damping: float = 0.5
-    lift_joint_damping: float = 0.5
-    wheel_joint_damping: float = 0.1
-    joint_friction: float = 0.1  # of each joint's max torque
+    arm_joint_damping: Annotated[float, NonNegative] = 0.5
+    lift_joint_damping: Annotated[float, NonNegative] = 0.5
+    wheel_joint_damping: Annotated[float, NonNegative] = 0.1
+    joint_friction: Annotated[float, Range(ge=0, lt=1)] = 0.1  # of each joint's max torque
     # (Under torque the world turns off pybullet's split-impulse position correction, which
     # skips the multibody joint limits: with it a stop pressed by a torque gives by up to
     # 0.13 rad and creeps on; without it the stop holds to 0.01 rad once the joint has arrived,
@@ -100,11 +110,11 @@ class SimConfig:
     # program_bandwidth (critically damped), the wheels by a PD law of wheel_program_gain and
     # wheel_program_damping per side.  The torques it applied are the program: an open-loop
     # sequence per word, performed without feedback.
-    roll_distance: float = 0.5  # m
-    press_depth: float = 0.02  # rad past the stop the reference presses to
-    program_bandwidth: float = 5.0  # Hz
-    wheel_program_gain: float = 50.0  # N m per rad of wheel angle
-    wheel_program_damping: float = 2.5  # N m s per rad
+    roll_distance: Annotated[float, NonNegative] = 0.5  # m
+    press_depth: Annotated[float, NonNegative] = 0.02  # rad past the stop the reference presses to
+    program_bandwidth: Annotated[float, Positive] = 5.0  # Hz
+    wheel_program_gain: Annotated[float, NonNegative] = 50.0  # N m per rad of wheel angle
+    wheel_program_damping: Annotated[float, NonNegative] = 2.5  # N m s per rad
     # A side's two wheels are linked by a chain (pybullet JOINT_GEAR, 1:1), as a skid-steer's
     # are.  Under torque a wheel that lifts off the floor would otherwise spin freely, and the
     # side's angle (the mean of its two wheels) would stop measuring how far it rolled; the
@@ -122,41 +132,23 @@ class SimConfig:
     # each basic word is one half-sine push of its joints.  Arm and lift words push over the
     # first 70 % of the action, hard enough to reach the joint limit, then hold; wheel words
     # roll one stroke of ~0.5 m over the whole action.
-    push_peak_arm: float = 0.8
-    push_peak_lift: float = 1.0
-    push_peak_wheel: float = 0.8
-    push_length_arm: float = 0.7
-    push_length_wheel: float = 1.0
+    push_peak_arm: Annotated[float, Command] = 0.8
+    push_peak_lift: Annotated[float, Command] = 1.0
+    push_peak_wheel: Annotated[float, Command] = 0.8
+    push_length_arm: Annotated[float, Share] = 0.7
+    push_length_wheel: Annotated[float, Share] = 1.0
 
     # Friction: rubbery wheels on the floor; a smooth object, so the robot slides it rather
     # than tipping it over when it pushes or drags it.
-    wheel_friction: float = 1.0
-    ground_friction: float = 1.0
-    object_friction: float = 0.15
+    wheel_friction: Annotated[float, NonNegative] = 1.0
+    ground_friction: Annotated[float, NonNegative] = 1.0
+    object_friction: Annotated[float, NonNegative] = 0.15
 
     # Layout: the two robots side by side along y, far enough apart never to touch (an arm
     # swung fully out reaches ~1.9 m from the centre line).
-    robot_spacing: float = 5.0
+    robot_spacing: Annotated[float, Range(ge=4)] = 5.0
     # The graspable object: a box on the floor in front of the robot, between its forearms.
-    object_size: tuple[float, float, float] = (0.4, 0.24, 1.1)  # x (depth), y (width), z
-    object_mass: float = 0.5
-    object_distance: float = 0.595  # from the robot's centre to the object's centre, along x
-
-    def __post_init__(self) -> None:
-        if self.wheel_collision not in ("cylinder", "sphere"):
-            raise ValueError(f"sim.wheel_collision must be 'cylinder' or 'sphere', "
-                             f"not {self.wheel_collision!r}")
-        if self.motor not in ("servo", "torque"):
-            raise ValueError(f"sim.motor must be 'servo' or 'torque', not {self.motor!r}")
-        if not self.time_step > 0:
-            raise ValueError("sim.time_step must be > 0")
-        if not 0 <= self.deadband < 1:
-            raise ValueError("sim.deadband must be in [0, 1)")
-        for name in ("push_peak_arm", "push_peak_lift", "push_peak_wheel"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"sim.{name} must be in [0, 1] (a motor command)")
-        if not 0 <= self.joint_friction < 1:
-            raise ValueError("sim.joint_friction must be in [0, 1) (a share of max torque)")
-        for name in ("push_length_arm", "push_length_wheel"):
-            if not 0 < getattr(self, name) <= 1:
-                raise ValueError(f"sim.{name} must be in (0, 1] (a fraction of the action)")
+    object_size: Size = (0.4, 0.24, 1.1)  # x (depth), y (width), z
+    object_mass: Annotated[float, Positive] = 0.5
+    # from the robot's centre to the object's centre, along x
+    object_distance: Annotated[float, Positive] = 0.595

@@ -34,7 +34,6 @@ from .demonstrator import BASIC_PROGRAMS, UnknownWordError, combined_program
 from .motor import per_kind
 from .world import World
 
-
 # Derived force programs by (world config, body, words, steps): deriving one takes ~20
 # performances of the word (the wheel push's bisection), and every replication a process runs
 # needs the same ones.  A program is a function of these alone: every derivation starts from the

@@ -1,9 +1,18 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import talk_support
+
+FAULTS = Path(__file__).parent / "faults" / "inject"  # sitecustomize.py: see its docstring
+NAN_LR = 0.0123  # the learning rate at which fault nan-weight@NAN_LR poisons a weight
+
+
+def faults(*names: str) -> dict[str, str]:
+    """The environment that injects ``names`` into a CLI run and all its worker processes."""
+    return {"PYTHONPATH": str(FAULTS), "GROUNDING_FAULTS": ",".join(names)}
 
 
 def run_cli(*args: str, env: dict | None = None, timeout: float = 120):

@@ -21,8 +21,9 @@ import termios
 import time
 from pathlib import Path
 
+from grounding.experiment.runner import Job, replicate
 from grounding.learner.config import load_config, to_toml
-from grounding.learner.runner import Job, load_lexicon, replicate
+from grounding.learner.curriculum import load_lexicon
 
 # Measured (seeds 0-4): after 30 BG epochs, 20 teaching epochs bring a new arm-and-lift word
 # within 0.08 rad of the demonstrator on every joint (20 BG epochs: seed 1 still fails).
@@ -64,9 +65,8 @@ def copy_run(run: Path, into: Path) -> Path:
 
 
 def grounding_command(*args: str) -> list[str]:
-    """The `grounding` console script's command line (its entry point, not ``-m``: run as
-    ``__main__``, cli/main.py's UserError would be a different class from the one the
-    subcommands import, and escape as a traceback)."""
+    """The `grounding` console script's command line (its entry point, as an installed
+    `grounding` runs it, rather than ``-m``)."""
     entry = "import sys; from grounding.cli.main import main; sys.exit(main(sys.argv[1:]))"
     return [sys.executable, "-c", entry, *args]
 

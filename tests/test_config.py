@@ -53,3 +53,72 @@ def test_bad_values_are_refused_with_the_key(override, message):
 def test_smoke_preset_is_short():
     c = load_config(preset="smoke")
     assert c.curriculum.bg_epochs <= 2 and c.curriculum.steps_per_action <= 20
+
+
+def test_checks_sit_beside_their_fields():
+    import dataclasses
+    import typing
+
+    from grounding.core.config import Range
+    from grounding.learner.config import CurriculumConfig, NetworkConfig
+
+    hints = typing.get_type_hints(CurriculumConfig, include_extras=True)
+    assert Range(ge=0) in typing.get_args(hints["bg_epochs"])
+    assert typing.get_args(typing.get_type_hints(NetworkConfig)["architecture"]) == (
+        "modular", "full")
+    assert {f.name for f in dataclasses.fields(ExperimentConfig())} >= {"run", "sim"}
+
+
+def _leaf_fields(obj, prefix=""):
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(type(obj), include_extras=True)
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from _leaf_fields(value, f"{prefix}{f.name}.")
+        else:
+            yield f"{prefix}{f.name}", hints[f.name]
+
+
+def test_every_number_in_the_config_carries_a_range():
+    """A number field without a Range would take any value (a negative mass, a learning rate
+    of 1e9): each one states its range beside it, so a renamed field keeps its check."""
+    import typing
+
+    from grounding.core.config import Range
+
+    def numbers(t):
+        base = typing.get_args(t)[0] if typing.get_origin(t) is typing.Annotated else t
+        if typing.get_origin(base) is tuple:
+            return list(typing.get_args(base))
+        return [t] if base in (int, float) else []
+
+    def ranged(t):
+        return typing.get_origin(t) is typing.Annotated and any(
+            isinstance(a, Range) for a in typing.get_args(t)[1:])
+
+    missing = [key for key, typ in _leaf_fields(ExperimentConfig())
+               for t in numbers(typ) if not ranged(t)]
+    assert not missing, missing
+
+
+@pytest.mark.parametrize("override", ["curriculum.bg_learning_rate=inf",
+                                      "scoring.success_tolerance=nan",
+                                      "sim.object_mass=-0.5", "sim.arm_max_speed=-3",
+                                      "sim.object_size=[0.4, -0.24, 1.1]",
+                                      "sim.joint_friction=1.5", "sim.motor=\"force\""])
+def test_infinite_negative_and_unknown_values_are_refused(override):
+    with pytest.raises(ConfigError):
+        load_config(overrides=parse_override(override))
+
+
+@pytest.mark.parametrize("override, message", [
+    ("run.jobs=-1", "run.jobs must be >= 0"),
+    ("run.log=\"all\"", "run.log must be one of steps, trials, off"),
+    ("sim.solver_iterations=0", "sim.solver_iterations must be > 0"),
+])
+def test_run_options_and_sim_fields_are_checked(override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(overrides=parse_override(override))

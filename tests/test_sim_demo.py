@@ -16,7 +16,7 @@ WORDS = [*BASIC_ARMS, "LIFT_LEFT_ARM", "LIFT_RIGHT_ARM", "MOVE_FORWARD", "MOVE_B
 
 @pytest.fixture(scope="module", params=["servo", "torque"])
 def demo(cli, request):
-    """Every criterion holds under both motors (the torque programs are derived, sim/programs.py)."""
+    """Every criterion holds under both motors (torque programs: sim/programs.py)."""
     r = cli("demo", *WORDS, "--json", "--set", f"sim.motor={request.param}")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)

@@ -7,12 +7,14 @@ import socket
 
 import polars as pl
 import pytest
+from conftest import NAN_LR, faults
 from sweep_support import TINY_TOML, echo_or_die
 
+from grounding.experiment.engines import run_local
+from grounding.experiment.grid import SweepError, parse_grid, split_values
+from grounding.experiment.runner import Job
 from grounding.learner.config import ExperimentConfig
 from grounding.learner.replication import replication_seed
-from grounding.learner.runner import Job
-from grounding.learner.sweep import SweepError, parse_grid, run_local, split_values
 from grounding.logging.reader import read_log
 
 GRID = ["--grid", "network.architecture=modular,full"]
@@ -119,18 +121,18 @@ def test_resume_skips_finished_tasks(local_sweep, tiny, tmp_path, cli):
 
 def test_a_failing_task_is_reported_and_the_others_finish(tiny, tmp_path, cli):
     out = tmp_path / "sweep"
-    r = cli("sweep", "--config", tiny, "--grid", "curriculum.bg_learning_rate=0.05,inf",
-            "--quiet", "--out", str(out))
+    r = cli("sweep", "--config", tiny, "--grid", f"curriculum.bg_learning_rate=0.05,{NAN_LR}",
+            "--quiet", "--out", str(out), env=faults(f"nan-weight@{NAN_LR}"))
     assert r.returncode == 1
     lines = [x for x in r.stderr.splitlines() if "error" in x]
     assert len(lines) == 1
-    assert "curriculum.bg_learning_rate=inf seed 0" in lines[0] and "NaN" in lines[0]
+    assert f"curriculum.bg_learning_rate={NAN_LR} seed 0" in lines[0] and "NaN" in lines[0]
     table = pl.read_parquet(out / "results.parquet")
     assert table["status"].to_list() == ["complete", "failed"]
     assert "NaN" in table["error"][1] and table["final_rms_BG"][1] is None
     assert json.loads((out / "sweep.json").read_text())["status"] == "failed"
     assert "## Failed tasks" in (out / "report.md").read_text()
-    assert read_log(out / "curriculum.bg_learning_rate=inf" / "rep-000.mcap").complete
+    assert read_log(out / f"curriculum.bg_learning_rate={NAN_LR}" / "rep-000.mcap").complete
 
 
 def test_a_dying_worker_fails_its_task_only():

@@ -1,0 +1,254 @@
+"""One run of the experiment: its replications, its run folder, its report and its replay.
+
+``run(config)`` is what `grounding run` does and what a Python caller gets: the run folder
+(grounding.core.runfolder), then, from its logs, ``report/`` and ``replay.rrd``.  How it runs
+is the config's ``[run]`` table: the processes (``jobs``), what is logged, a live view, and
+whether the report and the replay follow.
+
+Replications share nothing, so each runs in its own process on the local pool
+(experiment/engines.py; DESIGN.md: two cores give ~1.95x).  The parent only shows progress and
+collects results; a Ctrl-C asks every replication to stop after its current trial, so every
+log is closed properly and every finished replication is kept.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from grounding.core import runfolder
+from grounding.core.body import BODY_RECORD, body_record
+from grounding.core.errors import GroundingError
+from grounding.core.names import PAPER_FINAL_RMS
+from grounding.core.runfolder import RunFolder
+from grounding.learner.checkpoint import Checkpoint
+from grounding.learner.config import ExperimentConfig, to_toml
+from grounding.learner.curriculum import load_lexicon, total_steps
+from grounding.learner.lexicon import Lexicon
+from grounding.learner.replication import (
+    ReplicationResult,
+    replication_seed,
+    robot_description,
+    run_replication,
+)
+from grounding.logging.writer import open_sink
+
+from . import engines
+
+
+# ---------------------------------------------------------------------- worker side
+@dataclass
+class Job:
+    """One replication of a config, written into ``run_dir``: a task of any engine."""
+
+    config: ExperimentConfig
+    lexicon_toml: str
+    index: int
+    run_dir: str
+    log_level: str
+    checkpoints: bool = True
+    live: str = ""  # live view target for this replication (grounding.logging.rerun.live)
+
+
+def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int) -> dict:
+    """The metadata records of a replication's log: what a reader needs besides the steps."""
+    return {
+        "config": {"toml": to_toml(config)},
+        "lexicon": {"toml": lexicon.to_toml()},
+        "run": {"seed": str(config.seed), "replication": str(index),
+                "replication_seed": str(replication_seed(config.seed, index)),
+                **runfolder.versions()},
+        BODY_RECORD: body_record(),
+    }
+
+
+def replicate(job: Job) -> dict:
+    """One replication in this process; returns its result as JSON-ready data."""
+    config = job.config
+    lexicon = Lexicon.from_toml(job.lexicon_toml)
+    folder = RunFolder(Path(job.run_dir))
+    seed = replication_seed(config.seed, job.index)
+    urdf = robot_description(config)
+    words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
+    metadata = log_metadata(config, lexicon, job.index)
+
+    def progress(n: int) -> None:
+        engines.report_progress(job.index, n)
+
+    def on_stage_end(stage, network, rng) -> None:
+        if job.checkpoints:
+            Checkpoint(network, lexicon, to_toml(config), rng.bit_generator.state, stage,
+                       job.index, seed).save(folder.checkpoint(job.index, stage))
+
+    error = ""
+    result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0)
+    try:
+        with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
+                       metadata=metadata) as sink:
+            if job.live:
+                from grounding.logging.rerun.live import LiveSink
+
+                sink = LiveSink(sink, job.live, urdf=urdf, words=words, metadata=metadata,
+                                replication=job.index)
+            result, _ = run_replication(config, lexicon, job.index, sink,
+                                        log_steps=job.log_level == "steps" or bool(job.live),
+                                        progress=progress,
+                                        should_stop=engines.stop_requested,
+                                        on_stage_end=on_stage_end)
+    except GroundingError as e:  # a NaN weight, a full disk: this replication failed
+        error = str(e)
+    out = result.to_json()
+    out["error"] = error
+    runfolder.write_json(folder.result(job.index), out)
+    return out
+
+
+# ---------------------------------------------------------------------- parent side
+@dataclass
+class RunOutcome:
+    run_dir: Path
+    summary: dict
+    status: str  # complete, interrupted, failed
+    errors: list[str] = field(default_factory=list)
+    report: Path | None = None  # the report folder, if written
+    replay: Path | None = None  # the replay file, if written
+    skipped: dict[str, str] = field(default_factory=dict)  # output -> why it was not written
+
+
+def live_targets(target: str, n: int) -> list[str]:
+    """Each replication's live-view target: one shared viewer for ``spawn`` (started here, so
+    the workers connect to it), a file per replication for ``save=FILE`` with several."""
+    if not target:
+        return [""] * n
+    from grounding.logging.rerun.viewer import parse_target, spawn_viewer
+
+    mode, arg = parse_target(target)
+    if mode == "spawn":
+        return [f"connect={spawn_viewer()}"] * n
+    if mode == "save" and n > 1:
+        path = Path(arg)
+        return [f"save={path.with_name(f'{path.stem}-rep{i:03d}{path.suffix}')}"
+                for i in range(n)]
+    return [target] * n
+
+
+def config_facts(config: ExperimentConfig) -> dict:
+    """What a summary.json says of the config it was run with."""
+    return {"success_tolerance_rad": config.scoring.success_tolerance,
+            "transfer": config.curriculum.transfer, "architecture": config.network.architecture}
+
+
+def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progress: bool = True,
+        command: str = "") -> RunOutcome:
+    """Run the experiment ``config`` describes into a new run folder (``out``, or
+    runs/<date-time>), then write its report and replay as ``config.run`` asks."""
+    opts = config.run
+    lexicon = load_lexicon(config)
+    n = config.replications
+    jobs = min(n, opts.jobs or mp.cpu_count() or 1)
+    live = live_targets(opts.live, n)  # a bad target fails here, before any work
+    folder = runfolder.new_run_folder(out)
+    runfolder.write_text(folder.config, to_toml(config))
+    head = dict(replications=n, seed=config.seed, log_level=opts.log, command=command)
+    created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    runfolder.write_json(folder.manifest, runfolder.manifest(**head, status="running",
+                                                             created=created))
+
+    results: dict[int, dict] = {}
+    started = time.perf_counter()
+    bar = _progress_bar(total_steps(lexicon, config.curriculum) * n, show_progress, n, jobs)
+    items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i]))
+             for i in range(n)]
+    try:
+        completed = engines.run_local(items, jobs, lambda i, job, r: results.__setitem__(i, r),
+                                      replicate, progress=bar.update, notice=bar.write)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - started
+
+    ordered = [r for _, r in sorted(results.items())]
+    errors = [f"replication {r['index']}: {r['error']}" for r in ordered if r.get("error")]
+    done = [r for r in ordered if r["completed"] and not r.get("error")]
+    status = ("failed" if errors else "interrupted" if not completed or len(done) < n
+              else "complete")
+    total = sum(r["steps"] for r in ordered)
+    summary = runfolder.summary(
+        ordered, lexicon.by_unit(), asked=n, status=status, run_seed=config.seed,
+        elapsed_s=round(elapsed, 2),
+        steps_per_s=round(total / elapsed) if elapsed > 0 else 0, **config_facts(config))
+    runfolder.write_json(folder.summary, summary)
+    runfolder.write_json(folder.manifest, runfolder.manifest(
+        **head, status=status, created=created, elapsed_s=round(elapsed, 2)))
+    outcome = RunOutcome(folder.path, summary, status, errors)
+    if opts.log == "steps" and ordered:
+        _follow_ups(outcome, folder, config)
+    return outcome
+
+
+def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig) -> None:
+    """The report and the replay, from the logs.  The run is done and kept whatever happens
+    here, so what cannot be written (say, an interrupted run never reached the test) is noted
+    as skipped rather than failing the run."""
+    if config.run.report:
+        from grounding.analysis.report import write_report
+
+        try:
+            outcome.report = write_report(folder.path)
+        except GroundingError as e:
+            outcome.skipped["report"] = str(e)
+    if config.run.replay:
+        from grounding.logging.rerun.export import write_replay
+
+        try:
+            outcome.replay = write_replay(folder.path, folder.replay)
+        except GroundingError as e:
+            outcome.skipped["replay"] = str(e)
+
+
+def _progress_bar(total: int, show: bool, n: int, jobs: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", unit_scale=True, disable=not show, file=sys.stderr,
+                desc=f"{n} replication{'s' if n > 1 else ''} on {jobs} process"
+                     f"{'es' if jobs > 1 else ''}", smoothing=0.1)
+
+
+# ---------------------------------------------------------------------- what it says
+def outcome_lines(outcome: RunOutcome) -> list[str]:
+    """What `grounding run` prints of a run: the errors per level beside the paper's, where
+    the run folder is, and the report and replay."""
+    s = outcome.summary
+    lines = [levels_table(s),
+             f"run folder: {outcome.run_dir} ({outcome.status}; {s['elapsed_s']:.0f} s, "
+             f"{s['steps_per_s']} steps/s)"]
+    if outcome.report is not None:
+        lines.append(f"report: {outcome.report / 'report.html'}  (and report.md)")
+    if "report" in outcome.skipped:
+        lines.append(f"report: skipped ({outcome.skipped['report']}); try: grounding analyze "
+                     f"{outcome.run_dir}")
+    if outcome.replay is not None:
+        lines.append(f"replay: {outcome.replay}  (open with: rerun {outcome.replay})")
+    if "replay" in outcome.skipped:
+        lines.append(f"replay: skipped ({outcome.skipped['replay']})")
+    return lines
+
+
+def levels_table(summary: dict) -> str:
+    levels = summary.get("levels", {})
+    if not levels:
+        return "no replication finished"
+    rows = ["level  final RMS (rad)   average RMS (rad)   paper final"]
+    for name, m in levels.items():
+        f, a = m["final_rms"], m["average_rms"]
+        paper = PAPER_FINAL_RMS.get(name, float("nan"))
+        rows.append(f"{name:5s}  {f['mean']:.3f} ± {f['sd']:.3f}     "
+                    f"{a['mean']:.3f} ± {a['sd']:.3f}       {paper:.2f}")
+    words = summary.get("words", {})
+    failed = [w for w, r in words.items() if r["success_rate"] < 1]
+    rows.append(f"words executed successfully in every replication: "
+                f"{len(words) - len(failed)}/{len(words)}"
+                + (f" (not: {', '.join(failed)})" if failed else ""))
+    return "\n".join(rows)

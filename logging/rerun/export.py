@@ -1,0 +1,118 @@
+"""Replay of a logged episode in rerun: both robots in 3D and the signals that drove them.
+
+``write_replay`` turns a selection of one replication's MCAP log (a stage, an epoch, a word;
+select.py) into an ``.rrd`` file that opens ready to read: the blueprint saved in it
+(blueprint.py) puts the 3D scene (scene.py) beside the plots, and the events (events.py) say
+where each stage, trial and transfer cycle begins.  Nothing is re-simulated; everything comes
+from the log, the robot and its map of outputs to joints included.  A whole replication
+(~750k steps) takes seconds: every entity is sent in bulk, one ``send_columns`` per block.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from grounding.core import runfolder
+from grounding.logging.errors import LogWriteError, ReplaySelectionError
+from grounding.logging.reader import LogData
+
+from .blueprint import blueprint
+from .events import describe_changes
+from .scene import APPLICATION_ID, Scene
+from .select import load_replication, select_steps, trial_words
+
+SEND_ROWS = 1 << 16  # rows per send_columns call: chunks the viewer handles comfortably
+
+
+def write_replay(
+    run_or_log: str | os.PathLike | LogData,
+    out_path: str | os.PathLike | None = None,
+    *,
+    replication: int = 0,
+    stage: str | None = None,
+    epoch: int | str | None = None,
+    word: str | None = None,
+    every: int = 1,
+) -> Path:
+    """Write the ``.rrd`` replay of a selection of one replication (default: its TEST stage).
+
+    ``run_or_log`` is a run folder (its ``manifest.json`` lists the logs), one MCAP log, or a
+    LogData already read; ``out_path`` defaults to ``replay-<selection>.rrd`` beside the log
+    (grounding.core.runfolder.replay_name).  ``stage`` is BG, HG1, HG2, TEST or ``all``;
+    ``epoch`` a number or ``last``; ``word`` a word of the lexicon (its trials).  ``every``
+    keeps one step in ``every`` (a whole replication is ~1.5 KB a step in the file).  Raises
+    ReplaySelectionError (one line listing what exists) for a selection the run does not have,
+    LogWriteError if the file cannot be written.  Returns the path written.
+    """
+    if not isinstance(every, int) or every < 1:
+        raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
+    log, where = load_replication(run_or_log, replication)
+    sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
+    if out_path is None:
+        name = runfolder.replay_name(replication, stage, epoch, word, every)
+        given = None if isinstance(run_or_log, LogData) else Path(run_or_log)
+        out_path = (given if given is not None and given.is_dir() else log.path.parent) / name
+    out = Path(out_path)
+    if out.is_dir():
+        raise LogWriteError(f"{out} is a folder, not a file name")
+    if out.exists() and out.suffix != ".rrd":
+        raise LogWriteError(f"refusing to overwrite {out}: not an .rrd file")
+    if not out.parent.is_dir():
+        raise LogWriteError(f"{out}: folder {out.parent} does not exist")
+    try:
+        with open(out, "wb"):
+            pass
+    except OSError as exc:
+        raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
+    scene = Scene.from_log(log)
+    index = sel.index[::every]
+    label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
+
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+    try:
+        rec.save(out, default_blueprint=blueprint(scene))
+        rec.send_recording_name(f"{where}: {label}")
+        scene.log_static(rec)
+        steps, times = log.steps, log.step_log_time_ns
+        for a in range(0, len(index), SEND_ROWS):
+            rows = index[a : a + SEND_ROWS]
+            scene.send_steps(rec, steps[rows], times[rows])
+        _send_replay_events(rec, log, sel.index, index, label, scene)
+        rec.flush()
+    finally:
+        rec.disconnect()
+    return out
+
+
+def _send_replay_events(
+    rec: rr.RecordingStream,
+    log: LogData,
+    selected: np.ndarray,
+    shown: np.ndarray,
+    label: str,
+    scene: Scene,
+) -> None:
+    """Text events (notes, stage/trial/phase changes) and the per-trial errors."""
+    steps, times = log.steps[shown], log.step_log_time_ns[shown]
+    rows, texts, levels = describe_changes(steps, log.words, trial_words(log)[shown])
+    notes = [f"replay of {label}: {len(shown)} steps"] + scene.notes + log.notes
+    first = np.zeros(len(notes), np.int64)
+    Scene.send_events(
+        rec,
+        np.concatenate([steps[first], steps[rows]]),
+        np.concatenate([times[first], times[rows]]),
+        notes + texts,
+        ["INFO"] * len(notes) + levels,
+    )
+    if len(log.trials):  # the trials that end inside the selection
+        last = log.trials["first_step"].astype(np.int64) + log.trials["n_steps"] - 1
+        inside = np.isin(last, log.steps["step"][selected].astype(np.int64))
+        if inside.any():
+            Scene.send_trials(
+                rec, log.trials[inside], last[inside], log.trial_log_time_ns[inside]
+            )
