@@ -58,6 +58,9 @@ class NetworkConfig:
 class ImitationConfig:
     alpha: Annotated[float, NonNegative] = 0.5  # section 2.2: scale
     beta: Annotated[float, NonNegative] = 0.5  # section 2.2: gain
+    # DEPARTURE (section 2.2 does not bound f): the estimate is kept inside [-1, 1], the range
+    # of the bipolar output units that must learn it.
+    clamp_target: bool = True
 
 
 @dataclass(frozen=True)
@@ -67,18 +70,23 @@ class CurriculumConfig:
     hg1_epochs: Annotated[int, NonNegative] = 100  # section 3
     hg2_epochs: Annotated[int, NonNegative] = 150  # section 3
     bg_learning_rate: Annotated[float, NonNegative] = 0.05  # section 3
-    hg_learning_rate: Annotated[float, NonNegative] = 0.01  # section 3
+    # section 3: "0.01 during the grounding transfer process of HG1 and HG2"
+    hg_learning_rate: Annotated[float, NonNegative] = 0.01
+    # DEPARTURE (section 3 gives no rate for it): the BG words rehearsed by imitation in HG
+    # learn at the grounding-transfer rate, not BG's 0.05.
+    hg_rehearsal_learning_rate: Annotated[float, NonNegative] = 0.01
     # Silence (DESIGN.md): HG2 epochs rehearse the BG words by imitation and the HG1 words by
     # their descriptions, as HG1 epochs rehearse the BG words (section 2.3.2: 13 HG1 trials).
     rehearse_in_hg2: bool = True
     # Silence: the order of trials in an epoch.  Shuffled per epoch from the replication's seed,
     # so no word is always learned last.
     shuffle_trials: bool = True
-    # Grounding transfer (Fig. 3).  "sequential" is the figure as printed: one full-vector
-    # training cycle per defining word.  "merge" is the Discussion's "merge the results of the
-    # two motor simulations": one cycle whose target takes each output unit from the defining
-    # word that drives it (largest mean |output| in the agent's own recall).  merge is the
-    # default because it is the reading that reproduces section 3 (docs/REPRODUCTION.md).
+    # Grounding transfer (Fig. 3, section 2.3.2).  "sequential" is the figure as printed: one
+    # full-vector training cycle per defining word.  "merge" is a DEPARTURE from it, motivated
+    # by the Discussion's "merge the results of the two motor simulations": one cycle whose
+    # target takes each output unit from the defining word that drives it (largest mean
+    # |output| in the agent's own recall).  It is the default because Fig. 3 as printed fails
+    # section 3 under both motors (docs/REPRODUCTION.md).
     transfer: Literal["merge", "sequential"] = "merge"
 
 

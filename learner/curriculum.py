@@ -63,9 +63,14 @@ def epochs(cfg: CurriculumConfig) -> dict[str, int]:
     return {stage: n[stage] for stage in STAGES}
 
 
-def learning_rate(stage: str, cfg: CurriculumConfig) -> float:
-    """Section 3: 0.05 in BG, 0.01 in HG (the test does not learn)."""
-    return cfg.bg_learning_rate if stage == "BG" else cfg.hg_learning_rate
+def learning_rate(trial: Trial, cfg: CurriculumConfig) -> float:
+    """Section 3: 0.05 in BG, 0.01 for the grounding transfer of HG; a basic word rehearsed by
+    imitation in HG at ``hg_rehearsal_learning_rate``; the test does not learn."""
+    if trial.kind == "test":
+        return 0.0
+    if trial.stage == "BG":
+        return cfg.bg_learning_rate
+    return cfg.hg_learning_rate if trial.kind == "transfer" else cfg.hg_rehearsal_learning_rate
 
 
 def trial_kind(stage: str, word: Word) -> str:

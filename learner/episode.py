@@ -192,6 +192,7 @@ class Session:
         step (grounding transfer)."""
         world, net = self.world, self.net
         alpha, beta = self.config.imitation.alpha, self.config.imitation.beta
+        clamp = self.config.imitation.clamp_target
         program = self.program(demo_word)
         replay = self._recording(demo_word, program)
         self.last_demonstration = replay
@@ -216,7 +217,7 @@ class Session:
                 if teacher is None:
                     target = NAN8
                 elif teacher == "imitate":
-                    target = imitation_target(o, x, y, alpha, beta)
+                    target = imitation_target(o, x, y, alpha, beta, clamp)
                 else:
                     target = teacher[t]
                 try:

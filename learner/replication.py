@@ -91,7 +91,7 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
             if should_stop and should_stop():
                 result.stopped_at = f"{trial.stage} epoch {trial.epoch}"
                 break
-            score = session.trial(trial, learning_rate(trial.stage, cur))
+            score = session.trial(trial, learning_rate(trial, cur))
             if trial.kind == "test":
                 result.words[trial.word] = _word_result(score, lexicon, trial.word, config)
             if progress:

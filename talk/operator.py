@@ -317,7 +317,6 @@ class Operator:
     def _teach(self, word: Word, epochs: int | None, progress, should_stop) -> Teaching:
         n_epochs = self.default_epochs(word) if epochs is None else epochs
         stage = _teaching_stage(word)
-        lr = learning_rate(stage, self.config.curriculum)
         self.taught.add(word.name)
         names = [w.name for w in self.words() if w.name in self.taught]
         others = [n for n in names if n != word.name]
@@ -334,7 +333,7 @@ class Operator:
                 if should_stop is not None and should_stop():
                     stopped = True
                     break
-                self.session.trial(trial, lr)
+                self.session.trial(trial, learning_rate(trial, self.config.curriculum))
                 trials += 1
             self._epoch[stage] += 1
             if stopped:
