@@ -186,10 +186,10 @@ class Session:
 
     # ------------------------------------------------------------ the action loop
     def _act(self, ctx: TrialContext, unit: int, demo_word: str, phase: str, lr: float,
-             teacher) -> ActionScore:
+             teacher, cycle: int = 0) -> ActionScore:
         """One action of the imitator on input ``unit`` beside the demonstrator performing
         ``demo_word``.  ``teacher``: None (no learning), "imitate", or a recorded target per
-        step (grounding transfer)."""
+        step (grounding transfer, whose ``cycle`` the log records)."""
         world, net = self.world, self.net
         alpha, beta = self.config.imitation.alpha, self.config.imitation.beta
         clamp = self.config.imitation.clamp_target
@@ -244,9 +244,9 @@ class Session:
                 rec.add(x, y, o, target, h, _rms(x, y), pose)
         except Exception:
             if rec.x:  # keep the steps that did happen, for whoever debugs this
-                self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
+                self._emit(rec, ctx, phase, unit, cycle, lr if learn else 0.0)
             raise
-        self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
+        self._emit(rec, ctx, phase, unit, cycle, lr if learn else 0.0)
         if start is not None:
             self._keep(rec, start, replay)
         pe = rec.pe
@@ -313,7 +313,7 @@ class Session:
             score = None
             for cycle, part in enumerate(parts):
                 record = self._recall(ctx, part.unit, cycle)
-                score = self._act(ctx, word.unit, word.name, "transfer", lr, record)
+                score = self._act(ctx, word.unit, word.name, "transfer", lr, record, cycle)
         else:
             records = [self._recall(ctx, part.unit, cycle) for cycle, part in enumerate(parts)]
             score = self._act(ctx, word.unit, word.name, "transfer", lr, merge(records))
