@@ -85,6 +85,11 @@ def sentence(levels: pl.DataFrame) -> str:
         grows = all(b > a for a, b in zip(values, values[1:], strict=False))
         verdicts.append(f"the {m} excess {'grows' if grows else 'does not grow'} with the level")
     supported = all("does not" not in v for v in verdicts)
+    top = rows[-1]
+    if top["average_mean"]:
+        text += (f" At {top['level_name']} the average excess is "
+                 f"{100 * top['average_excess_mean'] / top['average_mean']:.0f} % of the "
+                 f"observed average error; the rest is what the defining words predict.")
     return (text + " " + verdicts[0].capitalize() + " and " + verdicts[1] + ", so this run "
             + ("supports" if supported else "does not support")
             + " the claim that a less directly grounded word is executed less well beyond what "

@@ -41,8 +41,8 @@ class SimConfig:
     # steps/s (bench/bench_sim.py measures 10 beside it).  Under the servo.
     solver_iterations: Annotated[int, Positive] = 4
     # Under torque nothing holds a joint but the solver: at 4 iterations the dry-friction
-    # motors do not converge and an idle arm creeps 0.028 rad an action, at 10 0.004
-    # (tests/test_sim_torque.py).
+    # motors do not converge and a held posture creeps by up to 0.061 rad an action, at 10 by
+    # 0.009, at 15 by 0.006 (tests/test_sim_torque.py).
     torque_solver_iterations: Annotated[int, Positive] = 10
     # Physics steps the world takes once, at build, to let the bodies come to rest on the
     # floor before the start state is saved.
