@@ -21,18 +21,17 @@ import numpy as np
 from grounding.core.errors import GroundingError
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
-from grounding.sim.motor import MotorCommandError
+from grounding.sim import kernels as sim_kernels
+from grounding.sim.motor import command_error
 from grounding.sim.perform import ActionSummary, Recording, record, summarise
 from grounding.sim.programs import program_for
 from grounding.sim.world import World
 
+from . import kernels
 from .config import ExperimentConfig
 from .curriculum import Trial
-from .imitation import imitation_target
 from .lexicon import Lexicon
 from .network import Network
-
-NAN8 = [math.nan] * 8
 
 
 class TrainingError(GroundingError):
@@ -61,57 +60,61 @@ class TrialContext:
     word: str
 
 
-class _Recorder:
-    """Per-step values of one action, kept as Python lists and turned into one STEP_DTYPE
-    block at the end (a structured-row write per step would cost more than the network)."""
+class _Action:
+    """One action's per-step values in one preallocated array (learner/kernels.py's layout:
+    row 0 the angles before the first step, row r the record of step r - 1), turned into one
+    STEP_DTYPE block at the end; a structured-row write per step would cost more than the
+    network."""
 
-    def __init__(self, poses: bool):
+    def __init__(self, steps: int, n_hidden: int, poses: bool):
+        self.a = np.zeros((steps + 1, kernels.COL_HIDDEN + n_hidden))
+        self.n_hidden = n_hidden
+        self.steps = steps
+        # per step, the imitator's base and object poses (x y z qx qy qz qw), when logged
         self.poses = poses
-        self.x, self.y, self.o, self.t, self.h, self.pe, self.pose = [], [], [], [], [], [], []
+        self.base: list[tuple[float, ...]] = []
+        self.object: list[tuple[float, ...]] = []
 
-    def add(self, x, y, o, target, h, pe, pose) -> None:
-        self.x.append(x)
-        self.y.append(y)
-        self.o.append(o)
-        self.t.append(target)
-        self.h.append(h)
-        self.pe.append(pe)
-        if self.poses:
-            self.pose.append(pose)
+    def column(self, start: int, rows: int, width: int = 8) -> np.ndarray:
+        return self.a[1:rows + 1, start:start + width]
 
-    def block(self, first_step: int, ctx: TrialContext, phase: str, unit: int, cycle: int,
-              lr: float) -> np.ndarray:
-        n = len(self.x)
-        b = empty_steps(n)
-        b["step"] = np.arange(first_step, first_step + n)
+    def block(self, rows: int, first_step: int, ctx: TrialContext, phase: str, unit: int,
+              cycle: int, lr: float, demonstrator_poses: tuple[np.ndarray, np.ndarray]
+              ) -> np.ndarray:
+        """The first ``rows`` steps' records; ``demonstrator_poses``: its base and object
+        poses per step (rows x 7 each)."""
+        b = empty_steps(rows)
+        b["step"] = np.arange(first_step, first_step + rows)
         b["stage"] = STAGE_CODE[ctx.stage]
         b["epoch"] = ctx.epoch
         b["trial"] = ctx.trial
-        b["trial_step"] = np.arange(n)
+        b["trial_step"] = np.arange(rows)
         b["phase"] = PHASE_CODE[phase]
         b["word"] = unit
         b["cycle"] = cycle
-        b["demonstrator_angles"] = self.x
-        b["imitator_angles"] = self.y
-        out = np.array(self.o, dtype=np.float64)
-        target = np.array(self.t, dtype=np.float64)
+        b["demonstrator_angles"] = self.column(kernels.COL_X, rows)
+        b["imitator_angles"] = self.column(kernels.COL_Y, rows)
+        out, target = self.column(kernels.COL_OUT, rows), self.column(kernels.COL_TARGET, rows)
         b["output"] = out
         b["target"] = target
-        b["hidden"] = self.h
+        b["hidden"] = self.column(kernels.COL_HIDDEN, rows, self.n_hidden)
         b["error"] = target - out
-        b["posture_error"] = self.pe
+        b["posture_error"] = self.a[1:rows + 1, kernels.COL_PE]
         b["learning_rate"] = lr
         if self.poses:
-            pose = np.array(self.pose)
-            b["demonstrator_base_pose"] = pose[:, 0]
-            b["imitator_base_pose"] = pose[:, 1]
-            b["demonstrator_object_pose"] = pose[:, 2]
-            b["imitator_object_pose"] = pose[:, 3]
+            base, obj = demonstrator_poses
+            b["demonstrator_base_pose"] = base[:rows]
+            b["imitator_base_pose"] = np.array(self.base[:rows])
+            b["demonstrator_object_pose"] = obj[:rows]
+            b["imitator_object_pose"] = np.array(self.object[:rows])
         return b
 
-
-def _rms(x: list[float], y: list[float]) -> float:
-    return math.sqrt(sum([(a - b) * (a - b) for a, b in zip(x, y, strict=True)]) / len(x))
+    def score(self) -> ActionScore:
+        pe = self.a[1:, kernels.COL_PE].tolist()
+        last = self.a[-1]
+        final = last[kernels.COL_X:kernels.COL_X + 8] - last[kernels.COL_Y:kernels.COL_Y + 8]
+        # a left-to-right sum, as the paper's average has always been computed here
+        return ActionScore(pe[-1], sum(pe) / len(pe), final.tolist())
 
 
 class Session:
@@ -133,6 +136,7 @@ class Session:
         self._programs: dict[str, np.ndarray] = {}
         self._replay = config.sim.demonstrator_replay
         self._recordings: dict[str, Recording] = {}
+        self._replay_arrays: dict[str, tuple[np.ndarray, ...]] = {}
         # The recording the last action replayed (None: the demonstrator acted live), for
         # whoever reports what it did: the world itself holds it asleep at its start.
         self.last_demonstration: Recording | None = None
@@ -156,14 +160,14 @@ class Session:
             self._recordings[word] = record(self.world, 0, program)
         return self._recordings[word]
 
-    def _emit(self, rec: _Recorder, ctx: TrialContext, phase: str, unit: int, cycle: int,
-              lr: float) -> None:
-        n = len(rec.x)
-        if self.log_steps:
-            block = rec.block(self.step, ctx, phase, unit, cycle, lr)
-            times = (np.arange(self.step, self.step + n, dtype=np.int64) + 1) * self._dt_ns
+    def _emit(self, action: _Action, rows: int, ctx: TrialContext, phase: str, unit: int,
+              cycle: int, lr: float, demonstrator_poses) -> None:
+        if self.log_steps and rows:
+            block = action.block(rows, self.step, ctx, phase, unit, cycle, lr,
+                                 demonstrator_poses)
+            times = (np.arange(self.step, self.step + rows, dtype=np.int64) + 1) * self._dt_ns
             self.sink.write_steps(block, times)
-        self.step += n
+        self.step += rows
 
     def _trial_record(self, ctx: TrialContext, phase: str, first_step: int,
                       score: ActionScore) -> None:
@@ -185,112 +189,155 @@ class Session:
                                 f"while learning {ctx.word}; the log up to there is kept")
 
     # ------------------------------------------------------------ the action loop
+    def _replayed(self, word: str, replay: Recording) -> tuple[np.ndarray, ...]:
+        """A recording's angles and the demonstrator's base and object poses, as arrays."""
+        if word not in self._replay_arrays:
+            self._replay_arrays[word] = (np.array(replay.angles), np.array(replay.base),
+                                         np.array(replay.object))
+        return self._replay_arrays[word]
+
     def _act(self, ctx: TrialContext, unit: int, demo_word: str, phase: str, lr: float,
              teacher, cycle: int = 0) -> ActionScore:
         """One action of the imitator on input ``unit`` beside the demonstrator performing
         ``demo_word``.  ``teacher``: None (no learning), "imitate", or a recorded target per
-        step (grounding transfer, whose ``cycle`` the log records)."""
+        step (grounding transfer, whose ``cycle`` the log records).
+
+        Each step: the compiled control step (learner/kernels.py), the imitator's motor
+        commands out, physics, the imitator's joints read back; the demonstrator's angles are
+        its recording's, or (performing live) read from the world too.
+        """
         world, net = self.world, self.net
-        alpha, beta = self.config.imitation.alpha, self.config.imitation.beta
-        clamp = self.config.imitation.clamp_target
         program = self.program(demo_word)
         replay = self._recording(demo_word, program)
         self.last_demonstration = replay
-        if replay is None:  # the demonstrator's commands, sent only when they change
-            changed = np.ones(len(program), dtype=bool)
-            changed[1:] = np.any(program[1:] != program[:-1], axis=1)
-            changed, rows = changed.tolist(), program.tolist()  # Python values, hot path
-        rec = _Recorder(poses=self.log_steps or self.keep_actions)
-        imitator_base, imitator_object = world.robots[1], world.objects[1]
+        n = len(program)
+        poses = self.log_steps or self.keep_actions
+        action = _Action(n, net.n_hidden, poses)
+        a = action.a
+        learn = teacher is not None and lr > 0
+        mode = (kernels.NO_TEACHER if teacher is None else
+                kernels.IMITATE if isinstance(teacher, str) else kernels.RECORDED)
+        if mode == kernels.NO_TEACHER:
+            a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = math.nan
+        elif mode == kernels.RECORDED:
+            a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = teacher
         world.reset()
         if replay is not None:
             world.pause(0)  # the solver skips the demonstrator; its recording stands in
-            x = replay.start
+            angles, demo_base, demo_object = self._replayed(demo_word, replay)
+            a[0, kernels.COL_X:kernels.COL_X + 8] = replay.start
+            a[1:, kernels.COL_X:kernels.COL_X + 8] = angles
+            live = None
         else:
-            x = world.angles_list(0)
-        y = world.angles_list(1)
-        start = (world.poses(), x, y) if self.keep_actions else None
-        learn = teacher is not None and lr > 0
+            world.read(0, a[0, kernels.COL_X:kernels.COL_X + 8])
+            demo_base, demo_object = [], []
+            changed = np.ones(n, dtype=bool)  # the demonstrator's commands, sent on change
+            changed[1:] = np.any(program[1:] != program[:-1], axis=1)
+            live = changed.tolist()
+        world.read(1, a[0, kernels.COL_Y:kernels.COL_Y + 8])
+        start = (world.poses(), a[0, :8].tolist(), a[0, 8:16].tolist()) \
+            if self.keep_actions else None
+        state, motor = world.motor_state[1], world.motor
+        imitation = self.config.imitation
+        fpar = np.array([imitation.alpha, imitation.beta, lr if learn else 0.0,
+                         motor.deadband, motor.scale, motor.dt, motor.hold_gain,
+                         motor.track_gain, *world.start_angles[1]])
+        ipar = np.array([unit, mode, int(imitation.clamp_target), int(world.torque),
+                         *world.readout_pairs[0], *world.readout_pairs[1]], dtype=np.int64)
+        args = (net.w_in_t, net.b_h, net.w_out, net.b_o, net.links, net.n_links, net.back, a,
+                motor.spread, motor.table, state, fpar, ipar)
+        step, base, obj = kernels.control_step, world.robots[1], world.objects[1]
+        done = 0
         try:
-            for t in range(len(program)):
-                h, o = net.forward(unit)
-                if teacher is None:
-                    target = NAN8
-                elif teacher == "imitate":
-                    target = imitation_target(o, x, y, alpha, beta, clamp)
-                else:
-                    target = teacher[t]
-                try:
-                    world.command(1, o)
-                except MotorCommandError:
+            for t in range(n):
+                if not step(t, *args):
                     self._check_finite(ctx)  # a NaN weight is the only way to get here
-                    raise
-                if replay is None and changed[t]:
-                    world.command(0, rows[t])
-                if learn:
-                    net.backward(unit, h, o, target, lr)
+                    raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+                world.send(1)
+                if live is not None:
+                    if live[t]:
+                        world.command(0, program[t])
                 world.step()
-                y = world.angles_list(1)
-                pose = None
-                if replay is not None:
-                    x = replay.angles[t]
-                    if rec.poses:  # the sleeping demonstrator's own poses are stale
-                        pose = [replay.base[t], world.pose_tuple(imitator_base),
-                                replay.object[t], world.pose_tuple(imitator_object)]
-                else:
-                    x = world.angles_list(0)
-                    if rec.poses:
-                        pose = world.poses()
-                rec.add(x, y, o, target, h, _rms(x, y), pose)
+                world.read_joints(1)
+                done = t + 1
+                if live is not None:
+                    world.read(0, a[t + 1, kernels.COL_X:kernels.COL_X + 8])
+                    if poses:
+                        demo_base.append(world.pose_tuple(world.robots[0]))
+                        demo_object.append(world.pose_tuple(world.objects[0]))
+                if poses:
+                    action.base.append(world.pose_tuple(base))
+                    action.object.append(world.pose_tuple(obj))
+            step(n, *args)  # the end of the last step: its readout and posture error
         except Exception:
-            if rec.x:  # keep the steps that did happen, for whoever debugs this
-                self._emit(rec, ctx, phase, unit, cycle, lr if learn else 0.0)
+            if done:  # keep the steps that did happen, for whoever debugs this
+                self._finish_row(action, done)
+                self._emit(action, done, ctx, phase, unit, cycle, lr if learn else 0.0,
+                           (np.array(demo_base), np.array(demo_object)))
             raise
-        self._emit(rec, ctx, phase, unit, cycle, lr if learn else 0.0)
+        self._emit(action, n, ctx, phase, unit, cycle, lr if learn else 0.0,
+                   (np.asarray(demo_base), np.asarray(demo_object)))
         if start is not None:
-            self._keep(rec, start, replay)
-        pe = rec.pe
-        final_err = [a - b for a, b in zip(rec.x[-1], rec.y[-1], strict=True)]
-        return ActionScore(pe[-1], sum(pe) / len(pe), final_err)
+            self._keep(action, start, replay, demo_base, demo_object)
+        return action.score()
 
-    def _keep(self, rec: _Recorder, start: tuple, replay: Recording | None) -> None:
+    def _finish_row(self, action: _Action, row: int) -> None:
+        """What the next control step would have done first: row ``row``'s imitator angles
+        and posture error from the last joint readout (for a loop cut short)."""
+        w, a = self.world, action.a
+        first, second = w.readout_pairs
+        sim_kernels.readout(w.motor_state[1][sim_kernels.CURRENT], first, second,
+                            w.start_angles[1], a[row, kernels.COL_Y:kernels.COL_Y + 8])
+        a[row, kernels.COL_PE] = kernels.rms(a[row, kernels.COL_X:kernels.COL_X + 8],
+                                         a[row, kernels.COL_Y:kernels.COL_Y + 8])
+
+    def _keep(self, action: _Action, start: tuple, replay: Recording | None,
+              demo_base: list, demo_object: list) -> None:
         """Both robots' action as Recordings (the replayed demonstrator's is its own)."""
         poses, x0, y0 = start
         w = self.world
-
-        def recording(role: int, first: list[float], angles: list) -> Recording:
-            touching = {side: w.contact(role, f"forearm_{side}") for side in ("left", "right")}
-            return Recording(first, angles, [p[role] for p in rec.pose],
-                             [p[2 + role] for p in rec.pose], poses[role], poses[2 + role],
-                             touching)
-
-        self.last_imitation = recording(1, y0, rec.y)
+        n = action.steps
+        touching = {role: {side: w.contact(role, f"forearm_{side}") for side in
+                           ("left", "right")} for role in (0, 1)}
+        self.last_imitation = Recording(y0, action.column(kernels.COL_Y, n).tolist(),
+                                        list(action.base), list(action.object), poses[1],
+                                        poses[3], touching[1])
         if replay is None:
-            self.last_demonstration = recording(0, x0, rec.x)
+            self.last_demonstration = Recording(x0, action.column(kernels.COL_X, n).tolist(),
+                                                list(demo_base), list(demo_object), poses[0],
+                                                poses[2], touching[0])
 
     def summary(self, role: int) -> ActionSummary:
         """What robot ``role`` (0 the demonstrator, 1 the imitator) did in the last action, as
         `grounding demo` measures it (needs ``keep_actions``)."""
         return summarise(self.last_demonstration if role == 0 else self.last_imitation)
 
-    def _recall(self, ctx: TrialContext, unit: int, cycle: int) -> list[list[float]]:
+    def _recall(self, ctx: TrialContext, unit: int, cycle: int) -> np.ndarray:
         """Fig. 3's first phase: the defining word's output, recorded for the action's steps
         without moving and without learning.  With no learning the network's output is the
-        same at every step, so one forward pass serves them all."""
+        same at every step, so one forward pass serves them all; returns (steps, 8)."""
         h, o = self.net.forward(unit)
         n = self.steps_per_action
         if self.log_steps:
-            self.world.reset()
-            x = self.world.angles_list(0)
-            y = self.world.angles_list(1)
-            pose = self.world.poses()
-            rec = _Recorder(poses=True)
-            for _ in range(n):
-                rec.add(x, y, o, NAN8, h, math.nan, pose)
-            self._emit(rec, ctx, "recall", unit, cycle, 0.0)
+            w = self.world
+            w.reset()
+            action = _Action(n, self.net.n_hidden, poses=True)
+            a = action.a
+            w.read(0, a[0, kernels.COL_X:kernels.COL_X + 8])
+            w.read(1, a[0, kernels.COL_Y:kernels.COL_Y + 8])
+            a[1:, :kernels.COL_OUT] = a[0, :kernels.COL_OUT]
+            a[1:, kernels.COL_OUT:kernels.COL_OUT + 8] = o
+            a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = math.nan
+            a[1:, kernels.COL_PE] = math.nan
+            a[1:, kernels.COL_HIDDEN:] = h
+            pose = w.poses()
+            action.base = [pose[1]] * n
+            action.object = [pose[3]] * n
+            self._emit(action, n, ctx, "recall", unit, cycle, 0.0,
+                       (np.array([pose[0]] * n), np.array([pose[2]] * n)))
         else:
             self.step += n
-        return [o] * n
+        return np.tile(np.array(o), (n, 1))
 
     # ------------------------------------------------------------ trials
     def imitate(self, ctx: TrialContext, lr: float) -> ActionScore:

@@ -8,18 +8,19 @@ one step of online backprop at every control step.
 
 The input is always exactly one active unit, so the forward pass reads one column of the input
 weights and backprop changes only that column: this is the exact gradient of the full network
-(every other input is 0), just without multiplying by zeros.  Plain Python floats over 8-element
-lists are used because at this size they beat numpy's per-call overhead several times over,
-and the network runs once per physics step (DESIGN.md: network per step, Python ~5 µs).
+(every other input is 0), just without multiplying by zeros.  The arithmetic is compiled
+(learner/kernels.py): the network runs once per physics step, and at this size numpy's per-call
+overhead would cost more than the physics.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
+
+from . import kernels
 
 # The bipolar sigmoid 2 / (1 + e^-x) - 1 is tanh(x / 2), and its derivative (1 - f^2) / 2:
 # forward and backward below use it in that form.
@@ -71,50 +72,47 @@ class Network:
         self.n_hidden, self.n_in = w.w_in.shape
         self.n_out = w.w_out.shape[0]
         self.mask = w.mask.copy()
-        # Column-major input weights: unit j's column is one list.
-        self._w_in = [list(map(float, w.w_in[:, j])) for j in range(self.n_in)]
-        self._b_h = list(map(float, w.b_hidden))
-        self._w_out = [list(map(float, row)) for row in w.w_out]
-        self._b_o = list(map(float, w.b_out))
-        # Per output, the hidden units it is connected to (masked ones never exist).
-        self._links = [[k for k in range(self.n_hidden) if w.mask[i, k]]
-                       for i in range(self.n_out)]
+        # Row j of w_in_t is input unit j's column of input weights (the only one a step
+        # reads or changes); every array is float64, C-contiguous, as the kernels take them.
+        self.w_in_t = np.ascontiguousarray(w.w_in.T, dtype=np.float64)
+        self.b_h = np.array(w.b_hidden, dtype=np.float64)
+        self.w_out = np.array(w.w_out, dtype=np.float64)
+        self.b_o = np.array(w.b_out, dtype=np.float64)
+        # Per output, the hidden units it is connected to, in increasing order (masked ones
+        # never exist): the first n_links[i] entries of links[i].
+        self.n_links = np.array([int(np.count_nonzero(w.mask[i])) for i in range(self.n_out)],
+                                dtype=np.int64)
+        self.links = np.zeros((self.n_out, self.n_hidden), dtype=np.int64)
+        for i in range(self.n_out):
+            ks = np.flatnonzero(w.mask[i])
+            self.links[i, :ks.size] = ks
+        self.back = np.zeros(self.n_hidden)  # backprop's scratch
+        self._params = (self.w_in_t, self.b_h, self.w_out, self.b_o, self.links, self.n_links)
 
     def weights(self) -> Weights:
-        w_in = np.array(self._w_in).T.copy()
-        return Weights(w_in, np.array(self._b_h), np.array(self._w_out), np.array(self._b_o),
-                       self.mask.copy())
+        return Weights(self.w_in_t.T.copy(), self.b_h.copy(), self.w_out.copy(),
+                       self.b_o.copy(), self.mask.copy())
 
     def finite(self) -> bool:
-        w = self.weights()
-        return all(np.isfinite(a).all() for a in (w.w_in, w.b_hidden, w.w_out, w.b_out))
+        return all(np.isfinite(a).all() for a in (self.w_in_t, self.b_h, self.w_out, self.b_o))
 
     # --------------------------------------------------------------- compute
+    def forward_into(self, unit: int, h: np.ndarray, out: np.ndarray) -> None:
+        """The forward pass into preallocated arrays (the hot loop's form)."""
+        kernels.forward(*self._params, unit, h, out)
+
+    def backward_arrays(self, unit: int, h: np.ndarray, out: np.ndarray, target: np.ndarray,
+                        lr: float) -> None:
+        kernels.backward(*self._params, unit, h, out, target, lr, self.back)
+
     def forward(self, unit: int) -> tuple[list[float], list[float]]:
         """Hidden and output activations for the word on input unit ``unit``."""
-        tanh = math.tanh
-        h = [tanh(0.5 * (c + b)) for c, b in zip(self._w_in[unit], self._b_h, strict=True)]
-        out = []
-        for row, links, s in zip(self._w_out, self._links, self._b_o, strict=True):
-            for k in links:
-                s += row[k] * h[k]
-            out.append(tanh(0.5 * s))
-        return h, out
+        h, out = np.empty(self.n_hidden), np.empty(self.n_out)
+        self.forward_into(unit, h, out)
+        return h.tolist(), out.tolist()
 
-    def backward(self, unit: int, h: list[float], out: list[float], target: list[float],
-                 lr: float) -> None:
+    def backward(self, unit: int, h, out, target, lr: float) -> None:
         """One step of gradient descent on (target - out)^2 / 2 for the last forward pass."""
-        back = [0.0] * self.n_hidden
-        b_o = self._b_o
-        rows = zip(target, out, self._w_out, self._links, strict=True)
-        for i, (t, o, row, links) in enumerate(rows):
-            di = (t - o) * 0.5 * (1.0 - o * o)
-            for k in links:
-                back[k] += row[k] * di
-                row[k] += lr * di * h[k]
-            b_o[i] += lr * di
-        col, b_h = self._w_in[unit], self._b_h
-        for k, (bk, hk) in enumerate(zip(back, h, strict=True)):
-            dk = bk * 0.5 * (1.0 - hk * hk)
-            col[k] += lr * dk
-            b_h[k] += lr * dk
+        self.backward_arrays(unit, np.asarray(h, dtype=np.float64),
+                             np.asarray(out, dtype=np.float64),
+                             np.asarray(target, dtype=np.float64), lr)

@@ -12,21 +12,13 @@ import numpy as np
 
 from grounding.core.errors import GroundingError
 
+from . import kernels
 from .body import OUTPUT_KINDS
 from .config import SimConfig
 
 
 class MotorCommandError(GroundingError):
     """A command outside [-1, 1] or not a number: refused before it reaches the physics."""
-
-
-def checked(output) -> list[float]:
-    """The 8 commands as Python floats, refused unless every one is a number in [-1, 1]."""
-    out = output if type(output) is list else [float(v) for v in output]
-    total = sum(out)  # NaN if any one is NaN, wherever it stands
-    if total != total or min(out) < -1.0 or max(out) > 1.0:
-        raise MotorCommandError(f"joint commands must be numbers in [-1, 1], got {out}")
-    return out
 
 
 def per_kind(config: SimConfig, suffix: str) -> dict[str, float]:
@@ -44,26 +36,53 @@ class TorqueMotor:
     the torques at every physics step.
     """
 
-    def __init__(self, config: SimConfig, spread: np.ndarray):
-        self.spread = [int(i) for i in spread]
+    kind = "torque"
+
+    def __init__(self, config: SimConfig, spread: np.ndarray,
+                 limits: list[tuple[float, float]]):
+        self.spread = np.asarray(spread, dtype=np.int64)
         kinds = [OUTPUT_KINDS[i] for i in self.spread]
         scale = per_kind(config, "max_torque")
-        self.max_torque = [scale[k] for k in kinds]
+        self.table = _table(self.spread, limits, max_torque=[scale[k] for k in kinds])
         self.damping = [per_kind(config, "joint_damping")[k] for k in kinds]
-        self.friction = [config.joint_friction * t for t in self.max_torque]
-        self._pairs = list(zip(self.spread, self.max_torque, strict=True))
+        self.friction = [config.joint_friction * scale[k] for k in kinds]
+        # the servo's constants, unused (the compiled loop takes one argument list for both)
+        self.deadband = self.scale = self.dt = self.hold_gain = self.track_gain = 0.0
 
-    def torques(self, output) -> list[float]:
-        out = checked(output)
-        return [out[i] * t for i, t in self._pairs]
+    def torques(self, output, state: np.ndarray) -> None:
+        """The driven joints' torques for ``output``, into ``state``'s TORQUE row."""
+        if not kernels.torques(np.asarray(output, dtype=np.float64), self.spread, self.table,
+                               state):
+            raise command_error(output)
+
+
+def _table(spread: np.ndarray, limits: list[tuple[float, float]], max_speed=None,
+           max_torque=None) -> np.ndarray:
+    """The (4, joints) constants table of sim/kernels.py."""
+    table = np.zeros((kernels.TABLE_ROWS, spread.size))
+    table[kernels.LOWER] = [lo for lo, _ in limits]
+    table[kernels.UPPER] = [hi for _, hi in limits]
+    if max_speed is not None:
+        table[kernels.MAX_SPEED] = max_speed
+    if max_torque is not None:
+        table[kernels.MAX_TORQUE] = max_torque
+    return table
+
+
+def command_error(output) -> MotorCommandError:
+    values = np.asarray(output, dtype=np.float64).tolist()
+    return MotorCommandError(f"joint commands must be numbers in [-1, 1], got {values}")
 
 
 class Motor:
-    """Maps outputs to per-joint targets for the driven joints of one robot.
+    """The velocity servo (a departure from section 2.2's force): outputs to per-joint targets
+    for the driven joints of one robot.
 
     ``spread`` repeats each output for every URDF joint it drives (wheels: two per side), in the
-    order of ``joint_indices``.
+    order of the world's driven joints.
     """
+
+    kind = "servo"
 
     def __init__(self, config: SimConfig, spread: np.ndarray,
                  limits: list[tuple[float, float]]):
@@ -71,61 +90,34 @@ class Motor:
                  "lift": config.lift_max_speed, "wheel": config.wheel_max_speed}
         force = {"shoulder": config.arm_max_force, "elbow": config.arm_max_force,
                  "lift": config.lift_max_force, "wheel": config.wheel_max_force}
-        self.spread = [int(i) for i in spread]
-        self.max_speed = [speed[OUTPUT_KINDS[i]] for i in self.spread]
+        self.spread = np.asarray(spread, dtype=np.int64)
+        self.table = _table(self.spread, limits,
+                            max_speed=[speed[OUTPUT_KINDS[i]] for i in self.spread])
         self.forces = [force[OUTPUT_KINDS[i]] for i in self.spread]
         self.deadband = config.deadband
         self.scale = 1.0 / (1.0 - config.deadband)
         self.hold_gain = config.hold_gain
         self.track_gain = config.track_gain
         self.dt = config.time_step
-        # Per driven joint, what the hot loop needs, in one tuple; limits are (lower, upper),
-        # lower > upper meaning no limit.
-        self._joints = [(i, s, lo, hi) for i, s, (lo, hi)
-                        in zip(self.spread, self.max_speed, limits, strict=True)]
 
-    def targets(self, output, reference: list[float], moving: list[bool],
-                current: list[float]):
-        """Velocity targets, position targets and position gains for one control step.
+    def targets(self, output, state: np.ndarray) -> None:
+        """Velocity targets, reference angles (the position targets) and position gains for
+        one control step, into ``state`` (sim/kernels.py rows).
 
-        The servo keeps a reference angle per joint (``reference``, ``moving``: updated in
-        place).  A joint commanded outside the deadband moves at a speed that grows from 0 at
-        the band's edge to max speed at output 1 (no jump at the edge, so a network's small
-        residue on an idle joint cannot kick it into motion), and its
-        reference advances by the same amount each step (kept inside the joint's range), which
-        the servo tracks with ``track_gain``: so a joint turns by what it was told, whatever
-        the load, as a servo with an encoder does (a plain velocity motor lets one wheel of a
-        pair slip ahead under a sideways load).  A joint inside the deadband is braked at the
-        angle it had when its command went to zero: a velocity motor at zero would let it
-        creep under gravity by ~0.01 rad an action.  Plain Python: it runs twice per physics
-        step, on 10 numbers.
+        The servo keeps a reference angle per joint (REFERENCE, MOVING).  A joint commanded
+        outside the deadband moves at a speed that grows from 0 at the band's edge to max speed
+        at output 1 (no jump at the edge, so a network's small residue on an idle joint cannot
+        kick it into motion), and its reference advances by the same amount each step (kept
+        inside the joint's range), which the servo tracks with ``track_gain``: so a joint turns
+        by what it was told, whatever the load, as a servo with an encoder does (a plain
+        velocity motor lets one wheel of a pair slip ahead under a sideways load).  A joint
+        inside the deadband is braked at the angle it had when its command went to zero: a
+        velocity motor at zero would let it creep under gravity by ~0.01 rad an action.  At the
+        end of its range a servo stops and holds there, rather than pushing on into the joint's
+        stop (which a 4-iteration solver lets give by up to 0.2 rad when two joints of an arm
+        are at their stops at once).
         """
-        out = checked(output)
-        band, dt, scale = self.deadband, self.dt, self.scale
-        hold, track = self.hold_gain, self.track_gain
-        velocity, gains = [], []
-        for j, (i, max_speed, lo, hi) in enumerate(self._joints):
-            o = out[i]
-            if -band < o < band or o == 0.0:
-                if moving[j]:
-                    reference[j] = current[j]
-                    moving[j] = False
-                velocity.append(0.0)
-                gains.append(hold)
-            else:
-                if not moving[j]:
-                    reference[j] = current[j]
-                    moving[j] = True
-                # continuous at the band's edge: a residue just past it barely moves
-                v = (o - band if o > 0 else o + band) * scale * max_speed
-                r = reference[j] + v * dt
-                if lo <= hi and not lo < r < hi:
-                    # at the end of its range a servo stops and holds there, rather than
-                    # pushing on into the joint's stop (which a 4-iteration solver lets give
-                    # by up to 0.2 rad when two joints of an arm are at their stops at once)
-                    r = lo if r <= lo else hi
-                    v = 0.0
-                reference[j] = r
-                velocity.append(v)
-                gains.append(track)
-        return velocity, reference, gains
+        if not kernels.servo_targets(np.asarray(output, dtype=np.float64), self.spread,
+                                     self.table, self.deadband, self.scale, self.dt,
+                                     self.hold_gain, self.track_gain, state):
+            raise command_error(output)

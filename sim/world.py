@@ -17,6 +17,7 @@ import pybullet as p
 
 from grounding.core.errors import GroundingError
 
+from . import kernels
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor, TorqueMotor
@@ -92,15 +93,21 @@ class World:
         # Per output, its joints' (lower, upper) range; lower > upper: no limit (wheels).
         self.output_limits = [limits[list(spread).index(i)] for i in range(len(OUTPUT_JOINTS))]
         self.torque = cfg.motor == "torque"
-        self.motor = TorqueMotor(cfg, spread) if self.torque else Motor(cfg, spread, limits)
+        self.motor = (TorqueMotor if self.torque else Motor)(cfg, spread, limits)
         self._velocity_gains = [1.0] * len(self.driven)
         # Reading the 8 angles: per output, the mean of its (one or two) driven-joint columns,
-        # as a pair of columns ((q + q) / 2 is q exactly), so a readout is one comprehension.
+        # as a pair of columns ((q + q) / 2 is q exactly; sim/kernels.py readout).
         columns = [[c for c, o in enumerate(spread) if o == out]
                    for out in range(len(OUTPUT_JOINTS))]
-        self._pairs = [(c[0], c[-1]) for c in columns]
         assert all(len(c) <= 2 for c in columns)
         self._wheel_outputs = [i for i, g in enumerate(OUTPUT_JOINTS) if g[0].startswith("wheel")]
+        self.readout_pairs = np.array([[c[0] for c in columns], [c[-1] for c in columns]],
+                                      dtype=np.int64)
+        # Per robot, its motor state (sim/kernels.py rows: the servo's reference and memory,
+        # the joints' positions at the last readout, what the motors were last told) and each
+        # output's angle at the action's start (the wheels'; 0 for the others).
+        self.motor_state = [np.zeros((kernels.STATE_ROWS, len(self.driven))) for _ in range(2)]
+        self.start_angles = [np.zeros(len(OUTPUT_JOINTS)) for _ in range(2)]
         self.undriven = [names[n] for n in ("torso_neck", "neck_head")]
         for rid in self.robots:
             for j in range(p.getNumJoints(rid, physicsClientId=c)):
@@ -218,15 +225,19 @@ class World:
                                         targetPositions=[0.0, 0.0],
                                         forces=[self.config.hold_force] * 2,
                                         physicsClientId=c)
-        self._joint_pos = [self._joint_positions(rid) for rid in self.robots]
-        self._reference = [list(q) for q in self._joint_pos]
-        self._moving = [[False] * len(self.driven) for _ in self.robots]
-        self._wheel_start = [[0.0] * len(OUTPUT_JOINTS) for _ in self.robots]
-        for role in range(2):
-            self.command(role, [0.0] * len(OUTPUT_JOINTS))
-            start = self._combine(self._joint_pos[role])
-            self._wheel_start[role] = [start[i] if i in self._wheel_outputs else 0.0
-                                       for i in range(len(OUTPUT_JOINTS))]
+        first, second = self.readout_pairs
+        for role, rid in enumerate(self.robots):
+            state = self.motor_state[role]
+            state[:] = 0.0
+            state[kernels.CURRENT] = self._joint_positions(rid)
+            state[kernels.REFERENCE] = state[kernels.CURRENT]
+            self.command(role, np.zeros(len(OUTPUT_JOINTS)))
+            start = self.start_angles[role]
+            start[:] = 0.0
+            angles = np.empty(len(OUTPUT_JOINTS))
+            kernels.readout(state[kernels.CURRENT], first, second, start, angles)
+            for i in self._wheel_outputs:
+                start[i] = angles[i]
 
     def command(self, role: int, output: np.ndarray) -> None:
         """Set one robot's 8 motor commands; they act from the next physics step on.
@@ -235,16 +246,26 @@ class World:
         control loop takes every step anyway.  A torque lasts one physics step: send it
         before every step.
         """
+        state = self.motor_state[role]
+        if self.torque:
+            self.motor.torques(output, state)
+        else:
+            self.motor.targets(output, state)
+        self.send(role)
+
+    def send(self, role: int) -> None:
+        """Pass what robot ``role``'s motor state says to its joints' motors."""
+        state = self.motor_state[role]
         if self.torque:
             p.setJointMotorControlArray(self.robots[role], self.driven, p.TORQUE_CONTROL,
-                                        forces=self.motor.torques(output),
+                                        forces=state[kernels.TORQUE].tolist(),
                                         physicsClientId=self.client)
             return
-        vel, hold, gains = self.motor.targets(output, self._reference[role], self._moving[role],
-                                              self._joint_pos[role])
         p.setJointMotorControlArray(self.robots[role], self.driven, p.POSITION_CONTROL,
-                                    targetPositions=hold, targetVelocities=vel,
-                                    positionGains=gains, velocityGains=self._velocity_gains,
+                                    targetPositions=state[kernels.REFERENCE].tolist(),
+                                    targetVelocities=state[kernels.VELOCITY].tolist(),
+                                    positionGains=state[kernels.GAINS].tolist(),
+                                    velocityGains=self._velocity_gains,
                                     forces=self.motor.forces, physicsClientId=self.client)
 
     def step(self) -> None:
@@ -265,19 +286,24 @@ class World:
     def _joint_positions(self, rid: int) -> list[float]:
         return [s[0] for s in p.getJointStates(rid, self.driven, physicsClientId=self.client)]
 
-    def _combine(self, q: list[float], start: list[float] | None = None) -> list[float]:
-        if start is None:
-            return [(q[a] + q[b]) * 0.5 for a, b in self._pairs]
-        return [(q[a] + q[b]) * 0.5 - s for (a, b), s in zip(self._pairs, start, strict=True)]
+    def read_joints(self, role: int) -> None:
+        """The driven joints' positions into the motor state's CURRENT row: what ``command``
+        uses for its holds, and the readout's input, so the loop reads each robot once a
+        step."""
+        self.motor_state[role][kernels.CURRENT] = self._joint_positions(self.robots[role])
+
+    def read(self, role: int, angles: np.ndarray) -> None:
+        """The 8 driven angles in output order, into ``angles``; a wheel side's angle counts
+        from the reset."""
+        self.read_joints(role)
+        first, second = self.readout_pairs
+        kernels.readout(self.motor_state[role][kernels.CURRENT], first, second,
+                        self.start_angles[role], angles)
 
     def angles_list(self, role: int) -> list[float]:
-        """The 8 driven angles in output order; a wheel side's angle counts from the reset.
-
-        Also what ``command`` uses for its holds, so the loop reads each robot once a step.
-        """
-        q = self._joint_positions(self.robots[role])
-        self._joint_pos[role] = q
-        return self._combine(q, self._wheel_start[role])
+        angles = np.empty(len(OUTPUT_JOINTS))
+        self.read(role, angles)
+        return angles.tolist()
 
     def angles(self, role: int) -> np.ndarray:
         return np.array(self.angles_list(role))

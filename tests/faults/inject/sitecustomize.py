@@ -5,7 +5,7 @@ Python imports ``sitecustomize`` at start-up, in the CLI process and in every po
 spawns, so a fault reaches code that no in-process patch could.  Nothing here is imported by the
 package: production code has no fault hooks.
 
-- ``nan-weight@LR``: the first backprop step taken at learning rate LR writes NaN into an output
+- ``nan-weight@LR``: every control step taken at learning rate LR writes NaN into an output
   bias, as a diverging learner would.
 """
 
@@ -15,17 +15,19 @@ _faults = [f for f in os.environ.get("GROUNDING_FAULTS", "").split(",") if f]
 
 
 def _nan_weight(lr_text: str) -> None:
-    from grounding.learner import network
+    from grounding.learner import kernels
 
-    target = float(lr_text)
-    backward = network.Network.backward
+    rate = float(lr_text)
+    step = kernels.control_step
 
-    def poisoned(self, unit, h, out, target_values, lr):
-        backward(self, unit, h, out, target_values, lr)
-        if lr == target:
-            self._b_o[0] = float("nan")
+    def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
+        ok = step(t, w_in_t, b_h, w_out, b_o, *rest)
+        fpar = rest[-2]
+        if fpar[2] == rate:  # a step that learns at the poisoned rate
+            b_o[0] = float("nan")
+        return ok
 
-    network.Network.backward = poisoned
+    kernels.control_step = poisoned
 
 
 for fault in _faults:
