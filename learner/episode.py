@@ -246,28 +246,35 @@ class Session:
                          *world.readout_pairs[0], *world.readout_pairs[1]], dtype=np.int64)
         args = (net.w_in_t, net.b_h, net.w_out, net.b_o, net.links, net.n_links, net.back, a,
                 motor.spread, motor.table, state, fpar, ipar)
-        step, base, obj = kernels.control_step, world.robots[1], world.objects[1]
+        step = kernels.control_step
         done = 0
         try:
-            for t in range(n):
-                if not step(t, *args):
-                    self._check_finite(ctx)  # a NaN weight is the only way to get here
-                    raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
-                world.send(1)
-                if live is not None:
+            if live is None:  # the default: the imitator alone in the solver
+                io = world.stepper(1, action.base if poses else None,
+                                   action.object if poses else None)
+                for t in range(n):
+                    if not step(t, *args):
+                        self._check_finite(ctx)  # a NaN weight is the only way to get here
+                        raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+                    io()
+                    done = t + 1
+            else:
+                for t in range(n):
+                    if not step(t, *args):
+                        self._check_finite(ctx)
+                        raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+                    world.send(1)
                     if live[t]:
                         world.command(0, program[t])
-                world.step()
-                world.read_joints(1)
-                done = t + 1
-                if live is not None:
+                    world.step()
+                    world.read_joints(1)
+                    done = t + 1
                     world.read(0, a[t + 1, kernels.COL_X:kernels.COL_X + 8])
                     if poses:
                         demo_base.append(world.pose_tuple(world.robots[0]))
                         demo_object.append(world.pose_tuple(world.objects[0]))
-                if poses:
-                    action.base.append(world.pose_tuple(base))
-                    action.object.append(world.pose_tuple(obj))
+                        action.base.append(world.pose_tuple(world.robots[1]))
+                        action.object.append(world.pose_tuple(world.objects[1]))
             step(n, *args)  # the end of the last step: its readout and posture error
         except Exception:
             if done:  # keep the steps that did happen, for whoever debugs this

@@ -271,6 +271,40 @@ class World:
     def step(self) -> None:
         p.stepSimulation(physicsClientId=self.client)
 
+    def stepper(self, role: int, base: list | None = None, obj: list | None = None):
+        """One control step's I/O for robot ``role`` as one call: send its motor state to its
+        motors, step the physics, read its joints back (into CURRENT) and, given lists, append
+        its base and object poses.  The hot loop's form of ``send``, ``step``, ``read_joints``
+        and ``pose_tuple``: the same pybullet calls, bound once, in one Python frame."""
+        c, rid, joints, oid = self.client, self.robots[role], self.driven, self.objects[role]
+        state = self.motor_state[role]
+        reference, velocity = state[kernels.REFERENCE], state[kernels.VELOCITY]
+        gains, torque, current = state[kernels.GAINS], state[kernels.TORQUE], \
+            state[kernels.CURRENT]
+        control, step, states = p.setJointMotorControlArray, p.stepSimulation, p.getJointStates
+        pose = p.getBasePositionAndOrientation
+        velocity_gains = self._velocity_gains
+        forces = getattr(self.motor, "forces", None)
+        position, torque_mode = p.POSITION_CONTROL, p.TORQUE_CONTROL
+        keep, torque_motor = base is not None, self.torque
+
+        def once() -> None:
+            if torque_motor:
+                control(rid, joints, torque_mode, forces=torque.tolist(), physicsClientId=c)
+            else:
+                control(rid, joints, position, targetPositions=reference.tolist(),
+                        targetVelocities=velocity.tolist(), positionGains=gains.tolist(),
+                        velocityGains=velocity_gains, forces=forces, physicsClientId=c)
+            step(physicsClientId=c)
+            current[:] = [s[0] for s in states(rid, joints, physicsClientId=c)]
+            if keep:
+                position_, orientation = pose(rid, physicsClientId=c)
+                base.append(position_ + orientation)
+                position_, orientation = pose(oid, physicsClientId=c)
+                obj.append(position_ + orientation)
+
+        return once
+
     def pause(self, role: int) -> None:
         """Put one robot and its object to sleep until the next reset.
 
