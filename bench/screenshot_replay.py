@@ -1,4 +1,5 @@
-"""Screenshots of a replay (.rrd) from a headless rerun viewer, at chosen points of its timeline.
+"""Screenshots of a replay (.rrd) or a ROS 2 export (.mcap) from a headless rerun viewer, at
+chosen points of its timeline.
 
 ``rerun --headless --screenshot-to`` shoots as soon as the first frame is painted, often before the
 recording has arrived (a "Loading…" screen, or only some of the entities).  This drives the viewer
@@ -10,6 +11,11 @@ any more, moves the time cursor, lets the viewer paint, and saves one PNG per ti
     # -> /tmp/vis/carry-050.png, /tmp/vis/carry-100.png (fractions of the step timeline)
     python bench/screenshot_replay.py replay.rrd --step 751349 --view 3d --eye 3,-3.5,1.8 \\
         --look 0.8,-2.5,0.5 --out /tmp/vis/imitator_close
+    python bench/screenshot_replay.py ros2-rep000-TEST.mcap --view 3d --maximize --at 0.1 0.6
+
+An .mcap is opened as it is, by the viewer's own MCAP importer (what ``rerun FILE.mcap`` does),
+so the shot shows what a user of the file sees; its timeline is ``message_log_time`` (the log
+time), and fractions of it are the default way to seek.
 
 Needs a graphics stack the viewer can render on (Mesa's lavapipe is enough: Debian's
 mesa-vulkan-drivers).  XDG_RUNTIME_DIR is set to a private temporary folder if unset.  Not a test
@@ -55,17 +61,21 @@ def main() -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="\n\n".join(__doc__.split("\n\n")[1:]),
     )
-    ap.add_argument("rrd", type=Path, help="the .rrd file to open")
+    ap.add_argument("rrd", type=Path, help="the .rrd (or .mcap) file to open")
     ap.add_argument("--out", type=Path, default=None,
                     help="PNG path prefix; '-<point>.png' is appended (default: beside the .rrd)")
     ap.add_argument("--at", type=float, nargs="*", default=None, metavar="F",
                     help="points as fractions of the timeline's range, 0..1 (default: 0.5 1)")
     ap.add_argument("--step", type=int, nargs="*", default=None, metavar="N",
                     help="points as values of the timeline instead (e.g. control steps)")
-    ap.add_argument("--timeline", default="step", help="timeline to seek on (default: step)")
+    ap.add_argument("--timeline", default=None,
+                    help="timeline to seek on (default: step; message_log_time for an .mcap)")
     ap.add_argument("--window-size", default="1400x900", help="viewer size in points")
     ap.add_argument("--view", choices=("all", "3d"), default="all",
                     help="the whole viewer, or the 3D view only")
+    ap.add_argument("--maximize", action="store_true",
+                    help="with --view 3d: maximize the 3D view first (a file without a blueprint "
+                         "of its own, such as an .mcap, gives it one small cell of a grid)")
     ap.add_argument("--eye", type=_vector, metavar="X,Y,Z", help="override the 3D camera position")
     ap.add_argument("--look", type=_vector, metavar="X,Y,Z", help="override the 3D look target")
     ap.add_argument("--tab", type=int, metavar="I",
@@ -82,6 +92,8 @@ def main() -> int:
     rrd = args.rrd.resolve()
     if not rrd.is_file():
         ap.error(f"{rrd}: no such file")
+    if args.timeline is None:
+        args.timeline = "message_log_time" if rrd.suffix == ".mcap" else "step"
     prefix = args.out if args.out is not None else rrd.with_suffix("")
     if "XDG_RUNTIME_DIR" not in os.environ:
         os.environ["XDG_RUNTIME_DIR"] = tempfile.mkdtemp(prefix="xdg-")  # 0700
@@ -124,14 +136,21 @@ def main() -> int:
         store = recs[0].store_id
         print(f"loaded {rrd.name}: {args.timeline} {tl.start}..{tl.end}")
 
-        if args.eye or args.look or args.tab is not None:
+        view_3d = next((v.view_id for v in client.get_state().views if v.view_class == "3D"),
+                       None)
+        if args.eye or args.look or args.tab is not None or args.maximize:
             bp = client.get_blueprint(store_id=store)
+            eyes = [v for v in bp.blueprint.values() if "EyeControls3D" in v]
+            if (args.eye or args.look) and not eyes and view_3d is not None:
+                # a file without a blueprint of its own (an .mcap): its 3D view gets one
+                eyes = [{"EyeControls3D": {"eye_up": [0.0, 0.0, 1.0]}}]
+                bp.blueprint[f"/view/{view_3d}/EyeControls3D"] = eyes[0]
+            for value in eyes:
+                if args.eye:
+                    value["EyeControls3D"]["position"] = args.eye
+                if args.look:
+                    value["EyeControls3D"]["look_target"] = args.look
             for value in bp.blueprint.values():
-                if "EyeControls3D" in value:
-                    if args.eye:
-                        value["EyeControls3D"]["position"] = args.eye
-                    if args.look:
-                        value["EyeControls3D"]["look_target"] = args.look
                 box = value.get("ContainerBlueprint", {})
                 if args.tab is not None and box.get("container_kind") == "Tabs":
                     tabs = box.get("contents", [])
@@ -140,11 +159,11 @@ def main() -> int:
                               file=sys.stderr)
                         return 1
                     box["active_tab"] = tabs[args.tab]
+            if args.maximize and view_3d is not None:
+                bp.blueprint["/viewport"]["ViewportBlueprint"]["maximized"] = str(view_3d)
             client.set_blueprint(bp.blueprint, store_id=store)
 
-        view_id = None
-        if args.view == "3d":
-            view_id = next(v.view_id for v in client.get_state().views if v.view_class == "3D")
+        view_id = view_3d if args.view == "3d" else None
 
         if args.step:
             points = [(int(s), str(s)) for s in args.step]

@@ -1,7 +1,8 @@
 """The arguments several subcommands share, declared once: where the config comes from
-(``--config``, ``--preset``, ``--set``, ``--seed``) and how a run is carried out (``--jobs``,
-``--log``, ``--rerun``: the config's ``[run]`` table).  A flag given on the command line wins
-over ``--set``, which wins over the config file."""
+(``--config``, ``--preset``, ``--set``, ``--seed``), how a run is carried out (``--jobs``,
+``--log``, ``--rerun``: the config's ``[run]`` table), and which episode of a run a view of it
+shows (``replay`` and ``export``).  A flag given on the command line wins over ``--set``, which
+wins over the config file."""
 
 from __future__ import annotations
 
@@ -37,6 +38,30 @@ def add_run(parser: argparse.ArgumentParser, *, live: bool = True) -> None:
                             help="live view while training (run.live): spawn, connect[=URL] or "
                                  "save=FILE")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_selection(parser: argparse.ArgumentParser, *, out_metavar: str, out_help: str) -> None:
+    """RUN and the episode choice of ``grounding replay`` and ``grounding export``, which
+    logging/select.py carries out."""
+    parser.add_argument("run", metavar="RUN",
+                        help="a run folder (with manifest.json) or one replication's .mcap log")
+    parser.add_argument("--replication", type=int, default=0, metavar="I",
+                        help="which replication of the run (default 0)")
+    parser.add_argument("--stage", metavar="S",
+                        help="BG, HG1, HG2, TEST or all (default TEST)")
+    parser.add_argument("--epoch", metavar="E",
+                        help="an epoch of the stage, or 'last' (default: all of its epochs)")
+    parser.add_argument("--word", metavar="W", help="only the trials of this word, e.g. GRAB")
+    parser.add_argument("--every", type=int, default=1, metavar="K",
+                        help="keep one step in K (default 1: every step)")
+    parser.add_argument("--out", metavar=out_metavar, help=out_help)
+
+
+def say_written(path, seconds: float, also: str = "") -> float:
+    """Print what a view command wrote and how to open it; returns its size in MB."""
+    size = path.stat().st_size / 1e6
+    print(f"wrote {path} ({size:.1f} MB, {seconds:.1f} s); open it with: rerun {path}{also}")
+    return size
 
 
 def overrides(args: argparse.Namespace, **more: Any) -> dict[str, Any]:

@@ -22,6 +22,8 @@ SUBCOMMANDS = {
     "urdf": "print the robot's URDF (generated from the paper's body sizes)",
     "analyze": "write the report (figures, tables, report.md/html) of a run folder",
     "replay": "write a rerun .rrd replay of an episode of a run",
+    "export": "write an episode of a run as ROS 2 MCAP (/tf, joint states, URDFs) for "
+              "rerun and Foxglove",
     "talk": "talk to a trained robot: commands make it act, descriptions teach new words",
     "sweep": "run a grid of configurations x seeds (local pool or Ray) and tabulate them",
 }

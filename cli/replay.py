@@ -5,21 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from grounding.cli.args import add_selection, say_written
+
 
 def add(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run", metavar="RUN",
-                        help="a run folder (with manifest.json) or one replication's .mcap log")
-    parser.add_argument("--replication", type=int, default=0, metavar="I",
-                        help="which replication of the run (default 0)")
-    parser.add_argument("--stage", metavar="S",
-                        help="BG, HG1, HG2, TEST or all (default TEST)")
-    parser.add_argument("--epoch", metavar="E",
-                        help="an epoch of the stage, or 'last' (default: all of its epochs)")
-    parser.add_argument("--word", metavar="W", help="only the trials of this word, e.g. GRAB")
-    parser.add_argument("--every", type=int, default=1, metavar="K",
-                        help="keep one step in K (a whole replication is ~1 GB at K=1)")
-    parser.add_argument("--out", metavar="FILE.rrd",
-                        help="where to write (default: replay-<selection>.rrd beside the log)")
+    add_selection(parser, out_metavar="FILE.rrd",
+                  out_help="where to write (default: replay-<selection>.rrd beside the log; "
+                           "a whole replication is ~1 GB at --every 1)")
     parser.add_argument("--spawn", action="store_true",
                         help="open the replay in the rerun viewer (needs a display)")
 
@@ -35,9 +27,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     written = write_replay(Path(args.run), args.out, replication=args.replication,
                            stage=args.stage, epoch=args.epoch, word=args.word, every=args.every)
-    size = written.stat().st_size / 1e6
-    print(f"wrote {written} ({size:.1f} MB, {time.perf_counter() - start:.1f} s); "
-          f"open it with: rerun {written}")
+    size = say_written(written, time.perf_counter() - start)
     if size > 300 and args.every == 1:
         print("that is a large file for the viewer: --every K keeps one step in K")
     if args.spawn:

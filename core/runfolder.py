@@ -74,9 +74,8 @@ def talk_log_name(index: int) -> str:
     return f"talk-{index:03d}.mcap"
 
 
-def replay_name(replication: int = 0, stage: str | None = None, epoch: int | str | None = None,
-                word: str | None = None, every: int = 1) -> str:
-    """The default name of a replay of a selection: ``replay-rep000-TEST.rrd`` and so on."""
+def _selection_name(kind: str, suffix: str, replication: int, stage: str | None,
+                    epoch: int | str | None, word: str | None, every: int) -> str:
     parts = [f"rep{replication:03d}", (stage or TEST).upper()]
     if epoch is not None:
         parts.append(f"e{epoch}")
@@ -84,7 +83,20 @@ def replay_name(replication: int = 0, stage: str | None = None, epoch: int | str
         parts.append(word.upper())
     if every != 1:
         parts.append(f"every{every}")
-    return "replay-" + re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts)) + ".rrd"
+    return f"{kind}-" + re.sub(r"[^A-Za-z0-9_.-]+", "_", "-".join(parts)) + suffix
+
+
+def replay_name(replication: int = 0, stage: str | None = None, epoch: int | str | None = None,
+                word: str | None = None, every: int = 1) -> str:
+    """The default name of a replay of a selection: ``replay-rep000-TEST.rrd`` and so on."""
+    return _selection_name("replay", ".rrd", replication, stage, epoch, word, every)
+
+
+def ros2_name(replication: int = 0, stage: str | None = None, epoch: int | str | None = None,
+              word: str | None = None, every: int = 1) -> str:
+    """The default name of a ROS 2 export of a selection: ``ros2-rep000-TEST.mcap`` and so on
+    (not ``rep-*.mcap``, which names a replication's log)."""
+    return _selection_name("ros2", ".mcap", replication, stage, epoch, word, every)
 
 
 def replication_of(log: Path) -> int | None:

@@ -17,8 +17,8 @@ from grounding.logging.errors import LogFormatError, LogWriteError, ReplaySelect
 from grounding.logging.reader import read_log
 from grounding.logging.rerun import export as X
 from grounding.logging.rerun.scene import ROLES, Scene, module_names, plot_names
-from grounding.logging.rerun.select import select_steps
 from grounding.logging.schema import STAGE_CODE
+from grounding.logging.select import select_steps
 from grounding.sim.body import OUTPUT_JOINTS
 from grounding.sim.urdf import robot_urdf
 

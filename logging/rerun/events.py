@@ -6,15 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from grounding.core.names import PHASES, STAGES
-
-
-def stage_name(code: int) -> str:
-    return STAGES[code] if code < len(STAGES) else f"stage {code}"
-
-
-def word_name(words: Sequence[str], code: int) -> str:
-    return words[code] if code < len(words) and words[code] else f"word {code}"
+from grounding.core.names import PHASES
+from grounding.logging.select import stage_name, word_name
 
 
 def describe_changes(

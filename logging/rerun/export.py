@@ -1,7 +1,7 @@
 """Replay of a logged episode in rerun: both robots in 3D and the signals that drove them.
 
 ``write_replay`` turns a selection of one replication's MCAP log (a stage, an epoch, a word;
-select.py) into an ``.rrd`` file that opens ready to read: the blueprint saved in it
+logging/select.py) into an ``.rrd`` file that opens ready to read: the blueprint saved in it
 (blueprint.py) puts the 3D scene (scene.py) beside the plots, and the events (events.py) say
 where each stage, trial and transfer cycle begins.  Nothing is re-simulated; everything comes
 from the log, the robot and its map of outputs to joints included.  A whole replication
@@ -18,13 +18,13 @@ import numpy as np
 import rerun as rr
 
 from grounding.core import runfolder
-from grounding.logging.errors import LogWriteError, ReplaySelectionError
+from grounding.logging.errors import LogWriteError
 from grounding.logging.reader import LogData
+from grounding.logging.select import choose, trial_words, trials_ending_in
 
 from .blueprint import blueprint
 from .events import describe_changes
 from .scene import APPLICATION_ID, Scene
-from .select import load_replication, select_steps, trial_words
 
 SEND_ROWS = 1 << 16  # rows per send_columns call: chunks the viewer handles comfortably
 
@@ -49,15 +49,10 @@ def write_replay(
     ReplaySelectionError (one line listing what exists) for a selection the run does not have,
     LogWriteError if the file cannot be written.  Returns the path written.
     """
-    if not isinstance(every, int) or every < 1:
-        raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
-    log, where = load_replication(run_or_log, replication)
-    sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
-    if out_path is None:
-        name = runfolder.replay_name(replication, stage, epoch, word, every)
-        given = None if isinstance(run_or_log, LogData) else Path(run_or_log)
-        out_path = (given if given is not None and given.is_dir() else log.path.parent) / name
-    out = Path(out_path)
+    episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch, word=word,
+                     every=every)
+    log, where, index, label = episode.log, episode.where, episode.shown, episode.label
+    out = Path(out_path) if out_path is not None else episode.default_out(runfolder.replay_name)
     if out.is_dir():
         raise LogWriteError(f"{out} is a folder, not a file name")
     if out.exists() and out.suffix != ".rrd":
@@ -70,8 +65,6 @@ def write_replay(
     except OSError as exc:
         raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
     scene = Scene.from_log(log)
-    index = sel.index[::every]
-    label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
 
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
     try:
@@ -82,7 +75,7 @@ def write_replay(
         for a in range(0, len(index), SEND_ROWS):
             rows = index[a : a + SEND_ROWS]
             scene.send_steps(rec, steps[rows], times[rows])
-        _send_replay_events(rec, log, sel.index, index, label, scene)
+        _send_replay_events(rec, log, episode.selected, index, label, scene)
         rec.flush()
     finally:
         rec.disconnect()
@@ -109,10 +102,8 @@ def _send_replay_events(
         notes + texts,
         ["INFO"] * len(notes) + levels,
     )
-    if len(log.trials):  # the trials that end inside the selection
-        last = log.trials["first_step"].astype(np.int64) + log.trials["n_steps"] - 1
-        inside = np.isin(last, log.steps["step"][selected].astype(np.int64))
-        if inside.any():
-            Scene.send_trials(
-                rec, log.trials[inside], last[inside], log.trial_log_time_ns[inside]
-            )
+    inside = trials_ending_in(log, selected)
+    if len(inside):
+        trials = log.trials[inside]
+        last = trials["first_step"].astype(np.int64) + trials["n_steps"] - 1
+        Scene.send_trials(rec, trials, last, log.trial_log_time_ns[inside])

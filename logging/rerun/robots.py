@@ -11,53 +11,7 @@ import rerun as rr
 import rerun.urdf as rru
 
 from grounding.logging.errors import LogFormatError
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of xyzw quaternions (broadcasting)."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
-def _rpy_quat(rpy: Sequence[float]) -> np.ndarray:
-    """URDF origin rpy (fixed-axis roll, pitch, yaw: R = Rz·Ry·Rx) as an xyzw quaternion."""
-    r, p, y = (float(v) / 2 for v in rpy)
-    qx = np.array([np.sin(r), 0, 0, np.cos(r)])
-    qy = np.array([0, np.sin(p), 0, np.cos(p)])
-    qz = np.array([0, 0, np.sin(y), np.cos(y)])
-    return _quat_mul(qz, _quat_mul(qy, qx))
-
-
-@dataclass(frozen=True)
-class Joint:
-    """One animated URDF joint: what ``UrdfJoint.compute_transform`` needs, kept as data."""
-
-    name: str
-    parent_frame: str
-    child_frame: str
-    translation: tuple[float, float, float]
-    origin_quat: np.ndarray  # xyzw
-    axis: np.ndarray  # unit vector
-
-    def quaternions(self, angles: np.ndarray) -> np.ndarray:
-        """(N, 4) xyzw rotation of the child frame for joint angles ``angles`` (rad), unclamped:
-        the replay shows exactly the logged angle."""
-        half = np.asarray(angles, np.float64) / 2
-        q = np.empty((len(half), 4))
-        q[:, :3] = np.sin(half)[:, None] * self.axis
-        q[:, 3] = np.cos(half)
-        if not np.allclose(self.origin_quat, (0, 0, 0, 1)):
-            q = _quat_mul(self.origin_quat, q)
-        return q.astype(np.float32)
+from grounding.logging.urdf import Joint, rpy_quat
 
 
 @dataclass
@@ -118,7 +72,7 @@ class Robot:
                         parent_frame=f"{role}/{j.parent_link}",
                         child_frame=f"{role}/{j.child_link}",
                         translation=tuple(float(v) for v in j.origin_xyz),
-                        origin_quat=_rpy_quat(j.origin_rpy),
+                        origin_quat=rpy_quat(j.origin_rpy),
                         axis=axis,
                     )
                 )

@@ -18,7 +18,6 @@ replay and a live run look the same.
 
 from __future__ import annotations
 
-import json
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,19 +28,15 @@ import rerun as rr
 
 from grounding.core.body import OutputMap
 from grounding.logging.reader import LogData
+from grounding.logging.world import DEFAULT_OBJECT_SIZE, OBJECT_COLOR, ROLES, object_size
 
 from .robots import Joint, Robot
 
 APPLICATION_ID = "grounding"
-ROLES = ("demonstrator", "imitator")
 STEP_TIMELINE = "step"
 TIME_TIMELINE = "sim_time"
-DEFAULT_OBJECT_SIZE = (0.4, 0.24, 1.1)  # sim.object_size of the paper config, if not logged
 
 ROLE_COLOR = {"demonstrator": (230, 140, 40), "imitator": (60, 130, 230)}
-# Not blue: the URDF paints the arms blue (0.25 0.45 0.85), and a blue box held between them
-# cannot be told from them.
-OBJECT_COLOR = {"demonstrator": (220, 110, 70), "imitator": (70, 175, 110)}
 COMMAND_COLORS = ((60, 130, 230), (60, 180, 90), (220, 60, 60))  # output, target, error
 TRIAL_ERROR_COLORS = ((220, 60, 60), (150, 90, 200))  # final, average
 HIDDEN_COLORS = ((40, 160, 160), (200, 120, 40))
@@ -57,40 +52,6 @@ def plot_names(outputs: OutputMap) -> tuple[str, ...]:
 def module_names(outputs: OutputMap) -> tuple[str, ...]:
     """Hidden units 2m, 2m+1 feed output pair m (the paper's four modules)."""
     return tuple(pair.replace(" ", "_") for pair in outputs.pairs)
-
-
-# -- reading the configuration the log carries ------------------------------------------------
-
-def object_size(metadata: Mapping[str, Mapping[str, str]]) -> tuple[float, float, float]:
-    """``sim.object_size`` ([x depth, y width, z height], m) from the log's config metadata.
-
-    The runner writes the config as TOML (record ``config``, key ``toml``); a flat key
-    ``sim.object_size`` (a JSON list) in any record is read too.  The paper's size if neither.
-    """
-    import tomllib
-
-    candidates: list = []
-    for record in metadata.values():
-        text = record.get("toml")
-        if text:
-            try:
-                candidates.append(tomllib.loads(text).get("sim", {}).get("object_size"))
-            except (tomllib.TOMLDecodeError, AttributeError):
-                pass
-        if "sim.object_size" in record:
-            try:
-                candidates.append(json.loads(record["sim.object_size"]))
-            except ValueError:
-                pass
-    for value in candidates:
-        try:
-            size = tuple(float(v) for v in value)
-        except (TypeError, ValueError):
-            continue
-        if len(size) == 3 and all(v > 0 for v in size):
-            return size  # type: ignore[return-value]
-    return DEFAULT_OBJECT_SIZE
-
 
 
 # -- the scene and the signals ----------------------------------------------------------------

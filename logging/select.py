@@ -1,23 +1,33 @@
-"""Choosing what to replay: one replication of a run folder (or a log), and the steps of a
-stage, an epoch or a word in it.  Anything the run does not have is refused with one line
+"""Choosing an episode of a run: one replication of a run folder (or a log), and the steps of
+a stage, an epoch or a word in it.  Anything the run does not have is refused with one line
 (ReplaySelectionError) that lists what it does have.
+
+Shared by every view of a log that picks episodes the same way: the rerun replay
+(``logging/rerun/export.py``) and the ROS 2 export (``logging/ros2/export.py``).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from grounding.core import runfolder
+from grounding.core.names import STAGES
 from grounding.logging import schema
 from grounding.logging.errors import ReplaySelectionError
 from grounding.logging.reader import LogData, read_log
 
-from .events import stage_name, word_name
+
+def stage_name(code: int) -> str:
+    return STAGES[code] if code < len(STAGES) else f"stage {code}"
+
+
+def word_name(words: Sequence[str], code: int) -> str:
+    return words[code] if code < len(words) and words[code] else f"word {code}"
 
 
 @dataclass
@@ -140,6 +150,57 @@ def select_steps(
         mask &= tw == codes_for[0]
         label += f" {log.words[codes_for[0]]}"
     return Selection(np.flatnonzero(mask), label)
+
+
+def trials_ending_in(log: LogData, index: np.ndarray) -> np.ndarray:
+    """Rows of ``log.trials`` whose last step is one of the steps ``index`` (rows of
+    ``log.steps``) selects: the trials a selection holds to their end."""
+    if len(log.trials) == 0:
+        return np.zeros(0, np.int64)
+    last = log.trials["first_step"].astype(np.int64) + log.trials["n_steps"] - 1
+    return np.flatnonzero(np.isin(last, log.steps["step"][index].astype(np.int64)))
+
+
+@dataclass
+class Episode:
+    """What a view of a run shows: one selection of one replication, thinned to one step in
+    ``every``, and where its file goes unless told."""
+
+    log: LogData
+    where: str  # the replication, for messages
+    selected: np.ndarray  # rows of ``log.steps`` the selection holds
+    shown: np.ndarray  # the rows shown: one in ``every`` of them
+    label: str
+    folder: Path  # the run folder asked of, or the log's folder
+    asked: tuple  # (replication, stage, epoch, word, every) as given, for file names
+
+    def default_out(self, name: Callable[..., str]) -> Path:
+        """``folder / name(replication, stage, epoch, word, every)``: e.g. with
+        ``core.runfolder.replay_name``, ``replay-rep000-TEST.rrd`` beside the log."""
+        return self.folder / name(*self.asked)
+
+
+def choose(
+    run_or_log: str | os.PathLike | LogData,
+    *,
+    replication: int = 0,
+    stage: str | None = None,
+    epoch: int | str | None = None,
+    word: str | None = None,
+    every: int = 1,
+) -> Episode:
+    """The episode of ``run_or_log`` (a run folder, a log or a LogData) that ``replication``,
+    ``stage``, ``epoch`` and ``word`` choose (select_steps), one step in ``every`` shown.
+    Raises ReplaySelectionError, one line, for anything the run does not have."""
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
+    log, where = load_replication(run_or_log, replication)
+    sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
+    given = None if isinstance(run_or_log, LogData) else Path(run_or_log)
+    folder = given if given is not None and given.is_dir() else log.path.parent
+    label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
+    return Episode(log, where, sel.index, sel.index[::every], label, folder,
+                   (replication, stage, epoch, word, every))
 
 
 def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0

@@ -1,0 +1,212 @@
+"""An episode of a run as a ROS 2 MCAP file, which rerun and Foxglove animate as it is.
+
+The training log is lean on purpose (one fixed-layout /step message a step, DESIGN.md): it has
+the 8 driven angles and the base and object poses, but no /tf and no joint states, which are
+what a ROS tool poses a URDF with.  ``write_ros2`` derives them, for a selection of one
+replication (the same choice as the replay: logging/select.py), as robot_state_publisher
+would, and writes them beside the selected /step and /trial messages, copied through:
+
+- ``/<robot>/robot_description`` (std_msgs/String): the log's URDF, links under ``<robot>/``;
+- ``/<robot>/object/robot_description``: the robot's box, as a one-link URDF;
+- ``/<robot>/joint_states`` (sensor_msgs/JointState): every moving joint, by URDF name;
+- ``/tf`` (tf2_msgs/TFMessage): per step, the moving links, the bases and the boxes in
+  ``world``; ``/tf_static``: the fixed joints, once;
+- ``/step`` and ``/trial``: the log's own messages (same schemas, same bytes), and the log's
+  metadata records, so the export still reads as a log of those steps.
+
+Log time is the log's sim time, and every header stamp is its message's log time.  The file is
+written under a temporary name and linked into place, never over an existing file, with MCAP's
+chunk, data-section and summary CRCs.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from grounding.core import runfolder
+from grounding.core.body import OutputMap
+from grounding.logging import cdr, schema
+from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
+from grounding.logging.reader import LogData
+from grounding.logging.select import choose, trials_ending_in
+from grounding.logging.world import OBJECT_COLOR, ROLES, object_size
+
+from . import wire
+from .bodies import WORLD_FRAME, RobotState, object_description, object_frame
+
+STEP_TOPIC, TRIAL_TOPIC = "/step", "/trial"
+TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
+BLOCK = 4096  # steps packed per numpy pass
+EXPORT_RECORD = "ros2_export"  # the metadata record that says what this file is
+
+
+def write_ros2(
+    run_or_log: str | os.PathLike | LogData,
+    out_path: str | os.PathLike | None = None,
+    *,
+    replication: int = 0,
+    stage: str | None = None,
+    epoch: int | str | None = None,
+    word: str | None = None,
+    every: int = 1,
+) -> Path:
+    """Write the ROS 2 export of a selection of one replication (default: its TEST stage).
+
+    The selection is the replay's (``grounding.logging.rerun.export.write_replay``): a run
+    folder, a log or a LogData; ``stage`` BG, HG1, HG2, TEST or ``all``; ``epoch`` a number or
+    ``last``; ``word`` a word's trials; ``every`` one step in ``every``.  ``out_path`` defaults
+    to ``ros2-<selection>.mcap`` beside the log (core.runfolder.ros2_name).  Raises
+    ReplaySelectionError for a selection the run does not have, LogFormatError for a file that
+    is not a log (or a log without a URDF), LogExistsError if ``out_path`` exists and
+    LogWriteError if it cannot be written.  Returns the path written.
+    """
+    episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch, word=word,
+                     every=every)
+    log = episode.log
+    out = _checked_out(Path(out_path) if out_path is not None
+                       else episode.default_out(runfolder.ros2_name))
+    if not log.urdf.strip():
+        raise LogFormatError(f"{episode.where} carries no URDF (/robot_description): "
+                             "no robot to pose")
+    outputs = OutputMap.from_metadata(log.metadata)
+    robots = [RobotState.from_log(log.urdf, role, outputs) for role in ROLES]
+    index = episode.shown
+    notes = [outputs.note] if outputs.note else []
+    if robots[0].missing:
+        notes.append(f"the URDF lacks driven joints {', '.join(robots[0].missing)}: not posed")
+    record = {"source": str(log.path), "selection": episode.label, "steps": str(len(index)),
+              "notes": "; ".join(notes)}
+    tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        with open(tmp, "xb") as f:
+            _write(f, log, index, trials_ending_in(log, episode.selected), robots, record)
+        _link_into_place(tmp, out)
+    except OSError as exc:
+        raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
+def _checked_out(out: Path) -> Path:
+    if out.is_dir():
+        raise LogWriteError(f"{out} is a folder, not a file name")
+    if out.exists():
+        raise LogExistsError(f"refusing to overwrite {out}: it exists")
+    if not out.parent.is_dir():
+        raise LogWriteError(f"{out}: folder {out.parent} does not exist")
+    return out
+
+
+def _link_into_place(tmp: Path, out: Path) -> None:
+    """Give the finished file its name, failing (not replacing) if the name was taken."""
+    try:
+        os.link(tmp, out)
+    except FileExistsError:
+        raise LogExistsError(f"refusing to overwrite {out}: it appeared while writing") from None
+    except OSError:  # a file system without hard links: rename, after one more look
+        if out.exists():
+            raise LogExistsError(f"refusing to overwrite {out}: it exists") from None
+        os.rename(tmp, out)
+
+
+def _library() -> str:
+    try:
+        return f"grounding-transfer {version('grounding-transfer')}"
+    except PackageNotFoundError:
+        return "grounding-transfer"
+
+
+class _Channels:
+    """The export's schemas and channels in one mcap Writer."""
+
+    def __init__(self, writer: Writer):
+        self.writer = writer
+        self._schemas: dict[str, int] = {}
+        self.ids: dict[str, int] = {}
+
+    def add(self, topic: str, name: str, definition: str) -> int:
+        if name not in self._schemas:
+            self._schemas[name] = self.writer.register_schema(name, "ros2msg",
+                                                              definition.encode())
+        self.ids[topic] = self.writer.register_channel(topic, "cdr", self._schemas[name])
+        return self.ids[topic]
+
+    def put(self, topic: str, time: int, data: bytes, sequence: int = 0) -> None:
+        self.writer.add_message(self.ids[topic], log_time=time, data=data, publish_time=time,
+                                sequence=sequence)
+
+
+def _write(f: BinaryIO, log: LogData, index: np.ndarray, trials: np.ndarray,
+           robots: list[RobotState], record: dict[str, str]) -> None:
+    writer = Writer(f, compression=CompressionType.ZSTD, enable_crcs=True, enable_data_crcs=True)
+    writer.start(profile="ros2", library=_library())
+    ch = _Channels(writer)
+    ch.add(STEP_TOPIC, schema.SCHEMA_NAME, schema.ros2msg_text(schema.STEP_FIELDS))
+    ch.add(TRIAL_TOPIC, schema.TRIAL_SCHEMA_NAME, schema.ros2msg_text(schema.TRIAL_FIELDS))
+    ch.add(TF_TOPIC, wire.TF_NAME, wire.TF_DEFINITION)
+    ch.add(TF_STATIC_TOPIC, wire.TF_NAME, wire.TF_DEFINITION)
+    for r in robots:
+        ch.add(f"/{r.role}/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION)
+        ch.add(f"/{r.role}/object/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION)
+        ch.add(f"/{r.role}/joint_states", wire.JOINT_STATE_NAME, wire.JOINT_STATE_DEFINITION)
+    for name in sorted(log.metadata):
+        writer.add_metadata(name, dict(log.metadata[name]))
+    writer.add_metadata(EXPORT_RECORD, record)
+
+    times = log.step_log_time_ns[index].astype(np.int64)
+    start = int(times[0]) if len(times) else 0
+    _write_latched(ch, robots, log.metadata, start)
+    tf = wire.tf_message(
+        [(WORLD_FRAME, r.root_frame) for r in robots]
+        + [f for r in robots for f in r.moving_frames()]
+        + [(WORLD_FRAME, object_frame(r.role)) for r in robots]
+    )
+    joint_states = {r.role: wire.joint_state(r.joint_names) for r in robots}
+    # each trial goes after the last kept step at or before its own log time
+    trial_times = log.trial_log_time_ns[trials].astype(np.int64)
+    after = np.searchsorted(times, trial_times, side="right")
+    trial_payloads = cdr.encode(log.trials[trials], cdr.TRIAL_LAYOUT)
+    t = 0
+    for a in range(0, len(index), BLOCK):
+        rows = index[a : a + BLOCK]
+        steps, n = log.steps[rows], len(rows)
+        stamp = wire.stamps(times[a : a + n])
+        payloads = {STEP_TOPIC: cdr.encode(steps, cdr.STEP_LAYOUT)}
+        poses = [steps[f"{r.role}_base_pose"] for r in robots]
+        for r in robots:
+            positions = r.positions(steps[f"{r.role}_angles"])
+            poses += r.moving_poses(positions)
+            payloads[f"/{r.role}/joint_states"] = joint_states[r.role].pack(
+                n, {**stamp, "position": positions})
+        poses += [steps[f"{r.role}_object_pose"] for r in robots]
+        payloads[TF_TOPIC] = tf.pack(n, {**stamp, **{f"pose{k}": p for k, p in enumerate(poses)}})
+        numbers = steps["step"].tolist()
+        for i, time in enumerate(times[a : a + n].tolist()):
+            for topic, block in payloads.items():
+                ch.put(topic, time, block[i].tobytes(), numbers[i])
+            while t < len(trials) and after[t] <= a + i + 1:
+                ch.put(TRIAL_TOPIC, int(trial_times[t]), trial_payloads[t].tobytes())
+                t += 1
+    writer.finish()
+
+
+def _write_latched(ch: _Channels, robots: list[RobotState], metadata, time: int) -> None:
+    """What ROS latches (transient local): the descriptions and /tf_static, at the start."""
+    size = object_size(metadata)
+    for r in robots:
+        ch.put(f"/{r.role}/robot_description", time, cdr.encode_string(r.description))
+        ch.put(f"/{r.role}/object/robot_description", time, cdr.encode_string(
+            object_description(r.role, size, OBJECT_COLOR[r.role])))
+    frames = [f for r in robots for f in r.static_frames()]
+    poses = [p for r in robots for p in r.static_poses()]
+    static = wire.tf_message(frames).pack(1, {**wire.stamps(np.array([time])),
+                                              **{f"pose{k}": p for k, p in enumerate(poses)}})
+    ch.put(TF_STATIC_TOPIC, time, static[0].tobytes())
