@@ -1,5 +1,7 @@
 """Physics and control-loop throughput, measured in one run so the ratios mean something.
 
+(The torque row is the paper's literal motor, measured for the issue on the model as printed.)
+
     python bench/bench_sim.py [--steps N] [--repeat R]
 
 Prints, for the default world and the two departures measured both ways (the paper's cylinder
@@ -19,6 +21,7 @@ import dataclasses
 import time
 
 import numpy as np
+import pybullet
 
 from grounding.learner.config import ExperimentConfig
 from grounding.learner.episode import Session, TrialContext
@@ -60,28 +63,47 @@ def with_io(world: World, steps: int) -> float:
     return n / (time.perf_counter() - t)
 
 
-def control_loop(world: World, steps: int, replay: bool) -> float:
+def control_loop(world: World, steps: int, replay: bool, physics: list | None = None) -> float:
     """The BG imitation loop exactly as training runs it, with no step log; ``replay``: the
-    demonstrator replays its recordings (the default) or performs live every trial."""
+    demonstrator replays its recordings (the default) or performs live every trial.  Given a
+    list ``physics``, also times every ``stepSimulation`` inside the loop and appends the
+    physics' steps/s (the loop's own physics: its robot moves, so a step costs more than an
+    idle one); the wrapper that times it slows the loop, so the loop's own rate is measured
+    without it."""
     cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
     session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
     for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
         session.imitate(TrialContext("BG", 0, i, word), 0.05)
-    n = 0
-    t = time.perf_counter()
-    while n < steps:
-        for i, word in enumerate(WORDS):
-            session.imitate(TrialContext("BG", 0, i, word), 0.05)
-            n += cfg.curriculum.steps_per_action
-    return n / (time.perf_counter() - t)
+    real, spent = pybullet.stepSimulation, [0.0, 0]
+    if physics is not None:
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            real(*args, **kwargs)
+            spent[0] += time.perf_counter() - t0
+            spent[1] += 1
+        pybullet.stepSimulation = timed
+    try:
+        n = 0
+        t = time.perf_counter()
+        while n < steps:
+            for i, word in enumerate(WORDS):
+                session.imitate(TrialContext("BG", 0, i, word), 0.05)
+                n += cfg.curriculum.steps_per_action
+        rate = n / (time.perf_counter() - t)
+    finally:
+        pybullet.stepSimulation = real
+    if physics is not None:
+        physics.append(spent[1] / spent[0])
+    return rate
 
 
 VARIANTS = {  # name: the world's config
-    "sphere wheels, 4 iterations (default)": SimConfig(),
-    "cylinder wheels, 4 iterations": SimConfig(wheel_collision="cylinder"),
-    "sphere wheels, 10 iterations": SimConfig(solver_iterations=10),
+    "servo, sphere wheels, 4 iterations (default)": SimConfig(),
+    "servo, cylinder wheels, 4 iterations": SimConfig(wheel_collision="cylinder"),
+    "servo, sphere wheels, 10 iterations": SimConfig(solver_iterations=10),
+    "torque (the paper's force; 10 iterations)": SimConfig(motor="torque"),
 }
 
 
@@ -90,23 +112,32 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print(f"{'world':38s} {'bare':>7s} {'+ io':>7s} {'live':>7s} {'asleep':>7s} {'loop':>7s} "
-          f"{'io/bare':>8s} {'live/bare':>10s} {'loop/asleep':>12s}   (steps/s)")
+    print(f"{'world':46s} {'bare':>7s} {'+ io':>7s} {'live':>7s} {'asleep':>7s} "
+          f"{'in-loop':>8s} {'loop':>7s} {'live/bare':>10s} {'loop/asleep':>12s} "
+          f"{'loop/in-loop':>13s}   (steps/s)")
     for name, config in VARIANTS.items():
         with World(config) as world:
             bare(world, args.steps)  # warm-up: a process's first thousands of steps run slow
+            control_loop(world, args.steps, True)  # and the compiled kernels load
             b = max(bare(world, args.steps) for _ in range(args.repeat))
             io = max(with_io(world, args.steps) for _ in range(args.repeat))
             live = max(control_loop(world, args.steps, False) for _ in range(args.repeat))
             asleep = max(bare(world, args.steps, True) for _ in range(args.repeat))
+            physics: list[float] = []
+            for _ in range(args.repeat):
+                control_loop(world, args.steps, True, physics)
+            in_loop = max(physics)
             loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
-        print(f"{name:38s} {b:7.0f} {io:7.0f} {live:7.0f} {asleep:7.0f} {loop:7.0f} "
-              f"{io / b:8.2f} {live / b:10.2f} {loop / asleep:12.2f}")
+        print(f"{name:46s} {b:7.0f} {io:7.0f} {live:7.0f} {asleep:7.0f} {in_loop:8.0f} "
+              f"{loop:7.0f} {live / b:10.2f} {loop / asleep:12.2f} {loop / in_loop:13.2f}")
     print("bare: both robots awake and idle; + io: both read and commanded every step, the "
           "demonstrator running\nits programs; live: the imitation loop with the demonstrator "
-          "performing live in every trial;\nasleep: bare stepping with the demonstrator asleep; "
-          "loop: the imitation loop replaying the\ndemonstrator's recordings (the default, "
-          "sim.demonstrator_replay), which steps that world")
+          "performing live in every trial;\nasleep: bare stepping with the demonstrator asleep "
+          "(the world a training step steps, idle);\nin-loop: the physics alone of that world "
+          "as the loop steps it (its robot moving), timed inside the loop;\nloop: the imitation "
+          "loop replaying the demonstrator's recordings (the default, sim.demonstrator_replay).\n"
+          "loop/asleep is the control loop against bare stepping of the world it steps; "
+          "loop/in-loop against the physics it cannot avoid.")
 
 
 if __name__ == "__main__":
