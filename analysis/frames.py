@@ -44,7 +44,9 @@ def _word_columns(meta: RunMeta) -> list[pl.Expr]:
     ]
 
 
-def _context(meta: RunMeta, replication: int) -> list[pl.Expr]:
+def context_columns(meta: RunMeta, replication: int) -> list[pl.Expr]:
+    """What a frame of one replication's rows gets beside its logged fields (here and in
+    ``scan``): replication, global_epoch, word_name, level."""
     return [
         pl.lit(replication, dtype=pl.Int16).alias("replication"),
         (pl.col("epoch").cast(pl.Int32)
@@ -77,13 +79,13 @@ def step_frame(log: LogData, meta: RunMeta, replication: int,
         if c not in KEYS:
             data[c] = derived[c] if c in DERIVED else np.ascontiguousarray(steps[c])
     frame = pl.DataFrame(data)
-    return frame.with_columns(_context(meta, replication))
+    return frame.with_columns(context_columns(meta, replication))
 
 
 def trial_frame(log: LogData, meta: RunMeta, replication: int) -> pl.DataFrame:
     """One replication's /trial rows (the runner's own scores) with the context columns."""
     data = {name: log.trials[name] for name in log.trials.dtype.names}
-    return pl.DataFrame(data).with_columns(_context(meta, replication))
+    return pl.DataFrame(data).with_columns(context_columns(meta, replication))
 
 
 @dataclass

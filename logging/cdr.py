@@ -115,8 +115,9 @@ def _block_dtype(offset: int, nbytes: int, itemsize: int) -> np.dtype:
     )
 
 
-def _block(arr: np.ndarray, offset: int, nbytes: int) -> np.ndarray:
-    """``nbytes`` at ``offset`` of every element of a structured array, as one void field."""
+def field_bytes(arr: np.ndarray, offset: int, nbytes: int) -> np.ndarray:
+    """``nbytes`` at ``offset`` of every element of a structured array, as one void field: a
+    copy of it moves whole blocks (~3x faster than copying a float field of a wide record)."""
     return arr.view(_block_dtype(offset, nbytes, arr.dtype.itemsize))["b"]
 
 
@@ -128,7 +129,7 @@ def copy_fields(dst: np.ndarray, src: np.ndarray, layout: CdrLayout) -> None:
         for name, row_off, nbytes in layout.spans:
             off = other.dtype.fields[name][1]
             dst_off, src_off = (row_off, off) if to_rows else (off, row_off)
-            _block(dst, dst_off, nbytes)[...] = _block(src, src_off, nbytes)
+            field_bytes(dst, dst_off, nbytes)[...] = field_bytes(src, src_off, nbytes)
         return
     for name in layout.names:
         dst[name] = src[name]

@@ -40,3 +40,14 @@ def run(smoke_run, tmp_path):
     """A private copy of the smoke run, so no two tests' talk logs meet (modules that need
     another run define their own ``run``)."""
     return talk_support.copy_run(smoke_run, tmp_path)
+
+
+@pytest.fixture(scope="session")
+def logged_smoke(tmp_path_factory):
+    """A real two-replication smoke run with step logs (seconds; no report, no replay), made
+    once per session: what the lazy scans and the examples read."""
+    out = tmp_path_factory.mktemp("logged-smoke") / "run"
+    r = run_cli("run", "--preset", "smoke", "--replications", "2", "--no-report", "--no-replay",
+                "--quiet", "--out", str(out), timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out

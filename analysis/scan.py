@@ -1,0 +1,227 @@
+"""Lazy polars frames over a run's logs: ``scan_run`` (every /step row of every replication)
+and ``scan_trials`` (every /trial row), through polars' IO-plugin interface.
+
+``frames.steps`` decodes whole logs; a paper run holds ~9 M steps and ~1.7 GB of fields, and a
+question about the hidden units at test needs 0.2 % of them.  Here polars hands the source the
+columns, the predicate and the row limit of the query, and the source reads only that:
+
+- projection: only the fields the query names (or its predicate, or a derived column, needs)
+  are copied out of the decompressed chunks (``logging.selective.gather``);
+- predicate: the conjuncts that refer only to ``replication``, ``stage``, ``stage_name``,
+  ``epoch`` and ``global_epoch`` are evaluated on every (stage, epoch) a log can hold, for
+  that log's replication.  A log with none of them wanted is not opened; in a training log,
+  whose keys never decrease, ``logging.selective.LogScan.plan`` bisects the chunks by probing their
+  first rows and reads only those that can hold a wanted key.  The whole predicate is then
+  applied exactly to the rows decoded, so the pushdown only ever saves work.  A word (or any
+  other column) filters rows but skips no chunk: every ~29-trial chunk of training holds most
+  words, and which it holds is written only inside the chunk;
+- ``n_rows`` stops reading once that many rows are decoded; batches are at most
+  ``batch_size`` rows.
+
+Columns: ``replication`` (Int16), ``log_time_ns`` (Int64, sim time), every logged field under
+its schema name and type (``hidden`` is an ``Array(Float32, 8)``, codes stay integers), then
+``stage_name`` and ``phase_name`` (Enums of the stage and phase names), ``word_name`` (an Enum
+of the log's words in input-unit order), ``level`` (Int8: 0 basic, 1 HG1, 2 HG2) and
+``global_epoch`` (Int32: epochs counted across the stages), as in ``frames``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+from polars.io.plugins import register_io_source
+
+from grounding.core.names import PHASES, STAGES
+from grounding.logging import selective
+from grounding.logging.chunks import LogChunks, ScanStats
+from grounding.logging.errors import IncompleteLogWarning
+from grounding.logging.selective import INF, KEY_BITS, Block, KeyFilter, LogScan, Stream
+
+from .frames import context_columns
+from .meta import RunMeta
+from .source import Run, open_run
+
+__all__ = ["ScanStats", "scan_run", "scan_trials"]
+
+KEY_COLUMNS = frozenset({"replication", "stage", "stage_name", "epoch", "global_epoch"})
+# derived column -> the logged fields it is computed from
+DERIVED = {"replication": (), "stage_name": ("stage",), "phase_name": ("phase",),
+           "word_name": ("word",), "level": ("word",), "global_epoch": ("stage", "epoch")}
+_POLARS = {"u1": pl.UInt8, "u2": pl.UInt16, "u4": pl.UInt32, "f4": pl.Float32,
+           "f8": pl.Float64}
+
+
+def _dtype(stream: Stream, name: str) -> pl.DataType:
+    field = next(f for f in stream.layout.fields if f.name == name)
+    scalar = _POLARS[field.numpy_type.str.lstrip("<>|=")]
+    return pl.Array(scalar, field.count) if field.count > 1 else scalar
+
+
+def _derived(meta: RunMeta, replication: int) -> dict[str, pl.Expr]:
+    exprs = {e.meta.output_name(): e for e in context_columns(meta, replication)}
+    exprs["stage_name"] = pl.col("stage").cast(pl.Int64).replace_strict(
+        dict(enumerate(STAGES)), return_dtype=pl.Enum(STAGES), default=None).alias("stage_name")
+    exprs["phase_name"] = pl.col("phase").cast(pl.Int64).replace_strict(
+        dict(enumerate(PHASES)), return_dtype=pl.Enum(PHASES), default=None).alias("phase_name")
+    return exprs
+
+
+def conjuncts(predicate: pl.Expr) -> list[pl.Expr]:
+    """The terms of a predicate's top-level ``&`` chain (the predicate itself if it is none)."""
+    parts = predicate.meta.pop()
+    if len(parts) == 2 and (parts[1] & parts[0]).meta.eq(predicate):
+        return conjuncts(parts[1]) + conjuncts(parts[0])
+    return [predicate]
+
+
+def _keyed(predicate: pl.Expr | None) -> pl.Expr | None:
+    """The part of a predicate that a row's replication, stage and epoch alone decide."""
+    if predicate is None:
+        return None
+    terms = [t for t in conjuncts(predicate) if set(t.meta.root_names()) <= KEY_COLUMNS]
+    return pl.all_horizontal(terms) if terms else None
+
+
+def key_filter(expr: pl.Expr, meta: RunMeta, replication: int) -> KeyFilter:
+    """``expr`` evaluated once on every key (stage << 16 | epoch) of the run's stages: which
+    key ranges hold a wanted key, and which hold only wanted ones."""
+    key = np.arange(len(STAGES) << KEY_BITS, dtype=np.int64)
+    domain = pl.DataFrame({"stage": (key >> KEY_BITS).astype(np.uint8),
+                           "epoch": (key & 0xFFFF).astype(np.uint16)})
+    derived = _derived(meta, replication)
+    domain = domain.with_columns(derived[c] for c in ("replication", "stage_name",
+                                                      "global_epoch"))
+    mask = domain.select(expr.fill_null(True)).to_series().to_numpy().astype(bool)
+    ones = np.concatenate([[0], np.cumsum(mask)])
+    n = len(mask)
+
+    def count(lo: int, hi: float) -> tuple[int, int]:
+        top = n - 1 if hi >= n else int(hi)
+        return (int(ones[top + 1] - ones[lo]), top - lo + 1) if lo <= top else (0, 0)
+
+    def wanted(lo: int, hi: float) -> bool:
+        return count(lo, hi)[0] > 0
+
+    def every(lo: int, hi: float) -> bool:
+        hit, size = count(lo, hi)
+        return size > 0 and hit == size
+
+    return KeyFilter(wanted, every)
+
+
+def _batches(blocks: Iterator[Block], size: int, limit: int | None) -> Iterator[list[Block]]:
+    """``blocks`` regrouped into lists of at most ``size`` rows, ``limit`` rows in all."""
+    batch: list[Block] = []
+    held = 0  # rows in ``batch``
+    left = np.inf if limit is None else limit
+    for block in blocks:
+        while len(block) and left > 0:
+            head, block = block.split(int(min(size - held, left)))
+            batch.append(head)
+            held += len(head)
+            left -= len(head)
+            if held == size:
+                yield batch
+                batch, held = [], 0
+        if left <= 0:
+            break
+    if batch:
+        yield batch
+
+
+@dataclass
+class _Source:
+    """The IO source polars calls: one stream of every log of a run."""
+
+    run: Run
+    stream: Stream
+    stats: ScanStats
+    verify_crc: bool
+
+    @property
+    def fields(self) -> list[str]:
+        return list(self.stream.layout.names)
+
+    def schema(self) -> dict[str, pl.DataType]:
+        words = pl.Enum([w.name for w in self.run.meta.words])
+        return {"replication": pl.Int16, "log_time_ns": pl.Int64,
+                **{name: _dtype(self.stream, name) for name in self.fields},
+                "stage_name": pl.Enum(STAGES), "phase_name": pl.Enum(PHASES),
+                "word_name": words, "level": pl.Int8, "global_epoch": pl.Int32}
+
+    def __call__(self, with_columns: list[str] | None, predicate: pl.Expr | None,
+                 n_rows: int | None, batch_size: int | None) -> Iterator[pl.DataFrame]:
+        columns = list(self.schema() if with_columns is None else with_columns)
+        needed = set(columns) | set(predicate.meta.root_names() if predicate is not None
+                                    else ())
+        fields = [f for f in self.fields if f in needed
+                  or any(f in DERIVED.get(c, ()) for c in needed)]
+        fields += ["log_time"] if "log_time_ns" in needed else []
+        fields = fields or ["stage"]  # a frame's height needs one column, even for pl.len()
+        # n_rows counts rows before the predicate, so then no chunk may be skipped
+        keyed = _keyed(predicate) if n_rows is None else None
+        left = n_rows
+        for ref in self.run.logs:
+            if left is not None and left <= 0:
+                return
+            filt = None if keyed is None else key_filter(keyed, self.run.meta, ref.replication)
+            if filt is not None and not filt.wanted(0, INF):
+                self.stats.add(files_skipped=1)
+                continue
+            derived = _derived(self.run.meta, ref.replication)
+            for data in self._read(ref.path, filt, fields, batch_size or 1 << 16, left):
+                frame = pl.DataFrame(data).with_columns(derived[c] for c in DERIVED
+                                                        if c in needed)
+                if left is not None:
+                    left -= frame.height
+                if predicate is not None:
+                    frame = frame.filter(predicate)
+                yield frame.select(columns)
+
+    def _read(self, path: Path, filt: KeyFilter | None, fields: list[str], size: int,
+              limit: int | None) -> Iterator[dict[str, np.ndarray]]:
+        with LogChunks(path, self.stats, verify_crc=self.verify_crc) as log:
+            if not log.complete:
+                warnings.warn(f"{path}: log was never finished ({log.why}; a killed run?): "
+                              f"reading its {len(log.chunks)} complete chunks",
+                              IncompleteLogWarning, stacklevel=2)
+            scan = LogScan(log, self.stream)
+            blocks = scan.blocks(scan.plan(filt), read_ahead=limit is None)
+            for batch in _batches(blocks, size, limit):
+                data = selective.gather(batch, fields, self.stats)
+                if "log_time" in data:
+                    data["log_time_ns"] = data.pop("log_time").view(np.int64)
+                yield data
+
+
+def _scan(path: str | Path | Run, stream: Stream, stats: ScanStats | None,
+          verify_crc: bool) -> pl.LazyFrame:
+    run = path if isinstance(path, Run) else open_run(path)
+    source = _Source(run, stream, ScanStats() if stats is None else stats, verify_crc)
+    return register_io_source(source, schema=source.schema(),
+                              explain_name=f"grounding {stream.topic}",
+                              explain_detail=f"{len(run.logs)} logs of {run.path}")
+
+
+def scan_run(path: str | Path | Run, *, stats: ScanStats | None = None,
+             verify_crc: bool = False) -> pl.LazyFrame:
+    """Every /step row of a run folder (every replication) or of one ``.mcap`` log, lazily.
+
+    The path is checked now (an ``AnalysisError`` if it is not a run); logs are read when the
+    frame is collected.  ``stats`` counts what the scans read; ``verify_crc`` checks each read
+    chunk's CRC as ``read_log`` does.  A log that was never finished is read up to its last
+    complete chunk, with an ``IncompleteLogWarning``."""
+    return _scan(path, selective.STEPS, stats, verify_crc)
+
+
+def scan_trials(path: str | Path | Run, *, stats: ScanStats | None = None,
+                verify_crc: bool = False) -> pl.LazyFrame:
+    """Every /trial row (the runner's scores of each trial: ``first_step``, ``n_steps``,
+    final and average posture error) of a run folder or a log, lazily; as ``scan_run``."""
+    return _scan(path, selective.TRIALS, stats, verify_crc)
+
