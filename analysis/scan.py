@@ -1,9 +1,10 @@
 """Lazy polars frames over a run's logs: ``scan_run`` (every /step row of every replication)
 and ``scan_trials`` (every /trial row), through polars' IO-plugin interface.
 
-``frames.steps`` decodes whole logs; a paper run holds ~9 M steps and ~1.7 GB of fields, and a
-question about the hidden units at test needs 0.2 % of them.  Here polars hands the source the
-columns, the predicate and the row limit of the query, and the source reads only that:
+``frames.steps`` decodes whole logs: a 10-replication paper run holds ~9 M steps and ~3 GB of
+fields, and a question about the hidden units at test needs a few MB of them.  Here polars
+hands the source the columns, the predicate and the row limit of the query, and the source
+reads only that:
 
 - projection: only the fields the query names (or its predicate, or a derived column, needs)
   are copied out of the decompressed chunks (``logging.selective.gather``);

@@ -52,7 +52,7 @@ class ScanStats:
     chunks_total: int = 0  # chunks holding the scanned channel, in the files opened
     chunks_read: int = 0  # chunks decompressed whole
     chunks_probed: int = 0  # chunks of which only the beginning was decompressed
-    rows: int = 0  # rows decoded, before the predicate
+    rows: int = 0  # rows whose fields were copied out, before the predicate
     fields: set[str] = field(default_factory=set)  # message fields decoded
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 

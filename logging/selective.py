@@ -165,7 +165,6 @@ class LogScan:
             for block in self._chunk_blocks(walk):
                 if planned.lo > 0 or planned.hi < INF:
                     self._check_order(block, planned)
-                self.log.stats.add(rows=len(block))
                 yield block
 
     def _chunk_blocks(self, walk) -> list[Block]:
@@ -198,7 +197,8 @@ def _ahead(read: Callable, items: list, workers: int) -> Iterator:
     if len(items) < 2 or workers < 1:
         yield from map(read, items)
         return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
         pending: deque = deque()
         for item in items:
             pending.append(pool.submit(read, item))
@@ -206,6 +206,8 @@ def _ahead(read: Callable, items: list, workers: int) -> Iterator:
                 yield pending.popleft().result()
         while pending:
             yield pending.popleft().result()
+    finally:  # a consumer that stops early leaves the reads not yet started unread
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def gather(blocks: list[Block], fields: list[str], stats=None) -> dict[str, np.ndarray]:
@@ -222,4 +224,5 @@ def gather(blocks: list[Block], fields: list[str], stats=None) -> dict[str, np.n
         out[name] = raw.view(dtype.base).reshape(len(raw), *dtype.shape)
     if stats is not None:
         stats.fields.update(fields)
+        stats.add(rows=sum(len(b) for b in blocks))
     return out
