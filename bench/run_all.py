@@ -3,9 +3,10 @@
     python bench/run_all.py [--quick] [--only NAME ...] [--output FILE] [--timeout S]
 
 Runs each ``bench/bench_*.py`` (bare physics and the control loop, logged vs unlogged, MCAP
-writing and reading against ``iter_messages``, analysis, replay, and ``bench_scaling.py``: 1
-vs 2 processes and Ray workers on this machine) one after the other, each in its own process
-with its default sizes, so each script's ratios are measured within one run.  Each script
+writing and reading against ``iter_messages``, analysis, the lazy scans against the eager
+reader, replay, and ``bench_scaling.py``: 1 vs 2 processes and Ray workers on this machine)
+one after the other, each in its own process with its default sizes, so each script's ratios
+are measured within one run.  Each script
 prints its own figures; this collects them under the machine they ran on (CPU model, cores,
 memory, Python, load average at the start, date) into ``bench/RESULTS.md``.
 
@@ -35,6 +36,7 @@ QUICK_ARGS = {
     "bench_logged.py": ["--repeat", "1", "--bg-epochs", "1"],
     "bench_live.py": ["--repeat", "1", "--bg-epochs", "1"],
     "bench_analysis.py": ["--replications", "2"],
+    "bench_scan.py": ["--replications", "2", "--repeat", "1"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
 }
 
