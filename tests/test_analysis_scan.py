@@ -105,6 +105,14 @@ def test_a_stage_filter_reads_a_few_chunks(chunked):
     assert stats.bytes_read * 2 < _sizes(chunked), stats  # small chunks: a probe reads most
 
 
+def test_a_stage_filter_on_trials_reads_a_few_chunks(chunked):
+    stats = ScanStats()
+    got = scan_trials(chunked, stats=stats).filter(pl.col("stage_name") == "HG2").collect()
+    eager = eager_trials(chunked).filter(pl.col("stage") == 2)
+    assert_frame_equal(got.select(eager.columns), eager)
+    assert 0 < stats.chunks_read * 2 < stats.chunks_total, stats
+
+
 KEY_PREDICATES = [
     pl.col("stage_name") == "HG1",
     pl.col("epoch") == 1,
