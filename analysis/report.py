@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from grounding.core.files import check_new_folder, new_folder
 from grounding.core.names import TRAINING_STAGES
 from grounding.core.runfolder import REPORT
 
@@ -94,20 +95,25 @@ def _files(ctx: Context) -> list[Block]:
 
 
 def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
-                 workers: int | None = None) -> Path:
+                 workers: int | None = None, verify: bool = True) -> Path:
     """Analyse a run folder (or one .mcap log) and write its report; returns the report
-    folder.  Raises AnalysisError for input that is not a readable run."""
+    folder, which must not exist (a report is never overwritten): it is written under a
+    temporary name beside it and appears whole.  Raises AnalysisError for input that is not a
+    readable run; ``verify`` checks the logs' CRCs."""
     started = time.perf_counter()
-    run = open_run(run_dir)
+    run = open_run(run_dir, verify=verify)
+    out = Path(out_dir) if out_dir is not None else default_out(run)
+    check_new_folder(out, "report")  # before the work
     data = collect(run, workers=workers)
     if not any(p.scored.height or p.n_steps for p in data.partials):
         raise AnalysisError(f"{run.path}: nothing to analyse, the logs hold no steps and no "
                             "trials (killed before the first chunk was written?)")
-    out = Path(out_dir) if out_dir is not None else default_out(run)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise AnalysisError(f"cannot create the report folder {out}: {e.strerror}") from None
+    with new_folder(out, "report") as tmp:
+        _write(run, data, tmp, started)
+    return out
+
+
+def _write(run: Run, data, out: Path, started: float) -> None:
     ctx = Context(data, out)
     body: list[Block] = []
     body += _config(ctx)
@@ -122,4 +128,3 @@ def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
     blocks = _header(ctx, time.perf_counter() - started) + body + _files(ctx)
     (out / "report.md").write_text(to_markdown(blocks))
     (out / "report.html").write_text(to_html(blocks, f"Report: {run.name}"))
-    return out

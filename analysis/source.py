@@ -46,6 +46,7 @@ class Run:
     manifest: dict | None = None
     summary: dict | None = None
     notes: list[str] = field(default_factory=list)
+    verify: bool = True  # check the logs' CRCs as they are read (grounding.logging.reader)
 
     @property
     def name(self) -> str:
@@ -60,10 +61,7 @@ class Run:
         says so, and ``unfinished_note`` words it for the report)."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IncompleteLogWarning)
-            try:
-                log = read_log(ref.path)
-            except OSError as e:
-                raise AnalysisError(f"cannot read {ref.path}: {e.strerror}") from None
+            log = read_log(ref.path, verify=self.verify)
         for w in caught:
             if not issubclass(w.category, IncompleteLogWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -77,9 +75,10 @@ def unfinished_note(log: LogData) -> str | None:
             f"{len(log.trials)} trials were read from its complete chunks.")
 
 
-def check_log(path: Path) -> dict[str, dict[str, str]]:
-    """The head metadata of a grounding log of this schema version, or an AnalysisError."""
-    metadata = head_metadata(path)
+def check_log(path: Path, verify: bool = True) -> dict[str, dict[str, str]]:
+    """The head metadata of a grounding log of this schema version, or an AnalysisError
+    (``verify``: a finished log's CRCs are checked, so changed metadata is caught here)."""
+    metadata = head_metadata(path, verify=verify)
     record = metadata.get("schema")
     if record is None:
         raise AnalysisError(f"{path}: an MCAP file but not a grounding log (no 'schema' "
@@ -117,9 +116,10 @@ def _replication(metadata: dict, path: Path, default: int) -> int:
     return default if named is None else named
 
 
-def open_run(path: str | Path) -> Run:
+def open_run(path: str | Path, *, verify: bool = True) -> Run:
     """A run folder or a single ``.mcap`` log, checked and ready to be read replication by
-    replication.  Raises AnalysisError for anything that is not a readable run."""
+    replication.  Raises AnalysisError for anything that is not a readable run; ``verify``:
+    check the logs' CRCs (on by default)."""
     path = Path(path)
     notes: list[str] = []
     if path.is_dir():
@@ -130,7 +130,7 @@ def open_run(path: str | Path) -> Run:
         paths, manifest = [path], None
     else:
         raise AnalysisError(f"{path}: no such file or folder")
-    heads = [check_log(p) for p in paths]
+    heads = [check_log(p, verify) for p in paths]
     logs = sorted((LogRef(_replication(h, p, i), p) for i, (p, h) in
                    enumerate(zip(paths, heads, strict=True))), key=lambda r: r.replication)
     if len({r.replication for r in logs}) != len(logs):
@@ -147,9 +147,6 @@ def open_run(path: str | Path) -> Run:
         if other.config_toml != meta.config_toml:
             notes.append(f"{p.name}'s config differs from {paths[0].name}'s (beyond the "
                          "lexicon and curriculum); the report shows the first.")
-    summary = None
-    folder = runfolder.RunFolder(path)
-    if path.is_dir() and folder.summary.exists():
-        summary = runfolder.read_json(folder.summary)
+    summary = runfolder.read_summary(path) if path.is_dir() else None
     return Run(path=path, is_folder=path.is_dir(), logs=logs, meta=meta, manifest=manifest,
-               summary=summary, notes=notes)
+               summary=summary, notes=notes, verify=verify)

@@ -7,6 +7,8 @@ import sys
 
 from grounding.core.errors import UsageError
 
+from . import args as common
+
 
 def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run", metavar="RUN",
@@ -16,6 +18,7 @@ def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
                         help="processes reading logs in parallel (default: up to 2; each "
                              "holds one log in memory)")
+    common.add_verify(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,10 +27,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
-    run = open_run(args.run)  # bad input fails here, before any waiting
+    verify = common.verify(args, "analyze")
+    run = open_run(args.run, verify=verify)  # bad input fails here, before any waiting
     if len(run.logs) > 1:
         print(f"analysing {len(run.logs)} logs of {run.path} (about a second each)...",
               file=sys.stderr)
-    out = write_report(args.run, args.out, workers=args.jobs)
+    out = write_report(args.run, args.out, workers=args.jobs, verify=verify)
     print(f"report: {out / 'report.html'} (and report.md, figures and tables in {out})")
     return 0

@@ -6,6 +6,7 @@ over ``--set``, which wins over the config file."""
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from grounding.core.names import LOG_LEVELS
@@ -37,6 +38,24 @@ def add_run(parser: argparse.ArgumentParser, *, live: bool = True) -> None:
                             help="live view while training (run.live): spawn, connect[=URL] or "
                                  "save=FILE")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+NO_VERIFY_HELP = ("do not check the logs' CRCs (the data section, which covers the metadata "
+                  "and every chunk, the summary, and the chunks of an unfinished log): read a "
+                  "damaged log as far as it parses")
+
+
+def add_verify(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-verify", action="store_true", help=NO_VERIFY_HELP)
+
+
+def verify(args: argparse.Namespace, command: str) -> bool:
+    """Whether to check the logs' CRCs; says on stderr what --no-verify skips."""
+    if getattr(args, "no_verify", False):
+        print(f"grounding {command}: --no-verify: the logs' CRCs are not checked (data "
+              "section, metadata, summary, chunks)", file=sys.stderr)
+        return False
+    return True
 
 
 def overrides(args: argparse.Namespace, **more: Any) -> dict[str, Any]:

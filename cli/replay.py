@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import args as common
+
 
 def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run", metavar="RUN",
@@ -22,6 +24,7 @@ def add(parser: argparse.ArgumentParser) -> None:
                         help="where to write (default: replay-<selection>.rrd beside the log)")
     parser.add_argument("--spawn", action="store_true",
                         help="open the replay in the rerun viewer (needs a display)")
+    common.add_verify(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,9 +35,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.spawn:
         find_viewer()  # fail before the work, not after it
+    verify = common.verify(args, "replay")
     start = time.perf_counter()
     written = write_replay(Path(args.run), args.out, replication=args.replication,
-                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every)
+                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every,
+                           verify=verify)
     size = written.stat().st_size / 1e6
     print(f"wrote {written} ({size:.1f} MB, {time.perf_counter() - start:.1f} s); "
           f"open it with: rerun {written}")

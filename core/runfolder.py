@@ -29,6 +29,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
+from . import files, shapes
 from .errors import GroundingError
 from .names import LEVELS, STAGES, TEST
 
@@ -55,7 +56,7 @@ REPLICATION_FIELDS = ("index", "seed", "completed", "steps", "stopped_at", "erro
 
 class RunFolderError(GroundingError):
     """A run folder that cannot be used: it exists (a run is never overwritten), it cannot be
-    created, or its manifest is not one this version reads."""
+    created, or a file of it (manifest, summary, results) is not one this version reads."""
 
 
 def log_name(replication: int) -> str:
@@ -148,23 +149,23 @@ class RunFolder:
 
 
 def new_run_folder(out: str | Path | None) -> RunFolder:
-    """A fresh folder: ``out`` if given and absent (or empty), else runs/<time stamp>."""
-    if out is None:
-        base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
-        path, k = base, 1
-        while path.exists():
-            k += 1
-            path = base.with_name(f"{base.name}-{k}")
-    else:
-        path = Path(out)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise RunFolderError(f"{path} already exists and is not empty; a run is never "
-                                 "overwritten (choose another --out)")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunFolderError(f"cannot create run folder {path}: {e.strerror}") from None
-    return RunFolder(path)
+    """A fresh folder, ``out`` or runs/<time stamp>, created with one ``mkdir`` that fails if
+    the folder exists: two runs started into one ``--out`` cannot both write there."""
+    if out is not None:
+        try:
+            return RunFolder(files.make_folder(out, "run"))
+        except files.WriteError as e:
+            raise RunFolderError(str(e)) from None
+    base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    for k in range(1, 1000):
+        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+        try:
+            return RunFolder(files.make_folder(path, "run"))
+        except files.FileExistsWriteError:
+            continue
+        except files.WriteError as e:
+            raise RunFolderError(str(e)) from None
+    raise RunFolderError(f"cannot find a free run folder name beside {base}")
 
 
 def versions() -> dict[str, str]:
@@ -179,38 +180,45 @@ def versions() -> dict[str, str]:
 
 
 # ---------------------------------------------------------------------- files
-def write_text(path: Path, text: str) -> Path:
-    """Write to a temporary name, then rename into place: a file is whole or absent."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+def write_text(path: Path, text: str, *, replace: bool = False) -> Path:
+    """Whole or absent (grounding.core.files); ``replace`` only for the folder's own state."""
+    return files.write_text(path, text, replace=replace)
 
 
-def write_json(path: Path, data: dict) -> Path:
-    return write_text(path, json.dumps(data, indent=2))
+def write_json(path: Path, data: dict, *, replace: bool = False) -> Path:
+    return write_text(path, json.dumps(data, indent=2), replace=replace)
 
 
-def read_json(path: Path) -> dict:
-    """A JSON object, or a RunFolderError naming the file."""
+def read_json(path: Path, shape: Any = dict) -> dict:
+    """A JSON object of ``shape`` (grounding.core.shapes), or a RunFolderError naming the
+    file and what is wrong."""
     try:
-        data = json.loads(Path(path).read_text())
+        data = json.loads(Path(path).read_bytes().decode("utf-8"))
     except OSError as e:
-        raise RunFolderError(f"cannot read {path}: {e.strerror}") from None
-    except ValueError as e:
+        raise RunFolderError(f"cannot read {path}: {files.why(e)}") from None
+    except ValueError as e:  # not UTF-8, or not JSON
         raise RunFolderError(f"{path} is not JSON: {e}") from None
     if not isinstance(data, dict):
         raise RunFolderError(f"{path} is not a JSON object")
+    wrong = shapes.shape_error(data, shape)
+    if wrong is not None:
+        raise RunFolderError(f"{path}: {wrong}")
     return data
 
 
 def read_result(path: Path) -> dict | None:
-    """A replication's rep-XXX.json, or None where it is missing or cut short."""
+    """A replication's rep-XXX.json, or None where it is missing, cut short or of the wrong
+    shape (the replication is then treated as not run)."""
     try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
+        return read_json(path, shapes.RESULT)
+    except RunFolderError:
         return None
-    return data if isinstance(data, dict) else None
+
+
+def read_summary(folder: Path) -> dict | None:
+    """The folder's summary.json (None if it has none), checked for shape."""
+    path = Path(folder) / SUMMARY
+    return read_json(path, shapes.SUMMARY) if path.exists() else None
 
 
 # ---------------------------------------------------------------------- the manifest

@@ -180,7 +180,7 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
         elapsed_s=round(elapsed, 2),
         steps_per_s=round(total / elapsed) if elapsed > 0 else 0, **config_facts(config))
     runfolder.write_json(folder.summary, summary)
-    runfolder.write_json(folder.manifest, runfolder.manifest(
+    runfolder.write_json(folder.manifest, replace=True, data=runfolder.manifest(
         **head, status=status, created=created, elapsed_s=round(elapsed, 2)))
     outcome = RunOutcome(folder.path, summary, status, errors)
     if opts.log == "steps" and ordered:

@@ -7,6 +7,10 @@ payload) and a chunk's Message Index records are two numpy columns.  The rarer r
 schemas, channels, metadata, chunk, summary, footer) are serialised by ``mcap.records`` so their
 layout is the library's, not ours.
 
+Integrity: the chunk CRCs, the data section CRC in Data End (every byte before it, computed
+incrementally over the bytes as they are written) and the summary CRC in the footer are
+filled, so a reader can tell a changed byte anywhere in a finished file (records.py).
+
 Crash safety is a matter of write order: schemas, channels and metadata go to the data section
 before any chunk, each chunk is written whole and flushed to the OS before the next one is
 started, so a SIGKILLed process leaves a valid prefix that loses only the chunk being filled.  If
@@ -123,6 +127,7 @@ class McapContainer:
         except OSError as exc:
             raise self._error("cannot create", exc) from None
         self._end = 0  # file offset after the last record written whole
+        self._crc = 0  # CRC-32 of the file's bytes up to _end: Data End's data section CRC
         self._torn = False  # a write stopped part-way: cut back to _end before the next one
         self._closed = False
         self._schemas: list[Schema] = []
@@ -259,7 +264,7 @@ class McapContainer:
             return
         try:
             self.flush_chunk()
-            self._append(_record(DataEnd(data_section_crc=0)))
+            self._append(_record(DataEnd(data_section_crc=self._crc)))
             self._append(self._summary())
             os.fsync(self._file.fileno())
         finally:
@@ -350,6 +355,7 @@ class McapContainer:
             self.abandon()
             raise self._error("cannot write", exc) from None
         self._end += len(data)
+        self._crc = zlib.crc32(data, self._crc)
 
     def _cut_back(self) -> None:
         # leave a clean prefix rather than half a record; seek/truncate raise on failure

@@ -8,6 +8,11 @@ Python touches a chunk, a run of steps and a trial, never a step.
 
 The walk is front to back over the data section and never needs the summary, which is why a file
 whose writer was SIGKILLed reads up to its last complete chunk (with an ``IncompleteLogWarning``).
+
+Verification (on unless asked not to): a finished file's data section CRC (every byte before
+its Data End record, the metadata included) and summary CRC are checked, ~10 % of the read;
+that covers every chunk too, so chunk CRCs are checked only in a file that has no data section
+CRC, e.g. one that was never finished.
 """
 
 from __future__ import annotations
@@ -28,7 +33,15 @@ from mcap.opcode import Opcode
 from grounding.logging import cdr, schema
 from grounding.logging.container import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
-from grounding.logging.records import Records, metadata, string
+from grounding.logging.records import (
+    Finish,
+    Records,
+    cut_before_metadata,
+    finish,
+    metadata,
+    string,
+    verify_finished,
+)
 from grounding.logging.writer import ROBOT_TOPIC, SCHEMA_RECORD, STEP_TOPIC, TRIAL_TOPIC
 
 # What damaged bytes make the decoders raise (zstd, lz4, struct and numpy have no common base)
@@ -87,9 +100,9 @@ _RUN_HEAD = np.dtype(
 class _Walk:
     """State of one front-to-back pass over a file's records."""
 
-    def __init__(self, path: Path, verify_crc: bool):
+    def __init__(self, path: Path, verify_chunks: bool):
         self.path = path
-        self.verify_crc = verify_crc
+        self.verify_chunks = verify_chunks
         self.schemas: dict[int, str] = {}
         self.step_channel = -1
         self.trial_channel = -1
@@ -138,10 +151,13 @@ class _Walk:
         name, record = metadata(buf, pos)
         self.metadata[name] = record
 
-    def check_version(self) -> None:
+    def check_version(self, cut: str = "") -> None:
+        """The log's schema version, once; ``cut``: why the file ended early, if it did."""
         if self.version_checked:
             return
         record = self.metadata.get(SCHEMA_RECORD)
+        if record is None and cut:
+            raise cut_before_metadata(self.path, cut)
         if record is None:
             raise self.fail(f"an MCAP file but not a grounding log (no {SCHEMA_RECORD!r} metadata)")
         found = record.get("version")
@@ -184,8 +200,9 @@ class _Walk:
             raise self.fail(f"unknown chunk compression {compression!r}")
         if len(data) != size:
             raise self.fail(f"chunk decompressed to {len(data)} bytes, expected {size}")
-        if self.verify_crc and crc and zlib.crc32(data) != crc:
-            raise self.fail(f"chunk at offset {pos - RECORD_PREFIX}: CRC mismatch")
+        if self.verify_chunks and crc and zlib.crc32(data) != crc:
+            raise self.fail(f"damaged log: the chunk at offset {pos - RECORD_PREFIX} does not "
+                            "match its CRC (read it unchecked with --no-verify)")
         self.chunk_records(data)
         self.chunks += 1
 
@@ -243,8 +260,11 @@ class _Walk:
 
     # -- the file ---------------------------------------------------------------------------
 
-    def run(self, buf) -> tuple[bool, str]:
-        """Walk the data section; returns (complete, why not)."""
+    def run(self, buf, end: Finish | None) -> tuple[bool, str]:
+        """Walk the data section (``end``: the finished file's CRCs, checked first); returns
+        (complete, why not)."""
+        if end is not None:
+            verify_finished(buf, self.path, end)
         records = Records(buf)
         for op, body, end in records:
             if op == Opcode.CHUNK:
@@ -258,6 +278,7 @@ class _Walk:
             elif op == Opcode.MESSAGE:
                 self.check_version()
                 self.message(buf, body, end)
+        self.check_version("" if records.complete else records.why)
         return records.complete, records.why
 
 
@@ -279,24 +300,30 @@ def _gather_steps(walk: _Walk) -> tuple[np.ndarray, np.ndarray]:
     return steps, times
 
 
-def read_log(path: str | os.PathLike, *, verify_crc: bool = False) -> LogData:
+def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     """Read one log into arrays.  Warns (IncompleteLogWarning) and sets ``complete=False`` for a
     file that was never finished; raises LogFormatError for anything that is not a log of this
-    schema version, or is damaged (zstd chunks carry a checksum, so damage is caught anyway;
-    ``verify_crc`` also checks each chunk's CRC32, ~+10 % time).
+    schema version, or is damaged.  ``verify`` checks the CRCs (see the module's docstring);
+    without it, damage is still caught where zstd's frame checksum or the parse catches it.
     """
     path = Path(path)
-    walk = _Walk(path, verify_crc)
-    with open(path, "rb") as f:
+    try:
+        f = open(path, "rb")  # noqa: SIM115
+    except OSError as e:
+        raise LogFormatError(f"cannot read log {path}: {e.strerror}") from None
+    with f:
         head = f.read(len(MAGIC))
         if head != MAGIC:
             raise LogFormatError(f"{path}: not an MCAP file")
         # mapped, not read: the chunks are decompressed straight from the page cache
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
+            end = finish(view) if verify else None
+            checked = end is not None and end.data_crc != 0
+            walk = _Walk(path, verify_chunks=verify and not checked)
             error = None
             try:
-                complete, why = walk.run(view)
+                complete, why = walk.run(view, end if checked else None)
             except Exception as exc:
                 # the failing frames hold slices of the map, which could then not be closed
                 traceback.clear_frames(exc.__traceback__)
@@ -310,7 +337,6 @@ def read_log(path: str | os.PathLike, *, verify_crc: bool = False) -> LogData:
                 view.release()
     if error is not None:
         raise error
-    walk.check_version()
 
     steps, step_times = _gather_steps(walk)
     if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walk.trial_payloads):
@@ -324,7 +350,8 @@ def read_log(path: str | os.PathLike, *, verify_crc: bool = False) -> LogData:
     if not complete:
         note = (
             f"{path}: log was never finished ({why}; a killed run?): read {len(steps)} steps "
-            f"and {len(trials)} trials from {walk.chunks} complete chunks"
+            f"and {len(trials)} trials from {walk.chunks} complete chunks (an unfinished log "
+            "has no data section CRC: its metadata is unchecked)"
         )
         notes.append(note)
         warnings.warn(note, IncompleteLogWarning, stacklevel=2)

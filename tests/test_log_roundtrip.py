@@ -23,7 +23,7 @@ def test_random_blocks_round_trip_bit_exact(tmp_path):
     path = tmp_path / "run.mcap"
     # small chunks: the file has many, and blocks straddle chunk boundaries
     steps, trials = write_fake_log(path, 60, noise=True, chunk_size=20_000)
-    log = read_log(path, verify_crc=True)
+    log = read_log(path, verify=True)
     assert log.complete and log.chunks > 10
     assert log.steps.dtype == schema.STEP_DTYPE and log.trials.dtype == schema.TRIAL_DTYPE
     assert log.steps.tobytes() == steps.tobytes()

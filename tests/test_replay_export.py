@@ -233,7 +233,7 @@ def test_cli_spawn_without_a_display_fails_in_one_line(run, cli):
 
 
 def test_refuses_to_overwrite_a_log(run):
-    with pytest.raises(LogWriteError, match="not an .rrd"):
+    with pytest.raises(LogWriteError, match="refusing to overwrite"):
         X.write_replay(run, run / "rep-001.mcap")
     assert read_log(run / "rep-001.mcap").complete
 

@@ -18,11 +18,12 @@ import numpy as np
 import rerun as rr
 
 from grounding.core import runfolder
-from grounding.logging.errors import LogWriteError, ReplaySelectionError
+from grounding.logging.errors import ReplaySelectionError
 from grounding.logging.reader import LogData
 
 from .blueprint import blueprint
 from .events import describe_changes
+from .rrdfile import RrdFile
 from .scene import APPLICATION_ID, Scene
 from .select import load_replication, select_steps, trial_words
 
@@ -38,6 +39,7 @@ def write_replay(
     epoch: int | str | None = None,
     word: str | None = None,
     every: int = 1,
+    verify: bool = True,
 ) -> Path:
     """Write the ``.rrd`` replay of a selection of one replication (default: its TEST stage).
 
@@ -45,37 +47,28 @@ def write_replay(
     LogData already read; ``out_path`` defaults to ``replay-<selection>.rrd`` beside the log
     (grounding.core.runfolder.replay_name).  ``stage`` is BG, HG1, HG2, TEST or ``all``;
     ``epoch`` a number or ``last``; ``word`` a word of the lexicon (its trials).  ``every``
-    keeps one step in ``every`` (a whole replication is ~1.5 KB a step in the file).  Raises
+    keeps one step in ``every`` (a whole replication is ~1.5 KB a step in the file).
+    ``verify``: check the log's CRCs (grounding.logging.reader.read_log).  Raises
     ReplaySelectionError (one line listing what exists) for a selection the run does not have,
-    LogWriteError if the file cannot be written.  Returns the path written.
+    LogWriteError if the file exists (a replay is never overwritten) or cannot be written
+    (checked before the log is read).  Returns the path written.
     """
     if not isinstance(every, int) or every < 1:
         raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
-    log, where = load_replication(run_or_log, replication)
-    sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
-    if out_path is None:
+    if out_path is None:  # beside the log, or in the run folder
         name = runfolder.replay_name(replication, stage, epoch, word, every)
-        given = None if isinstance(run_or_log, LogData) else Path(run_or_log)
-        out_path = (given if given is not None and given.is_dir() else log.path.parent) / name
-    out = Path(out_path)
-    if out.is_dir():
-        raise LogWriteError(f"{out} is a folder, not a file name")
-    if out.exists() and out.suffix != ".rrd":
-        raise LogWriteError(f"refusing to overwrite {out}: not an .rrd file")
-    if not out.parent.is_dir():
-        raise LogWriteError(f"{out}: folder {out.parent} does not exist")
-    try:
-        with open(out, "wb"):
-            pass
-    except OSError as exc:
-        raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
-    scene = Scene.from_log(log)
-    index = sel.index[::every]
-    label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
-
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
-    try:
-        rec.save(out, default_blueprint=blueprint(scene))
+        given = run_or_log.path if isinstance(run_or_log, LogData) else Path(run_or_log)
+        if not given.exists():
+            raise ReplaySelectionError(f"{given}: no such run folder or log file")
+        out_path = (given if given.is_dir() else given.parent) / name
+    with RrdFile(out_path, APPLICATION_ID, uuid.uuid4()) as file:  # checked before reading
+        rec = file.rec
+        log, where = load_replication(run_or_log, replication, verify=verify)
+        sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
+        scene = Scene.from_log(log)
+        index = sel.index[::every]
+        label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
+        rec.send_blueprint(blueprint(scene), make_active=False, make_default=True)
         rec.send_recording_name(f"{where}: {label}")
         scene.log_static(rec)
         steps, times = log.steps, log.step_log_time_ns
@@ -83,10 +76,7 @@ def write_replay(
             rows = index[a : a + SEND_ROWS]
             scene.send_steps(rec, steps[rows], times[rows])
         _send_replay_events(rec, log, sel.index, index, label, scene)
-        rec.flush()
-    finally:
-        rec.disconnect()
-    return out
+        return file.finish()
 
 
 def _send_replay_events(

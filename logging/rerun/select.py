@@ -142,10 +142,10 @@ def select_steps(
     return Selection(np.flatnonzero(mask), label)
 
 
-def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0
-                     ) -> tuple[LogData, str]:
+def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0, *,
+                     verify: bool = True) -> tuple[LogData, str]:
     """The log of ``replication`` of a run folder (or the log file / LogData itself), and a
-    name for it in messages."""
+    name for it in messages; ``verify`` as read_log's."""
     if isinstance(run_or_log, LogData):
         if replication not in (0, None):
             raise ReplaySelectionError(
@@ -162,15 +162,18 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
             r = int(replication)
         except (TypeError, ValueError):
             r = -1
+        if 0 <= r < len(logs) and r not in have:
+            raise ReplaySelectionError(f"{path}: the log of replication {r}, {logs[r].name}, is "
+                                       f"missing (the manifest lists it); it has {_ranges(have)}")
         if r not in have:
             raise ReplaySelectionError(
                 f"{path} has no replication {replication!r}; it has {_ranges(have)}"
             )
-        return read_log(logs[r]), f"replication {r} of {path}"
+        return read_log(logs[r], verify=verify), f"replication {r} of {path}"
     if path.is_file():
         if replication not in (0, None):
             raise ReplaySelectionError(
                 f"{path} is a single log: replication 0 only, not {replication}"
             )
-        return read_log(path), str(path)
+        return read_log(path, verify=verify), str(path)
     raise ReplaySelectionError(f"{path}: no such run folder or log file")
