@@ -17,19 +17,22 @@ This module reads only those files, never a learner object, and writes:
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 import polars as pl
 
+from grounding.core import shapes
+from grounding.core.files import write_with
 from grounding.core.names import LEVELS, PAPER_FINAL_RMS
 from grounding.core.runfolder import (
     SWEEP,
     SWEEP_FORMAT,
     SWEEP_REPORT,
     SWEEP_RESULTS,
+    RunFolderError,
+    read_json,
     read_result,
     write_text,
 )
@@ -38,14 +41,13 @@ from .errors import AnalysisError
 
 
 def read_sweep(folder: str | Path) -> dict:
+    """sweep.json, checked for shape (an AnalysisError naming the file and the key)."""
     path = Path(folder) / SWEEP
     try:
-        meta = json.loads(path.read_text())
-    except OSError as e:
-        raise AnalysisError(f"{path}: cannot read ({e.strerror}); not a sweep folder") from None
-    except ValueError as e:
-        raise AnalysisError(f"{path}: not valid JSON ({e})") from None
-    if not isinstance(meta, dict) or meta.get("format") != SWEEP_FORMAT:
+        meta = read_json(path, shapes.SWEEP)
+    except RunFolderError as e:
+        raise AnalysisError(str(e)) from None
+    if meta["format"] != SWEEP_FORMAT:
         raise AnalysisError(f"{path}: not a {SWEEP_FORMAT} file")
     return meta
 
@@ -209,6 +211,7 @@ def write_sweep_results(folder: str | Path) -> tuple[Path, Path]:
     folder = Path(folder)
     meta = read_sweep(folder)
     table = sweep_table(folder)
-    table.write_parquet(folder / SWEEP_RESULTS)
-    write_text(folder / SWEEP_REPORT, sweep_report(table, meta))
+    # the sweep's own state, rewritten whole on each resume
+    write_with(folder / SWEEP_RESULTS, table.write_parquet, replace=True)
+    write_text(folder / SWEEP_REPORT, sweep_report(table, meta), replace=True)
     return folder / SWEEP_RESULTS, folder / SWEEP_REPORT

@@ -23,7 +23,7 @@ from pathlib import Path
 from grounding.core.errors import GroundingError
 from grounding.experiment.engines import connect_ray, ray_module, run_local, run_ray
 from grounding.experiment.runner import Job
-from grounding.experiment.sweep import run_task
+from grounding.experiment.runner import replicate as run_task
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 

@@ -67,11 +67,12 @@ def run(args: argparse.Namespace) -> int:
     script = _read_script(args.script) if args.script else None
     operator = Operator.open(args.run, args.replication, args.stage, epochs=args.epochs,
                              log=not args.no_log, live=args.rerun)
+    interrupted: list[str] = []  # the words whose teaching a Ctrl-C stopped
     with operator:
-        conversation = Conversation(operator, teacher=_teacher)
+        conversation = Conversation(operator, teacher=lambda w: _teacher(w, interrupted))
         print(_banner(operator), flush=True)
         if script is not None:
-            return _run_script(conversation, script)
+            return _run_script(conversation, script, interrupted)
         return _interactive(conversation, operator)
 
 
@@ -87,7 +88,9 @@ def _read_script(name: str) -> list[str]:
         raise UsageError(f"script {name} is not a text file") from None
 
 
-def _run_script(conversation, lines: list[str]) -> int:
+def _run_script(conversation, lines: list[str], interrupted: list[str]) -> int:
+    """The lines of a script; a Ctrl-C stops it (while teaching: after the current trial,
+    keeping what was learned) with exit status 130, as an interrupted command does."""
     failed = []
     for number, line in enumerate(lines, 1):
         if not line.strip() or line.lstrip().startswith("#"):
@@ -97,6 +100,11 @@ def _run_script(conversation, lines: list[str]) -> int:
         print(reply.text, flush=True)
         if not reply.ok:
             failed.append(number)
+        if interrupted:
+            print(f"grounding talk: interrupted while teaching {interrupted[0]} (line {number});"
+                  " what it learned is kept, the rest of the script was not run",
+                  file=sys.stderr, flush=True)
+            return 130
         if conversation.done:
             break
     if failed:
@@ -190,9 +198,10 @@ def _save_history(history: Path | None) -> None:
 
 
 # ---------------------------------------------------------------------- teaching
-def _teacher(word: str):
+def _teacher(word: str, interrupted: list[str]):
     """Progress bar and Ctrl-C for one teaching: the first Ctrl-C stops after the current
-    trial (the word keeps what it learned; :teach goes on), a second one interrupts."""
+    trial (the word keeps what it learned; :teach goes on; ``interrupted`` gets the word), a
+    second one interrupts."""
     from tqdm import tqdm
 
     state = {"bar": None, "stop": False}
@@ -203,6 +212,7 @@ def _teacher(word: str):
             signal.signal(signal.SIGINT, previous)
             raise KeyboardInterrupt
         state["stop"] = True
+        interrupted.append(word)
         if state["bar"] is not None:
             state["bar"].write("stopping after the current trial (Ctrl-C again to interrupt)")
 

@@ -140,6 +140,16 @@ def write_with(path: str | os.PathLike, write: Callable[[BinaryIO], object], *,
     return Path(path)
 
 
+def make_parents(path: Path) -> Path:
+    """``path`` after creating the folders it is to be written in."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WriteError(f"cannot write {path}: cannot create its folder {path.parent} "
+                         f"({why(exc)})") from None
+    return path
+
+
 def make_folder(path: str | os.PathLike, what: str = "folder") -> Path:
     """Create ``path`` (and its missing parents): one ``mkdir`` that fails if it exists."""
     path = Path(path)

@@ -6,12 +6,13 @@ task ends, and return False if the user interrupted them.
 
 Local pool.  Spawn processes, at most ``workers`` tasks in flight.  A Ctrl-C asks every worker
 to stop after its current trial (``stop_requested``), so every log is closed properly and
-every finished replication is kept; workers ignore SIGINT themselves.  When a worker dies (the
-pool breaks: a crash, the OOM killer) the tasks that were in flight are the suspects: each is
-run again alone, and one that kills its worker alone is reported as failed, while the others
-go on.  Any other exception out of a task is a bug and is raised here, after asking the other
-workers to stop.  Workers may report progress (``report_progress``, e.g. steps done), which the
-parent hands to ``progress``.
+every finished replication is kept; workers ignore SIGINT themselves, and a Ctrl-C that lands
+while the pool shuts down only makes it wait on.  When a worker dies (the pool breaks: a
+crash, the OOM killer) the tasks that were in flight are the suspects: each is run again alone
+(a task is a pure function of its job, and clears what its aborted attempt left), and one that
+kills its worker alone is reported as failed, while the others go on.  An exception out of a
+task, of any type, fails that task only.  Workers may report progress (``report_progress``,
+e.g. steps done), which the parent hands to ``progress``.
 
 Ray.  ``connect_ray`` joins a running cluster (checked first with a short TCP connect, because
 Ray itself waits minutes for a missing head) or starts a local instance; ``run_ray`` runs the
@@ -20,6 +21,7 @@ tasks there, 1 CPU each.  Ray is the optional extra ``[ray]``, imported only her
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import multiprocessing as mp
 import os
@@ -27,8 +29,9 @@ import queue as queue_mod
 import signal
 import socket
 import sys
+import traceback
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -73,6 +76,24 @@ def stop_requested() -> bool:
     return _stop is not None and _stop.is_set()
 
 
+@contextlib.contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """A block that a Ctrl-C does not cut short (a run's last writes: its summary and its
+    manifest); the KeyboardInterrupt comes when the block is done."""
+    caught: list[int] = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda *_: caught.append(1))
+    except ValueError:  # not the main thread: no handler of ours
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
 def failure(job, error: str, tb: str = "") -> dict:
     """The result of a replication that did not run through (rep-XXX.json's fields)."""
     seed = replication_seed(job.config.seed, job.index)
@@ -111,47 +132,66 @@ class _Pass:
     def __init__(self, ctx, stop, updates, progress, notice, width: int):
         self.ctx, self.stop, self.updates = ctx, stop, updates
         self.progress, self.notice, self.width = progress, notice, width
+        self.interrupted = False
 
     def run(self, source: deque, on_result: OnResult, fn) -> tuple[list, bool]:
         running: dict = {}
         crashed: list = []
-        interrupted = False
-        with ProcessPoolExecutor(max_workers=self.width, mp_context=self.ctx,
-                                 initializer=_init_worker,
-                                 initargs=(self.updates, self.stop)) as pool:
-            try:
-                while source or running:
-                    try:
-                        while (source and len(running) < self.width and not interrupted
-                               and not crashed):
-                            key, job = source.popleft()
-                            running[pool.submit(fn, job)] = (key, job)
-                        if not running:
-                            break
-                        done, _ = wait(list(running), timeout=POLL_S,
-                                       return_when=FIRST_COMPLETED)
-                        self._drain()
-                        for f in done:
-                            key, job = running.pop(f)
-                            try:
-                                result = f.result()
-                            except BrokenProcessPool:
-                                crashed.append((key, job))
-                                continue
-                            on_result(key, job, result)
-                        if crashed and not running:
-                            break
-                    except KeyboardInterrupt:
-                        if not interrupted:
-                            interrupted = True
-                            self.stop.set()  # running tasks stop after their current trial
-                            self.notice("stopping after the current trials "
-                                        "(logs are being closed)...")
-            except BaseException:
-                self.stop.set()  # a bug in a task or here: the others stop soon, then raise
-                raise
+        pool = ProcessPoolExecutor(max_workers=self.width, mp_context=self.ctx,
+                                   initializer=_init_worker, initargs=(self.updates, self.stop))
+        try:
+            while source or running:
+                try:
+                    if not self._step(pool, source, running, crashed, on_result, fn):
+                        break
+                except KeyboardInterrupt:
+                    self._interrupt()
+        except BaseException:
+            self.stop.set()  # a bug in a task or here: the others stop soon, then raise
+            self._shutdown(pool)
+            raise
+        self._shutdown(pool)
         self._drain()  # what the last tasks reported before they ended
-        return crashed, interrupted  # what was never submitted stays in ``source``
+        return crashed, self.interrupted  # what was never submitted stays in ``source``
+
+    def _step(self, pool, source: deque, running: dict, crashed: list, on_result: OnResult,
+              fn) -> bool:
+        """Submit what fits, hand on what finished; False when this pass is over."""
+        while source and len(running) < self.width and not self.interrupted and not crashed:
+            key, job = source.popleft()
+            running[pool.submit(fn, job)] = (key, job)
+        if not running:
+            return False
+        done, _ = wait(list(running), timeout=POLL_S, return_when=FIRST_COMPLETED)
+        self._drain()
+        for f in done:
+            key, job = running.pop(f)
+            try:
+                result = f.result()
+            except BrokenProcessPool:
+                crashed.append((key, job))
+                continue
+            except Exception as e:  # the task raised past its own handler, or its result
+                result = failure(job, f"{type(e).__name__}: {e}", traceback.format_exc())
+            on_result(key, job, result)
+        return not (crashed and not running)
+
+    def _interrupt(self) -> None:
+        """Ctrl-C: running tasks stop after their current trial (said once)."""
+        self.stop.set()
+        if not self.interrupted:
+            self.interrupted = True
+            self.notice("stopping after the current trials (logs are being closed)...")
+
+    def _shutdown(self, pool) -> None:
+        """Wait for the workers to end, so that every log is closed; a Ctrl-C meanwhile (the
+        pool shutting down after the last task, say) asks them to stop and waits on."""
+        while True:
+            try:
+                pool.shutdown(wait=True)
+                return
+            except KeyboardInterrupt:
+                self._interrupt()
 
     def _drain(self) -> None:
         """Hand on the progress the workers reported so far."""

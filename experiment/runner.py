@@ -16,13 +16,14 @@ from __future__ import annotations
 import multiprocessing as mp
 import sys
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from grounding.core import runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.errors import GroundingError
-from grounding.core.names import PAPER_FINAL_RMS
+from grounding.core.names import PAPER_FINAL_RMS, STAGES
 from grounding.core.runfolder import RunFolder
 from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.config import ExperimentConfig, to_toml
@@ -66,7 +67,9 @@ def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int) -> dict
 
 
 def replicate(job: Job) -> dict:
-    """One replication in this process; returns its result as JSON-ready data."""
+    """One replication in this process; returns its result as JSON-ready data.  It fails
+    alone, whatever goes wrong: a GroundingError (a NaN, a full disk) or a bug (its traceback
+    kept in rep-XXX.json) is its result's ``error``."""
     config = job.config
     lexicon = Lexicon.from_toml(job.lexicon_toml)
     folder = RunFolder(Path(job.run_dir))
@@ -74,6 +77,7 @@ def replicate(job: Job) -> dict:
     urdf = robot_description(config)
     words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
     metadata = log_metadata(config, lexicon, job.index)
+    clear_attempt(folder, job.index)
 
     def progress(n: int) -> None:
         engines.report_progress(job.index, n)
@@ -83,7 +87,7 @@ def replicate(job: Job) -> dict:
             Checkpoint(network, lexicon, to_toml(config), rng.bit_generator.state, stage,
                        job.index, seed).save(folder.checkpoint(job.index, stage))
 
-    error = ""
+    error = tb = ""
     result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0)
     try:
         with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
@@ -100,10 +104,25 @@ def replicate(job: Job) -> dict:
                                         on_stage_end=on_stage_end)
     except GroundingError as e:  # a NaN weight, a full disk: this replication failed
         error = str(e)
+    except Exception as e:  # a bug: this replication fails, the others go on
+        error = (f"{type(e).__name__}: {e} (a bug; its traceback is in "
+                 f"{runfolder.result_name(job.index)})")
+        tb = traceback.format_exc()
     out = result.to_json()
     out["error"] = error
+    if tb:
+        out["traceback"] = tb
     runfolder.write_json(folder.result(job.index), out)
     return out
+
+
+def clear_attempt(folder: RunFolder, index: int) -> None:
+    """Remove what an earlier attempt of replication ``index`` left in its run folder (its
+    worker was killed, or a sweep re-runs it): the replication runs again from its seed and
+    writes the same bytes, and nothing is ever written over an existing file."""
+    for path in (folder.log(index), folder.result(index),
+                 *(folder.checkpoint(index, stage) for stage in STAGES)):
+        path.unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------- parent side
@@ -120,19 +139,25 @@ class RunOutcome:
 
 def live_targets(target: str, n: int) -> list[str]:
     """Each replication's live-view target: one shared viewer for ``spawn`` (started here, so
-    the workers connect to it), a file per replication for ``save=FILE`` with several."""
+    the workers connect to it), a file per replication for ``save=FILE`` with several.  Each
+    is checked here, before any work: a viewer to connect to must answer, a file to save to
+    must not exist."""
     if not target:
         return [""] * n
-    from grounding.logging.rerun.viewer import parse_target, spawn_viewer
+    from grounding.logging.rerun.viewer import check_target, parse_target, spawn_viewer
 
     mode, arg = parse_target(target)
     if mode == "spawn":
-        return [f"connect={spawn_viewer()}"] * n
-    if mode == "save" and n > 1:
+        targets = [f"connect={spawn_viewer()}"] * n
+    elif mode == "save" and n > 1:
         path = Path(arg)
-        return [f"save={path.with_name(f'{path.stem}-rep{i:03d}{path.suffix}')}"
-                for i in range(n)]
-    return [target] * n
+        targets = [f"save={path.with_name(f'{path.stem}-rep{i:03d}{path.suffix}')}"
+                   for i in range(n)]
+    else:
+        targets = [target] * n
+    for t in dict.fromkeys(targets):
+        check_target(t)
+    return targets
 
 
 def config_facts(config: ExperimentConfig) -> dict:
@@ -159,33 +184,69 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
 
     results: dict[int, dict] = {}
     started = time.perf_counter()
-    bar = _progress_bar(total_steps(lexicon, config.curriculum) * n, show_progress, n, jobs)
     items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i]))
              for i in range(n)]
+    finish = _Finish(folder, config, lexicon.by_unit(), head, created, started, results)
     try:
-        completed = engines.run_local(items, jobs, lambda i, job, r: results.__setitem__(i, r),
-                                      replicate, progress=bar.update, notice=bar.write)
-    finally:
-        bar.close()
-    elapsed = time.perf_counter() - started
-
-    ordered = [r for _, r in sorted(results.items())]
-    errors = [f"replication {r['index']}: {r['error']}" for r in ordered if r.get("error")]
-    done = [r for r in ordered if r["completed"] and not r.get("error")]
-    status = ("failed" if errors else "interrupted" if not completed or len(done) < n
-              else "complete")
-    total = sum(r["steps"] for r in ordered)
-    summary = runfolder.summary(
-        ordered, lexicon.by_unit(), asked=n, status=status, run_seed=config.seed,
-        elapsed_s=round(elapsed, 2),
-        steps_per_s=round(total / elapsed) if elapsed > 0 else 0, **config_facts(config))
-    runfolder.write_json(folder.summary, summary)
-    runfolder.write_json(folder.manifest, replace=True, data=runfolder.manifest(
-        **head, status=status, created=created, elapsed_s=round(elapsed, 2)))
-    outcome = RunOutcome(folder.path, summary, status, errors)
-    if opts.log == "steps" and ordered:
+        bar = _progress_bar(total_steps(lexicon, config.curriculum) * n, show_progress, n, jobs)
+        try:
+            completed = engines.run_local(items, jobs,
+                                          lambda i, job, r: results.__setitem__(i, r),
+                                          replicate, progress=bar.update, notice=bar.write)
+        finally:
+            bar.close()
+    except KeyboardInterrupt:  # what finished is kept, and the folder says it was interrupted
+        completed = False
+    except BaseException:
+        with engines.sigint_deferred():
+            finish(False)  # the manifest never stays at "running"
+        raise
+    with engines.sigint_deferred():
+        outcome = finish(completed)
+    if opts.log == "steps" and outcome.summary["replications"]:
         _follow_ups(outcome, folder, config)
     return outcome
+
+
+@dataclass
+class _Finish:
+    """The end of a run, however it ends: every replication's result (from its worker, or
+    from its rep-XXX.json if the parent missed it), summary.json, and the manifest's last
+    status (complete, interrupted or failed; never left at running)."""
+
+    folder: RunFolder
+    config: ExperimentConfig
+    words: list[str]
+    head: dict
+    created: str
+    started: float
+    results: dict[int, dict]
+
+    def __call__(self, completed: bool) -> RunOutcome:
+        elapsed = time.perf_counter() - self.started
+        n, folder = self.config.replications, self.folder
+        for i in range(n):
+            path = folder.result(i)
+            if i not in self.results and (found := runfolder.read_result(path)) is not None:
+                self.results[i] = found
+            elif i in self.results and not path.exists():  # its worker died: nobody wrote it
+                runfolder.write_json(path, self.results[i])
+        ordered = [r for _, r in sorted(self.results.items())]
+        errors = [f"replication {r['index']}: {r['error']}" for r in ordered if r.get("error")]
+        done = [r for r in ordered if r["completed"] and not r.get("error")]
+        status = ("failed" if errors else "interrupted" if not completed or len(done) < n
+                  else "complete")
+        total = sum(r["steps"] for r in ordered)
+        summary = runfolder.summary(
+            ordered, self.words, asked=n, status=status, run_seed=self.config.seed,
+            elapsed_s=round(elapsed, 2),
+            steps_per_s=round(total / elapsed) if elapsed > 0 else 0,
+            **config_facts(self.config))
+        runfolder.write_json(folder.summary, summary)
+        runfolder.write_json(folder.manifest, runfolder.manifest(
+            **self.head, status=status, created=self.created, elapsed_s=round(elapsed, 2)),
+            replace=True)
+        return RunOutcome(folder.path, summary, status, errors)
 
 
 def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig) -> None:

@@ -21,14 +21,15 @@ The sweep folder::
 ``<combination>`` is ``key=value,...``, e.g. ``network.architecture=full,imitation.alpha=0.4``.
 
 Resume.  A second call with the same ``--out`` skips every finished task (its rep-XXX.json
-parses, says completed, has no error and the expected seed) and runs the rest; a combination
-folder whose config.toml differs from the combination's config is refused before anything
-runs, so results of two configs never mix.  Failures.  A task that raises, or whose worker
-process dies, is recorded as failed with its combination and error (rep-XXX.json has
-``error`` and ``traceback``); the other tasks go on.  Bad input (an unknown or repeated grid
-key, an empty value list, a bad value, an unusable folder, an unreachable Ray address) raises
-a GroundingError (``SweepError``, ``ConfigError``, ``EngineError``) with one line before any
-folder is made or task started.
+parses, says completed, has no error and the expected seed) and runs the rest; a sweep started
+with other options (grid, seeds, --log, config), or a combination folder whose config.toml
+differs from the combination's config, is refused before anything runs, with the differences
+listed (experiment/resume.py), so results of two experiments never mix.  Failures.  A task
+that raises, or whose worker process dies, is recorded as failed with its combination and
+error (rep-XXX.json has ``error``, and ``traceback`` for a bug); the other tasks go on.
+Bad input (an unknown or repeated grid key, an empty value list, a bad value, an unusable
+folder, an unreachable Ray address) raises a GroundingError (``SweepError``, ``ConfigError``,
+``EngineError``) with one line before any folder is made or task started.
 
 Engines (experiment/engines.py).  ``local``: the process pool of `grounding run`, ``jobs``
 workers (the config's ``run.jobs``; 0: all cores).  ``ray``: joins a running cluster at
@@ -42,28 +43,27 @@ workers write the logs; the driver writes each task's json again from the return
 from __future__ import annotations
 
 import copy
-import dataclasses
 import itertools
 import os
 import sys
 import time
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from grounding.core import runfolder
+from grounding.core import files, runfolder
 from grounding.core.config import ConfigError, deep_update, nested
 from grounding.core.errors import GroundingError
 from grounding.core.names import ENGINES
 from grounding.core.runfolder import RunFolder
-from grounding.learner.config import ExperimentConfig, RunConfig, load_config, to_toml
+from grounding.learner.config import ExperimentConfig, load_config, to_toml
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import replication_seed
 
 from . import engines
 from .grid import SweepError, combination_name, format_value, parse_grid, resolved
+from .resume import grid_json, is_resume
 from .runner import Job, config_facts, replicate
 
 
@@ -158,63 +158,9 @@ def plan_sweep(grid: dict[str, list[Any]] | list[str], out: str | Path,
             name = f"{name}-{len(names)}"
         names.add(name)
         combinations.append(Combination(name, values, cfg, lexicons[lex_key].to_toml()))
-    path = Path(out).absolute()
-    resume = _check_folder(path, combinations)
-    return SweepPlan(path, resolved_grid, n, base, combinations, resume)
-
-
-def _science(config: ExperimentConfig) -> ExperimentConfig:
-    """What a combination's results depend on: not its replications, not how it was run."""
-    return dataclasses.replace(config, replications=1, run=RunConfig())
-
-
-def _check_folder(out: Path, combinations: list[Combination]) -> bool:
-    if out.exists() and not out.is_dir():
-        raise SweepError(f"{out} exists and is not a folder")
-    if not out.exists() or not any(out.iterdir()):
-        return False
-    sweep_file = out / runfolder.SWEEP
-    if not sweep_file.exists():
-        raise SweepError(f"{out} exists and is not a sweep folder (no {runfolder.SWEEP}); a "
-                         "folder is never overwritten (choose another --out)")
-    try:
-        meta = runfolder.read_json(sweep_file)
-    except runfolder.RunFolderError as e:
-        raise SweepError(f"{sweep_file} cannot be read: {e}") from None
-    if (meta.get("format") != runfolder.SWEEP_FORMAT
-            or meta.get("format_version") != runfolder.SWEEP_FORMAT_VERSION):
-        raise SweepError(f"{sweep_file}: not a {runfolder.SWEEP_FORMAT} "
-                         f"v{runfolder.SWEEP_FORMAT_VERSION} folder")
-    for c in combinations:
-        cfg_file = RunFolder(out / c.name).config
-        if not cfg_file.exists():
-            continue
-        try:
-            old = load_config(cfg_file)
-        except ConfigError as e:
-            raise SweepError(f"{cfg_file}: {e}") from None
-        if _science(old) != _science(c.config):
-            raise SweepError(f"{out / c.name} was run with another config; a sweep never mixes "
-                             "configs (choose another --out, or the same --config/--set)")
-    return True
-
-
-# ---------------------------------------------------------------------- a task
-def run_task(job: Job) -> dict:
-    """One task (in a worker): the runner's replication; any exception becomes a failure, so
-    that the other tasks go on (its traceback is kept in its rep-XXX.json).
-
-    The log of an earlier, unfinished attempt is removed first (the writer never overwrites a
-    log): the task is re-run from its seed and writes the same steps again.
-    """
-    folder = RunFolder(Path(job.run_dir))
-    try:
-        folder.log(job.index).unlink(missing_ok=True)
-        return replicate(job)
-    except Exception as e:  # a task's failure is reported and the sweep goes on
-        out = engines.failure(job, f"{type(e).__name__}: {e}", traceback.format_exc())
-        runfolder.write_json(folder.result(job.index), out)
-        return out
+    plan = SweepPlan(Path(out).absolute(), resolved_grid, n, base, combinations, False)
+    plan.resume = is_resume(plan.out, plan)
+    return plan
 
 
 def finished(task: Task, out: Path) -> bool:
@@ -275,13 +221,17 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
     from tqdm import tqdm
 
     out, opts = plan.out, plan.base.run
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.exists():
+        files.make_folder(out, "sweep folder")
     meta = _sweep_meta(plan, engine, address, command)
-    runfolder.write_json(out / runfolder.SWEEP, meta)
+    # a new sweep claims its folder with the first sweep.json, which must not exist yet
+    runfolder.write_json(out / runfolder.SWEEP, meta, replace=plan.resume)
     for c in plan.combinations:
         folder = RunFolder(out / c.name)
-        folder.path.mkdir(exist_ok=True)
-        runfolder.write_text(folder.config, to_toml(c.config))
+        if not folder.path.exists():
+            files.make_folder(folder.path, "run")
+        if not folder.config.exists():  # a resumed one keeps its own (checked the same)
+            runfolder.write_text(folder.config, to_toml(c.config))
     todo_set = {id(t) for t in todo}
     outcomes = {id(t): TaskOutcome(t, "not run" if id(t) in todo_set else "skipped")
                 for t in tasks}
@@ -298,7 +248,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
 
     def on_result(task: Task, job: Job, result: dict) -> None:
         nonlocal failed
-        runfolder.write_json(task.result_path(out), result)
+        runfolder.write_json(task.result_path(out), result, replace=True)
         error = result.get("error", "")
         status = "failed" if error else "complete" if result.get("completed") else "interrupted"
         outcomes[id(task)] = TaskOutcome(task, status, error)
@@ -313,9 +263,9 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
         if not items:
             completed = True
         elif engine == "ray":
-            completed = engines.run_ray(items, opts.jobs if address else 0, on_result, run_task)
+            completed = engines.run_ray(items, opts.jobs if address else 0, on_result, replicate)
         else:
-            completed = engines.run_local(items, workers, on_result, run_task, notice=bar.write)
+            completed = engines.run_local(items, workers, on_result, replicate, notice=bar.write)
     finally:
         bar.close()
     elapsed = time.perf_counter() - started
@@ -333,7 +283,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
                 skipped=len(tasks) - len(todo),
                 failed=[{"combination": o.task.combination.name, "seed": o.task.seed,
                          "error": o.error} for o in results if o.status == "failed"])
-    runfolder.write_json(out / runfolder.SWEEP, meta)
+    runfolder.write_json(out / runfolder.SWEEP, meta, replace=True)
     return SweepOutcome(out, status, results, elapsed, errors)
 
 
@@ -345,8 +295,7 @@ def _sweep_meta(plan: SweepPlan, engine: str, address: str | None, command: str)
     log_level = plan.base.run.log
     return {
         "format": runfolder.SWEEP_FORMAT, "format_version": runfolder.SWEEP_FORMAT_VERSION,
-        "grid": {k: [list(v) if isinstance(v, tuple) else v for v in vs]
-                 for k, vs in plan.grid.items()},
+        "grid": grid_json(plan.grid),
         "seeds": plan.seeds, "seed_rule": "task (combination, s) is replication s of the "
                                           "combination: seed SeedSequence([config.seed, s])",
         "combinations": [{"name": c.name, "values": _jsonable(c.values)}
@@ -377,9 +326,9 @@ def _update_folders(plan: SweepPlan, outcomes: dict, command: str) -> None:
                   else "interrupted")
         runfolder.write_json(folder.manifest, runfolder.manifest(
             replications=plan.seeds, seed=c.config.seed, log_level=c.config.run.log,
-            status=status, command=command, sweep=".."))
+            status=status, command=command, sweep=".."), replace=True)
         summary = runfolder.summary(
             results, Lexicon.from_toml(c.lexicon_toml).by_unit(), asked=plan.seeds,
             status=status, run_seed=c.config.seed, grid=_jsonable(c.values),
             **config_facts(c.config))
-        runfolder.write_json(folder.summary, summary)
+        runfolder.write_json(folder.summary, summary, replace=True)

@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+from grounding.core.body import OUTPUT_NAMES
 from grounding.core.config import (
     ConfigError,
     Range,
@@ -27,14 +28,15 @@ from grounding.core.config import (
     to_toml,
 )
 from grounding.core.names import LogLevel
+from grounding.logging.schema import N_HIDDEN
 from grounding.sim.config import SimConfig
 
 from .network import Architecture
 
 # the config API: ours, and the mechanism's (grounding.core.config) that callers use with it
 __all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConfig",
-           "NetworkConfig", "RunConfig", "ScoringConfig", "config_from_toml", "load_config",
-           "parse_override", "parse_overrides", "preset_names", "to_toml"]
+           "NetworkConfig", "RunConfig", "ScoringConfig", "check_buildable", "config_from_toml",
+           "load_config", "parse_override", "parse_overrides", "preset_names", "to_toml"]
 
 Positive = Range(gt=0)
 NonNegative = Range(ge=0)
@@ -126,6 +128,29 @@ class ExperimentConfig:
 
 
 
+def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
+    """The checks that span fields: a network that can be built, driven and logged.  Each
+    field's own range is checked where it is read (grounding.core.config); these are run on
+    the config as a whole, once it is resolved."""
+    n = config.network
+    if n.output_units != len(OUTPUT_NAMES):
+        raise ConfigError(f"network.output_units must be {len(OUTPUT_NAMES)}, one per driven "
+                          f"joint of the body ({', '.join(OUTPUT_NAMES)}), got {n.output_units}")
+    if n.architecture == "modular":
+        if n.output_units % n.module_size:
+            raise ConfigError(f"network.module_size must divide network.output_units "
+                              f"({n.output_units}) into whole modules, got {n.module_size}")
+        if n.hidden_units != n.output_units:
+            raise ConfigError(f"a modular network pairs each module's hidden units with its "
+                              f"outputs: network.hidden_units must be {n.output_units}, got "
+                              f"{n.hidden_units} (or network.architecture = \"full\")")
+    if n.hidden_units != N_HIDDEN and (config.run.log == "steps" or config.run.live):
+        raise ConfigError(f"network.hidden_units must be {N_HIDDEN} when steps are logged or "
+                          f"viewed live (the /step record holds {N_HIDDEN} hidden activations), "
+                          f"got {n.hidden_units}; log trials or nothing for another size")
+    return config
+
+
 def preset_names() -> list[str]:
     folder = resources.files("grounding.configs").joinpath("presets")
     return sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
@@ -145,7 +170,7 @@ def load_config(path: str | Path | None = None, preset: str | None = None,
         config = merge(config, read_toml(path))
     if overrides:
         config = merge(config, overrides)
-    return config
+    return check_buildable(config)
 
 
 def config_from_toml(text: str) -> ExperimentConfig:
@@ -155,6 +180,6 @@ def config_from_toml(text: str) -> ExperimentConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"stored config is not valid TOML: {e}") from None
-    return merge(ExperimentConfig(), data)
+    return check_buildable(merge(ExperimentConfig(), data))
 
 

@@ -179,6 +179,18 @@ class Session:
         row["average_posture_error"] = score.average
         self.sink.write_trial(row[0], self.step * self._dt_ns)
 
+    @staticmethod
+    def _check_physics(ctx: TrialContext, rec: _Recorder) -> None:
+        """A NaN angle comes from the physics, never from a weight (the motors refuse a NaN
+        command), so it is named as such, not blamed on the network."""
+        if math.isfinite(sum(rec.pe)):
+            return
+        t = next(i for i, v in enumerate(rec.pe) if not math.isfinite(v))
+        raise TrainingError(f"the physics gave a non-finite joint angle at step {t} of the "
+                            f"action in stage {ctx.stage}, epoch {ctx.epoch}, while performing "
+                            f"{ctx.word}: the simulation became unstable (check the [sim] "
+                            "values), not the network; the log up to there is kept")
+
     def _check_finite(self, ctx: TrialContext) -> None:
         if not self.net.finite():
             raise TrainingError(f"a weight became NaN in stage {ctx.stage}, epoch {ctx.epoch}, "
@@ -223,7 +235,8 @@ class Session:
                 try:
                     world.command(1, o)
                 except MotorCommandError:
-                    self._check_finite(ctx)  # a NaN weight is the only way to get here
+                    self._check_physics(ctx, rec)  # NaN angles made NaN targets, then weights
+                    self._check_finite(ctx)  # else a NaN weight is the only way to get here
                     raise
                 if replay is None and changed[t]:
                     world.command(0, rows[t])
@@ -247,6 +260,7 @@ class Session:
                 self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
             raise
         self._emit(rec, ctx, phase, unit, 0, lr if learn else 0.0)
+        self._check_physics(ctx, rec)
         if start is not None:
             self._keep(rec, start, replay)
         pe = rec.pe

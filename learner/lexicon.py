@@ -23,6 +23,27 @@ class LexiconError(GroundingError):
     """A bad utterance or lexicon file; the message is one line meant for the user."""
 
 
+# A lexicon file's keys, and what each holds
+KEYS = {"input_units": "a whole number > 0", "filler_words": "a list of words",
+        "basic": "a list of words", "descriptions": "a list of descriptions (strings)"}
+
+
+def _check_keys(data: dict, where: str) -> None:
+    """Unknown keys and wrong types refused, as a config's are (a misspelled key would
+    otherwise drop its words without a word)."""
+    for key, value in data.items():
+        if key not in KEYS:
+            near = difflib.get_close_matches(key, list(KEYS), n=1)
+            hint = f" (did you mean {near[0]}?)" if near else f"; it takes {', '.join(KEYS)}"
+            raise LexiconError(f"{where}: unknown key {key!r}{hint}")
+        if key == "input_units":
+            ok = isinstance(value, int) and not isinstance(value, bool) and value > 0
+        else:
+            ok = isinstance(value, list) and all(isinstance(v, str) for v in value)
+        if not ok:
+            raise LexiconError(f"{where}: {key} must be {KEYS[key]}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class Command:
     word: str
@@ -42,12 +63,14 @@ class Lexicon:
 
     # ----------------------------------------------------------------- building
     @classmethod
-    def from_toml(cls, text: str) -> Lexicon:
+    def from_toml(cls, text: str, where: str = "lexicon") -> Lexicon:
+        """A lexicon from its TOML; ``where`` names it in errors (its file)."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
-            raise LexiconError(f"lexicon is not valid TOML: {e}") from None
-        lex = cls(input_units=int(data.get("input_units", 26)),
+            raise LexiconError(f"{where} is not valid TOML: {e}") from None
+        _check_keys(data, where)
+        lex = cls(input_units=data.get("input_units", 26),
                   filler_words=tuple(w.lower() for w in data.get("filler_words", ["is", "and"])))
         for name in data.get("basic", []):
             lex.add_basic(name)
@@ -74,9 +97,12 @@ class Lexicon:
                                    f"the package's: {', '.join(names)}")
             return cls.from_toml(folder.joinpath(f"{path}.toml").read_text())
         try:
-            return cls.from_toml(Path(path).read_text())
+            text = Path(path).read_bytes().decode("utf-8")
         except OSError as e:
             raise LexiconError(f"cannot read lexicon {path}: {e.strerror}") from None
+        except UnicodeDecodeError as e:
+            raise LexiconError(f"lexicon {path} is not UTF-8 text (byte {e.start})") from None
+        return cls.from_toml(text, f"lexicon {path}")
 
     def _check_room(self, name: str) -> None:
         if name in self.words:

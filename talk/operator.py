@@ -28,6 +28,7 @@ from pathlib import Path
 
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.errors import GroundingError
+from grounding.core.files import WriteError
 from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.checkpoint import Checkpoint, CheckpointError
@@ -377,9 +378,9 @@ class Operator:
                         self.checkpoint.replication_seed, step=self.session.step,
                         taught=[w.name for w in self.words() if w.name in self.taught])
         try:
-            return cp.save(path).resolve()
-        except OSError as e:
-            raise OperatorError(f"cannot write {path}: {e.strerror}") from None
+            return cp.save(path).resolve()  # never over an existing file, the run's own too
+        except WriteError as e:
+            raise OperatorError(str(e)) from None
 
     def close(self) -> None:
         if self.log is not None:

@@ -20,19 +20,19 @@ import time
 import uuid
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
 from grounding.logging import schema
-from grounding.logging.errors import ViewerError
+from grounding.logging.errors import LogWriteError, ViewerError
 from grounding.logging.sink import StepSink
 
 from .blueprint import blueprint
 from .events import describe_changes
+from .rrdfile import RrdFile
 from .scene import APPLICATION_ID, Scene
-from .viewer import find_viewer, parse_target
+from .viewer import check_viewer, find_viewer, parse_target
 
 # Thinning keeps the steps whose global step is a multiple of the stride.  Strides are primes
 # (after 1 and 2) so that the steps shown walk through every step of an action: a stride of
@@ -89,22 +89,27 @@ class LiveSink:
         self._last_trial = self._window_start
 
         self.scene = Scene.from_metadata(urdf, metadata or {})
-        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
         bp = blueprint(self.scene, live=True)
-        try:
-            if mode == "spawn":
-                self.rec.spawn(executable_path=find_viewer(), default_blueprint=bp)
-            elif mode == "connect":
-                self.rec.connect_grpc(arg, default_blueprint=bp)
-            else:
-                path = Path(arg)
-                if not path.parent.is_dir():
-                    raise ViewerError(f"{path}: folder {path.parent} does not exist")
-                self.rec.save(path, default_blueprint=bp)
-        except ViewerError:
-            raise
-        except Exception as exc:  # the bindings raise RuntimeError/ValueError
-            raise ViewerError(f"live view ({target}): {exc}") from None
+        self._file: RrdFile | None = None
+        if mode == "save":  # written whole when the view closes (rrdfile.py says why)
+            try:
+                self._file = RrdFile(arg, APPLICATION_ID, uuid.uuid4())
+            except LogWriteError as e:
+                raise ViewerError(f"live view: {e}") from None
+            self.rec = self._file.rec
+            self.rec.send_blueprint(bp, make_active=False, make_default=True)
+        else:
+            self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
+            try:
+                if mode == "spawn":
+                    self.rec.spawn(executable_path=find_viewer(), default_blueprint=bp)
+                else:
+                    check_viewer(arg)  # once, with a timeout: or the run is slowed, not told
+                    self.rec.connect_grpc(arg, default_blueprint=bp)
+            except ViewerError:
+                raise
+            except Exception as exc:  # the bindings raise RuntimeError/ValueError
+                raise ViewerError(f"live view ({target}): {exc}") from None
         self.rec.send_recording_name(recording_name or f"live: replication {replication}")
         self.scene.log_static(self.rec)
 
@@ -158,11 +163,19 @@ class LiveSink:
         try:
             if not self._failed:
                 self._flush(self._clock())
+            if self._file is not None:  # a file that cannot be written is an error
                 try:
-                    self.rec.flush(timeout_sec=10.0)
-                except Exception as exc:  # a viewer that went away: the log matters more
-                    warnings.warn(f"live view: {exc}", RuntimeWarning, stacklevel=2)
-            self.rec.disconnect()
+                    if not self._failed:
+                        self._file.finish()
+                finally:
+                    self._file.close()
+            else:
+                if not self._failed:
+                    try:
+                        self.rec.flush(timeout_sec=10.0)
+                    except Exception as exc:  # a viewer that went away: the log matters more
+                        warnings.warn(f"live view: {exc}", RuntimeWarning, stacklevel=2)
+                self.rec.disconnect()
         finally:
             self._closed = True
             self.inner.close()

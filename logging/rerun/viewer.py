@@ -1,15 +1,27 @@
-"""The rerun viewer: finding it, opening a replay in it, and the live view's targets."""
+"""The rerun viewer: finding it, opening a replay in it, and the live view's targets.
+
+A live view's target is checked before any training starts (``check_target``): a viewer to
+connect to must answer one TCP connect within a few seconds, because rerun's own client,
+given an address where nothing listens, retries in the background for the whole run (which
+it slowed tenfold here) and the run still ends as if all was well; a file to save to must not
+exist.
+"""
 
 from __future__ import annotations
 
 import os
+import socket
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import rerun as rr
 
+from grounding.core import files
 from grounding.logging.errors import ViewerError
 
 MODES = ("spawn", "connect", "save")
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"  # what rerun connects to by default
+CONNECT_TIMEOUT_S = 3.0
 
 
 def find_viewer() -> str:
@@ -70,3 +82,33 @@ def spawn_viewer(port: int = 9876) -> str:
     except Exception as exc:
         raise ViewerError(f"could not start the rerun viewer: {exc}") from None
     return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
+def check_viewer(url: str | None, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """One TCP connect to the viewer at ``url`` (``connect=URL``), or ViewerError."""
+    url = url or DEFAULT_URL
+    try:
+        parts = urlsplit(url)
+        host, port = parts.hostname, parts.port or 9876
+    except ValueError:
+        host = port = None
+    if not host or not parts.scheme.startswith("rerun") and parts.scheme not in ("http", "https"):
+        raise ViewerError(f"live view: {url!r} is not a rerun viewer URL (like {DEFAULT_URL})")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        raise ViewerError(f"cannot reach a rerun viewer at {url}: {files.why(exc)} (start one "
+                          "with `rerun`, or use --rerun spawn or save=FILE.rrd)") from None
+
+
+def check_target(target: str) -> None:
+    """A live-view target that can be used, checked before any work: a viewer that answers,
+    a file name that is free (ViewerError otherwise)."""
+    mode, arg = parse_target(target)
+    if mode == "connect":
+        check_viewer(arg)
+    elif mode == "save":
+        try:
+            files.check_new_file(arg)
+        except files.WriteError as e:
+            raise ViewerError(f"live view: {e}") from None

@@ -7,11 +7,30 @@ package: production code has no fault hooks.
 
 - ``nan-weight@LR``: the first backprop step taken at learning rate LR writes NaN into an output
   bias, as a diverging learner would.
+- ``nan-physics@N``: from the N-th reading of the imitator's joint angles on, the physics
+  returns NaN, as an unstable simulation would.
+- ``kill-worker@I``: the worker running replication I is killed by the OS (SIGKILL) when it
+  reports its first progress.
+- ``raise-in-worker@I``: replication I raises a ZeroDivisionError (a bug, not a GroundingError)
+  when it reports its first progress.
+- ``sigint-at-shutdown``: Ctrl-C arrives as the parent shuts its process pool down, after the
+  replications have finished.
+- ``sigint-at-teach``: Ctrl-C arrives at the first grounding-transfer trial (while `grounding
+  talk` teaches a word).
+- ``sigint-in-replay``: Ctrl-C arrives while a replay's steps are being sent to rerun.
+- ``enospc@TEXT``: every file whose path contains TEXT fails to be written with "No space left
+  on device" (the disk-full fault where no small tmpfs can be mounted).
 """
 
 import os
 
 _faults = [f for f in os.environ.get("GROUNDING_FAULTS", "").split(",") if f]
+
+
+def _sigint() -> None:
+    import signal
+
+    os.kill(os.getpid(), signal.SIGINT)
 
 
 def _nan_weight(lr_text: str) -> None:
@@ -28,9 +47,129 @@ def _nan_weight(lr_text: str) -> None:
     network.Network.backward = poisoned
 
 
+def _nan_physics(count: str) -> None:
+    from grounding.sim import world
+
+    angles = world.World.angles_list
+    calls = [0]
+
+    def unstable(self, role):
+        out = angles(self, role)
+        if role == 1:
+            calls[0] += 1
+            if calls[0] >= int(count):
+                return [float("nan")] * len(out)
+        return out
+
+    world.World.angles_list = unstable
+
+
+def _in_replication(index: str, act) -> None:
+    """``act()`` in the worker of replication ``index``, at its first progress report."""
+    from grounding.learner import replication
+
+    run = replication.run_replication
+
+    def faulty(config, lexicon, i, sink, *args, progress=None, **kwargs):
+        if i == int(index):
+            def progress(n, _report=progress):
+                act()
+        return run(config, lexicon, i, sink, *args, progress=progress, **kwargs)
+
+    replication.run_replication = faulty
+
+
+def _kill() -> None:
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _raise() -> None:
+    raise ZeroDivisionError("injected bug")
+
+
+def _sigint_at_shutdown() -> None:
+    from concurrent.futures import process
+
+    shutdown = process.ProcessPoolExecutor.shutdown
+    done = [False]
+
+    def interrupted(self, *args, **kwargs):
+        if not done[0]:
+            done[0] = True
+            _sigint()
+        return shutdown(self, *args, **kwargs)
+
+    process.ProcessPoolExecutor.shutdown = interrupted
+
+
+def _sigint_at_teach() -> None:
+    from grounding.learner import episode
+
+    transfer = episode.Session.transfer
+    done = [False]
+
+    def interrupted(self, ctx, lr):
+        if not done[0]:
+            done[0] = True
+            _sigint()
+        return transfer(self, ctx, lr)
+
+    episode.Session.transfer = interrupted
+
+
+def _sigint_in_replay() -> None:
+    from grounding.logging.rerun import scene
+
+    send = scene.Scene.send_steps
+
+    def interrupted(self, *args, **kwargs):
+        send(self, *args, **kwargs)
+        _sigint()
+
+    scene.Scene.send_steps = interrupted
+
+
+def _enospc(text: str) -> None:
+    import errno
+
+    from grounding.core import files
+    from grounding.logging import container
+
+    def full(path) -> OSError:
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    publish = files.publish
+
+    def no_space_publish(tmp, path, **kwargs):
+        if text in str(path):
+            tmp.unlink()
+            raise full(path)
+        return publish(tmp, path, **kwargs)
+
+    files.publish = no_space_publish
+    append = container.McapContainer._append
+
+    def no_space_append(self, data):
+        if text in str(self.path) and self._end:
+            self._file.write = lambda _data: (_ for _ in ()).throw(full(self.path))
+        return append(self, data)
+
+    container.McapContainer._append = no_space_append
+
+
+_SIMPLE = {"sigint-at-shutdown": _sigint_at_shutdown, "sigint-at-teach": _sigint_at_teach,
+           "sigint-in-replay": _sigint_in_replay}
+_WITH_ARG = {"nan-weight": _nan_weight, "nan-physics": _nan_physics, "enospc": _enospc,
+             "kill-worker": lambda i: _in_replication(i, _kill),
+             "raise-in-worker": lambda i: _in_replication(i, _raise)}
+
 for fault in _faults:
     name, _, arg = fault.partition("@")
-    if name == "nan-weight":
-        _nan_weight(arg)
+    if name in _SIMPLE and not arg:
+        _SIMPLE[name]()
+    elif name in _WITH_ARG and arg:
+        _WITH_ARG[name](arg)
     else:
         raise SystemExit(f"unknown fault {fault!r} in GROUNDING_FAULTS")
