@@ -20,6 +20,7 @@ from . import curves, fig4
 from .collect import Collected
 from .document import Block, Figure, Heading, Para, Table
 from .meta import RunMeta
+from .output import parquet_bytes
 from .stats import fmt, num
 
 TEST = STAGE_CODE["TEST"]
@@ -38,7 +39,7 @@ class Context:
     def table(self, name: str, frame: pl.DataFrame, what: str) -> str:
         """Save ``frame`` as ``<name>.parquet``; returns the file name."""
         file = f"{name}.parquet"
-        frame.write_parquet(self.out / file)
+        (self.out / file).write_bytes(parquet_bytes(frame))
         self.files[file] = what
         return file
 

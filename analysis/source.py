@@ -99,6 +99,9 @@ def _folder_logs(folder: Path, notes: list[str]) -> tuple[list[Path], dict | Non
                      f"analysed the {len(listed)} rep-*.mcap logs found in it.")
         return listed, None
     missing = [p.name for p in listed if not p.exists()]
+    if missing and len(missing) == len(listed):
+        raise AnalysisError(f"{folder}: the run has no logs to analyse (its manifest lists "
+                            f"{', '.join(missing)}, and none is there)")
     if missing:
         notes.append(f"Logs listed in the manifest are missing: {', '.join(missing)}.")
     status = manifest.get("status")

@@ -24,7 +24,7 @@ from typing import Any
 import polars as pl
 
 from grounding.core import shapes
-from grounding.core.files import write_with
+from grounding.core.files import write_bytes
 from grounding.core.names import LEVELS, PAPER_FINAL_RMS
 from grounding.core.runfolder import (
     SWEEP,
@@ -38,6 +38,7 @@ from grounding.core.runfolder import (
 )
 
 from .errors import AnalysisError
+from .output import parquet_bytes
 
 
 def read_sweep(folder: str | Path) -> dict:
@@ -212,6 +213,6 @@ def write_sweep_results(folder: str | Path) -> tuple[Path, Path]:
     meta = read_sweep(folder)
     table = sweep_table(folder)
     # the sweep's own state, rewritten whole on each resume
-    write_with(folder / SWEEP_RESULTS, table.write_parquet, replace=True)
+    write_bytes(folder / SWEEP_RESULTS, parquet_bytes(table), replace=True)
     write_text(folder / SWEEP_REPORT, sweep_report(table, meta), replace=True)
     return folder / SWEEP_RESULTS, folder / SWEEP_REPORT

@@ -13,6 +13,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 
 from grounding.core.errors import GroundingError
 
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     module = importlib.import_module(f"grounding.cli.{args.command}")
+    _warnings_as_lines(args.command)
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:
@@ -60,6 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     except GroundingError as e:
         print(f"grounding {args.command}: error: {e}", file=sys.stderr)
         return 2
+
+
+def _warnings_as_lines(command: str) -> None:
+    """A warning (an unfinished log, a live view switched off) is one line, like an error."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"grounding {command}: warning: {message}", file=file or sys.stderr)
+
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":

@@ -100,6 +100,8 @@ def _run_script(conversation, lines: list[str], interrupted: list[str]) -> int:
         print(reply.text, flush=True)
         if not reply.ok:
             failed.append(number)
+            print(f"grounding talk: line {number}: {reply.text.splitlines()[0]}",
+                  file=sys.stderr, flush=True)
         if interrupted:
             print(f"grounding talk: interrupted while teaching {interrupted[0]} (line {number});"
                   " what it learned is kept, the rest of the script was not run",

@@ -177,20 +177,25 @@ def check_new_folder(path: str | os.PathLike, what: str = "folder") -> Path:
 @contextlib.contextmanager
 def new_folder(path: str | os.PathLike, what: str = "folder") -> Iterator[Path]:
     """A folder filled under a temporary name beside ``path`` and renamed into place when the
-    block ends without an error (removed otherwise): a report appears whole or not at all."""
+    block ends without an error (removed otherwise): a report appears whole or not at all.
+    An OS error while it is filled (a full disk) is a WriteError naming ``path``."""
     path = check_new_folder(path, what)
     tmp = temp_name(path)
     shutil.rmtree(tmp, ignore_errors=True)  # left by a killed process with our pid
-    make_folder(tmp, what)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.mkdir()
+    except OSError as exc:
+        raise WriteError(f"cannot create {what} {path}: {why(exc)}") from None
     try:
         yield tmp
-        try:
-            os.rename(tmp, path)  # refuses a non-empty folder that appeared meanwhile
-        except OSError as exc:
-            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR):
-                raise FileExistsWriteError(f"{path} appeared while the {what} was written; "
-                                           "nothing that exists is overwritten") from None
-            raise WriteError(f"cannot create {what} {path}: {why(exc)}") from None
+        os.rename(tmp, path)  # refuses a non-empty folder that appeared meanwhile
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if exc.errno in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR):
+            raise FileExistsWriteError(f"{path} appeared while the {what} was written; "
+                                       "nothing that exists is overwritten") from None
+        raise WriteError(f"cannot write {what} {path}: {why(exc)}") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -246,6 +246,9 @@ def read_manifest(folder: Path) -> dict | None:
     if data.get("format_version") != RUN_FORMAT_VERSION:
         raise RunFolderError(f"{path}: run format version {data.get('format_version')}, this "
                              f"version reads version {RUN_FORMAT_VERSION}")
+    wrong = shapes.shape_error(data, shapes.MANIFEST)
+    if wrong is not None:
+        raise RunFolderError(f"{path}: {wrong}")
     return data
 
 

@@ -13,6 +13,7 @@ log is closed properly and every finished replication is kept.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import sys
 import time
@@ -176,11 +177,17 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
     jobs = min(n, opts.jobs or mp.cpu_count() or 1)
     live = live_targets(opts.live, n)  # a bad target fails here, before any work
     folder = runfolder.new_run_folder(out)
-    runfolder.write_text(folder.config, to_toml(config))
     head = dict(replications=n, seed=config.seed, log_level=opts.log, command=command)
     created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    runfolder.write_json(folder.manifest, runfolder.manifest(**head, status="running",
-                                                             created=created))
+    try:
+        runfolder.write_text(folder.config, to_toml(config))
+        runfolder.write_json(folder.manifest, runfolder.manifest(**head, status="running",
+                                                                 created=created))
+    except GroundingError:  # a full disk, say: no run began, so no folder is left of it
+        for path in (folder.config, folder.path):
+            with contextlib.suppress(OSError):
+                path.unlink() if path.is_file() else path.rmdir()
+        raise
 
     results: dict[int, dict] = {}
     started = time.perf_counter()
@@ -192,7 +199,8 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
         try:
             completed = engines.run_local(items, jobs,
                                           lambda i, job, r: results.__setitem__(i, r),
-                                          replicate, progress=bar.update, notice=bar.write)
+                                          replicate, progress=bar.update,
+                                          notice=lambda text: bar.write(text, sys.stderr))
         finally:
             bar.close()
     except KeyboardInterrupt:  # what finished is kept, and the folder says it was interrupted
@@ -242,10 +250,12 @@ class _Finish:
             elapsed_s=round(elapsed, 2),
             steps_per_s=round(total / elapsed) if elapsed > 0 else 0,
             **config_facts(self.config))
-        runfolder.write_json(folder.summary, summary)
+        # the manifest first: its temporary copy frees the old one's space again, so on a
+        # nearly full disk both fit in that order, and the status never stays at running
         runfolder.write_json(folder.manifest, runfolder.manifest(
             **self.head, status=status, created=self.created, elapsed_s=round(elapsed, 2)),
             replace=True)
+        runfolder.write_json(folder.summary, summary)
         return RunOutcome(folder.path, summary, status, errors)
 
 

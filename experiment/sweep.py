@@ -265,7 +265,8 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
         elif engine == "ray":
             completed = engines.run_ray(items, opts.jobs if address else 0, on_result, replicate)
         else:
-            completed = engines.run_local(items, workers, on_result, replicate, notice=bar.write)
+            completed = engines.run_local(items, workers, on_result, replicate,
+                                          notice=lambda text: bar.write(text, sys.stderr))
     finally:
         bar.close()
     elapsed = time.perf_counter() - started

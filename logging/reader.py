@@ -318,11 +318,12 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         # mapped, not read: the chunks are decompressed straight from the page cache
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
-            end = finish(view) if verify else None
-            checked = end is not None and end.data_crc != 0
-            walk = _Walk(path, verify_chunks=verify and not checked)
+            walk = _Walk(path, verify_chunks=verify)
             error = None
             try:
+                end = finish(view, path) if verify else None
+                checked = end is not None and end.data_crc != 0
+                walk.verify_chunks = verify and not checked
                 complete, why = walk.run(view, end if checked else None)
             except Exception as exc:
                 # the failing frames hold slices of the map, which could then not be closed

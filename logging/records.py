@@ -114,9 +114,10 @@ class Finish:
     summary_crc: int
 
 
-def finish(buf) -> Finish | None:
+def finish(buf, path) -> Finish | None:
     """The footer's account of a finished file, or None where the file has no footer (never
-    finished) or one that does not point at a Data End record."""
+    finished: the closing magic is the last thing a writer writes).  A footer that does not
+    point at a Data End record is damage (bytes were added or removed): LogFormatError."""
     n = len(buf)
     footer = n - len(MAGIC) - FOOTER_SIZE
     if footer < len(MAGIC) or bytes(buf[n - len(MAGIC):]) != MAGIC or buf[footer] != Opcode.FOOTER:
@@ -124,7 +125,9 @@ def finish(buf) -> Finish | None:
     summary_start = _u64(buf, footer + RECORD_PREFIX)[0]
     data_end = (summary_start or footer) - DATA_END_SIZE
     if not len(MAGIC) <= data_end < footer or buf[data_end] != Opcode.DATA_END:
-        return None
+        raise LogFormatError(f"{path}: damaged log: its footer does not point at its Data End "
+                             "record (bytes were added or removed; read it unchecked with "
+                             "--no-verify)")
     return Finish(data_end, _u32(buf, data_end + RECORD_PREFIX)[0], summary_start or footer,
                   footer + RECORD_PREFIX + 16, _u32(buf, footer + RECORD_PREFIX + 16)[0])
 
@@ -160,7 +163,7 @@ def head_metadata(path: str | Path, *, verify: bool = True) -> dict[str, dict[st
             if f.read(len(MAGIC)) != MAGIC:
                 raise LogFormatError(f"{path}: not an MCAP file")
             with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
-                end = finish(mapped) if verify else None
+                end = finish(mapped, path) if verify else None
                 if end is not None:
                     verify_finished(mapped, path, end)
                 records = Records(mapped)

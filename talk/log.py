@@ -52,10 +52,10 @@ class TalkLog:
     def __init__(self, folder: Path | None, *, urdf: str, config_toml: str,
                  run: dict[str, str], talk: dict[str, str], live: str | None = None,
                  replication: int = 0):
-        if live is not None:  # a bad target is refused before any file is made
-            from grounding.logging.rerun.viewer import parse_target
+        if live is not None:  # a bad or unreachable target is refused before any file is made
+            from grounding.logging.rerun.viewer import check_target
 
-            parse_target(live)
+            check_target(live)
         self.folder = Path(folder) if folder is not None else None
         self.urdf = urdf
         self.config_toml = config_toml

@@ -18,8 +18,9 @@ package: production code has no fault hooks.
 - ``sigint-at-teach``: Ctrl-C arrives at the first grounding-transfer trial (while `grounding
   talk` teaches a word).
 - ``sigint-in-replay``: Ctrl-C arrives while a replay's steps are being sent to rerun.
-- ``enospc@TEXT``: every file whose path contains TEXT fails to be written with "No space left
-  on device" (the disk-full fault where no small tmpfs can be mounted).
+- ``enospc@TEXT``: the project's own writers cannot create a file whose path contains TEXT:
+  "No space left on device" (the disk-full fault where no small tmpfs can be mounted; files
+  that libraries write themselves, a report's figures, are not reached).
 """
 
 import os
@@ -132,31 +133,21 @@ def _sigint_in_replay() -> None:
 
 
 def _enospc(text: str) -> None:
+    """The project's own writers (grounding.core.files, the log container) open nothing
+    under a path containing ``text``: the disk is full."""
+    import builtins
     import errno
 
     from grounding.core import files
     from grounding.logging import container
 
-    def full(path) -> OSError:
-        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    def full_open(path, *args, **kwargs):
+        if text in str(path) and any(m in str(args[:1] or kwargs.get("mode", "r"))
+                                     for m in "wxa"):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        return builtins.open(path, *args, **kwargs)
 
-    publish = files.publish
-
-    def no_space_publish(tmp, path, **kwargs):
-        if text in str(path):
-            tmp.unlink()
-            raise full(path)
-        return publish(tmp, path, **kwargs)
-
-    files.publish = no_space_publish
-    append = container.McapContainer._append
-
-    def no_space_append(self, data):
-        if text in str(self.path) and self._end:
-            self._file.write = lambda _data: (_ for _ in ()).throw(full(self.path))
-        return append(self, data)
-
-    container.McapContainer._append = no_space_append
+    files.open = container.open = full_open
 
 
 _SIMPLE = {"sigint-at-shutdown": _sigint_at_shutdown, "sigint-at-teach": _sigint_at_teach,

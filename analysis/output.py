@@ -1,0 +1,18 @@
+"""How the analysis hands its tables to a file: as bytes, which the caller writes.
+
+polars writing a parquet file itself turns the OS's "No space left on device" into a
+``ComputeError`` that names no file; encoded to bytes first, the write is an ordinary one, so
+a full disk is an OSError (a WriteError through grounding.core.files) that names the path.
+"""
+
+from __future__ import annotations
+
+import io
+
+import polars as pl
+
+
+def parquet_bytes(frame: pl.DataFrame) -> bytes:
+    buf = io.BytesIO()
+    frame.write_parquet(buf)
+    return buf.getvalue()
