@@ -103,8 +103,8 @@ def _run_script(conversation, lines: list[str], interrupted: list[str]) -> int:
             print(f"grounding talk: line {number}: {reply.text.splitlines()[0]}",
                   file=sys.stderr, flush=True)
         if interrupted:
-            print(f"grounding talk: interrupted while teaching {interrupted[0]} (line {number});"
-                  " what it learned is kept, the rest of the script was not run",
+            print(f"grounding talk: interrupted while teaching {interrupted[0]} (line {number}): "
+                  "it stopped after its current trial, and the rest of the script was not run",
                   file=sys.stderr, flush=True)
             return 130
         if conversation.done:

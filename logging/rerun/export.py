@@ -68,7 +68,7 @@ def write_replay(
         scene = Scene.from_log(log)
         index = sel.index[::every]
         label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
-        rec.send_blueprint(blueprint(scene), make_active=False, make_default=True)
+        file.send_blueprint(blueprint(scene))
         rec.send_recording_name(f"{where}: {label}")
         scene.log_static(rec)
         steps, times = log.steps, log.step_log_time_ns

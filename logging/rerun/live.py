@@ -97,7 +97,7 @@ class LiveSink:
             except LogWriteError as e:
                 raise ViewerError(f"live view: {e}") from None
             self.rec = self._file.rec
-            self.rec.send_blueprint(bp, make_active=False, make_default=True)
+            self._file.send_blueprint(bp)
         else:
             self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
             try:

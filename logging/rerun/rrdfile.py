@@ -36,6 +36,11 @@ class RrdFile:
         self._stream = self.rec.binary_stream()
         self._done = False
 
+    def send_blueprint(self, blueprint) -> None:
+        """The layout the file opens with: its default blueprint, as ``rec.save(path,
+        default_blueprint=...)`` would store it."""
+        self.rec.send_blueprint(blueprint, make_active=False, make_default=True)
+
     def finish(self) -> Path:
         """Encode what is left and write the file; LogWriteError (naming it) if it cannot."""
         self._done = True
