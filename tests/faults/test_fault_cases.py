@@ -142,32 +142,35 @@ def case_run_into_an_existing_empty_folder(ctx):
 @case(2, r"refusing to overwrite .*checkpoints/rep-000-TEST\.npz")
 def case_replay_over_a_checkpoint(ctx):
     return Call(["replay", str(ctx.run), "--out", str(ctx.run / "checkpoints" /
-                                                       "rep-000-TEST.npz")], [ctx.run])
+                                                       "rep-000-TEST.npz")], [ctx.run], here=True)
 
 
 @case(2, r"refusing to overwrite .*old\.rrd")
 def case_replay_over_an_earlier_replay(ctx):
     (ctx.tmp / "old.rrd").write_bytes(b"an earlier replay")
-    return Call(["replay", str(ctx.run), "--out", str(ctx.tmp / "old.rrd")], [ctx.run, ctx.tmp])
+    return Call(["replay", str(ctx.run), "--out", str(ctx.tmp / "old.rrd")], [ctx.run, ctx.tmp],
+                here=True)
 
 
 @case(2, r"refusing to overwrite .*replay-rep000-TEST\.rrd")
 def case_replay_twice_into_its_default_name(ctx):
     run = ctx.copy_run()
     (run / "replay-rep000-TEST.rrd").write_bytes(b"the first replay")
-    return Call(["replay", str(run)], [run])
+    return Call(["replay", str(run)], [run], here=True)
 
 
 @case(2, r"is a folder, not a file name")
 def case_replay_onto_a_folder(ctx):
-    return Call(["replay", str(ctx.run), "--out", str(ctx.run / "checkpoints")], [ctx.run])
+    return Call(["replay", str(ctx.run), "--out", str(ctx.run / "checkpoints")], [ctx.run],
+                here=True)
 
 
 @case(2, r"report already exists; a report is never overwritten")
 def case_analyze_over_an_existing_report(ctx):
     (ctx.tmp / "report").mkdir()
     (ctx.tmp / "report" / "report.md").write_text("my notes")
-    return Call(["analyze", str(ctx.run), "--out", str(ctx.tmp / "report")], [ctx.run, ctx.tmp])
+    return Call(["analyze", str(ctx.run), "--out", str(ctx.tmp / "report")], [ctx.run, ctx.tmp],
+                here=True)
 
 
 @case(1, r"line 1: error: refusing to overwrite .*rep-000-TEST\.npz")
@@ -182,7 +185,7 @@ def case_talk_save_over_the_runs_own_checkpoint(ctx):
 def case_analyze_a_log_whose_config_metadata_changed(ctx):
     run = ctx.copy_run()
     replace_once(run / "rep-000.mcap", b"success_tolerance = 0.1", b"success_tolerance = 0.9")
-    return Call(["analyze", str(run)], [run], after=lambda r: _absent(run / "report"))
+    return Call(["analyze", str(run)], [run], after=lambda r: _absent(run / "report"), here=True)
 
 
 @case(2, r"rep-000\.mcap: damaged log: its data section .* does not match its CRC")
@@ -190,14 +193,14 @@ def case_replay_a_log_whose_lexicon_metadata_changed(ctx):
     run = ctx.copy_run()
     replace_once(run / "rep-000.mcap", b"GRAB [is] CLOSE_LEFT_ARM [and] CLOSE_RIGHT_ARM",
                  b"GRAB [is] CLOSE_RIGHT_ARM [and] CLOSE_LEFT_ARM")
-    return Call(["replay", str(run)], [run])
+    return Call(["replay", str(run)], [run], here=True)
 
 
 @case(2, r"rep-000\.mcap: damaged log: its footer does not point at its Data End record")
 def case_replay_a_log_with_bytes_cut_from_its_metadata(ctx):
     run = ctx.copy_run()
     replace_once(run / "rep-000.mcap", b"success_tolerance = 0.1\n", b"")
-    return Call(["replay", str(run)], [run])
+    return Call(["replay", str(run)], [run], here=True)
 
 
 @case(2, r"rep-000\.mcap: damaged log: its summary .* does not match its CRC")
@@ -205,14 +208,14 @@ def case_analyze_a_log_whose_summary_changed(ctx):
     run = ctx.copy_run()
     log = run / "rep-000.mcap"
     flip(log, len(log.read_bytes()) - 120)  # inside the summary's indexes
-    return Call(["analyze", str(run)], [run])
+    return Call(["analyze", str(run)], [run], here=True)
 
 
 @case(2, r"damaged log")
 def case_replay_a_log_with_a_changed_chunk_byte(ctx):
     run = ctx.copy_run()
     flip(run / "rep-000.mcap", 40_000)  # inside the first chunk of steps
-    return Call(["replay", str(run)], [run])
+    return Call(["replay", str(run)], [run], here=True)
 
 
 @case(2, r"damaged log")
@@ -221,7 +224,7 @@ def case_analyze_an_unfinished_log_with_a_changed_chunk_byte(ctx):
     log = run / "rep-000.mcap"
     cut(log, len(log.read_bytes()) - 5000)  # never finished: no data section CRC
     flip(log, 40_000)
-    return Call(["analyze", str(run)], [run])
+    return Call(["analyze", str(run)], [run], here=True)
 
 
 @case(2, r"log was never finished .* cut off before its metadata")
@@ -235,7 +238,7 @@ def case_analyze_a_log_cut_off_before_its_metadata(ctx):
 def case_replay_a_log_cut_off_before_its_metadata(ctx):
     run = ctx.copy_run()
     cut(run / "rep-000.mcap", 300)
-    return Call(["replay", str(run)], [run])
+    return Call(["replay", str(run)], [run], here=True)
 
 
 @case(2, r"the log of replication 1, rep-001\.mcap, is missing")
@@ -243,7 +246,7 @@ def case_replay_a_replication_whose_log_is_missing(ctx):
     run = ctx.copy_run()
     manifest = _manifest(run) | {"replications": 2, "logs": ["rep-000.mcap", "rep-001.mcap"]}
     (run / "manifest.json").write_text(json.dumps(manifest))
-    return Call(["replay", str(run), "--replication", "1"], [run])
+    return Call(["replay", str(run), "--replication", "1"], [run], here=True)
 
 
 @case(2, r"no logs to analyse .*rep-000\.mcap")
