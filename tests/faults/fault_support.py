@@ -15,12 +15,15 @@ import contextlib
 import hashlib
 import io
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 INJECT = Path(__file__).parent / "inject"
 # root without the capabilities that override file permissions
@@ -47,6 +50,8 @@ def grounding(*args: str, faults: tuple[str, ...] = (), obey_modes: bool = False
     if faults:
         env.update(PYTHONPATH=str(INJECT), GROUNDING_FAULTS=",".join(faults))
     prefix = NO_OVERRIDE if obey_modes and os.geteuid() == 0 else []
+    if prefix and shutil.which(prefix[0]) is None:
+        pytest.skip("root, and no setpriv to run without overriding file modes")
     done = subprocess.run([*prefix, sys.executable, "-m", "grounding.cli.main", *args],
                           env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
     return Result(done.returncode, done.stdout, done.stderr)

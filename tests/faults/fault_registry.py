@@ -1,0 +1,109 @@
+"""The registry of issue 14's fault cases, and what a case is made of: the command it runs,
+what it must leave alone, and the checks of what it leaves (fault_cases_*.py define the cases,
+test_fault_cases.py runs them)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fault_support import Result, read_only, small_disk
+
+SMOKE = ("--preset", "smoke", "--quiet", "--no-report", "--no-replay")
+TRIALS = (*SMOKE, "--log", "trials")
+
+
+@dataclass
+class Call:
+    """What a case runs, and what it must leave alone."""
+
+    args: list[str]
+    watch: list[Path]  # folders and files whose every byte must stay as it was
+    faults: tuple[str, ...] = ()
+    here: bool = False  # refused before any work: run in this process
+    obey_modes: bool = False  # file modes apply even to root (fault_support.grounding)
+    after: Callable[[Result], None] | None = None  # more checks of what it left
+
+
+@dataclass
+class Ctx:
+    tmp: Path
+    run: Path  # a logged smoke run (steps, checkpoints), shared: never to be changed
+    sweep: Path  # a finished sweep (trials only), shared
+    talk_source: Path  # a trained smoke run's checkpoints (conftest's smoke_run)
+    mount: bool  # a tmpfs can be mounted here
+    disks: list = field(default_factory=list)  # open small disks, closed after the case
+
+    def copy_run(self, name: str = "run") -> Path:
+        target = self.tmp / name
+        shutil.copytree(self.run, target)
+        return target
+
+    def talk_run(self) -> Path:
+        target = self.tmp / "talk"
+        shutil.copytree(self.talk_source, target)
+        return target
+
+    def script(self, *lines: str) -> str:
+        path = self.tmp / "lesson.txt"
+        path.write_text("\n".join(lines) + "\n")
+        return str(path)
+
+    def disk(self, free_kb: int = 0, only: str = "") -> tuple[Path, tuple]:
+        """A full (or nearly full) disk; ``only``: without a tmpfs, which file to refuse."""
+        manager = small_disk(self.tmp / f"disk{len(self.disks)}", free_kb, self.mount, only)
+        self.disks.append(manager)
+        return manager.__enter__()
+
+    def read_only(self) -> Path:
+        return read_only(self.tmp / "ro")
+
+
+CASES: dict[str, tuple[Callable[[Ctx], Call], int, str]] = {}
+
+
+def case(code: int, first: str):
+    """Register a case: its exit status and a pattern the first line of stderr matches."""
+    def register(fn):
+        CASES[fn.__name__.removeprefix("case_")] = (fn, code, first)
+        return fn
+    return register
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def read_manifest(folder: Path) -> dict:
+    return json.loads((folder / "manifest.json").read_text())
+
+
+def read_summary(folder: Path) -> dict:
+    return json.loads((folder / "summary.json").read_text())
+
+
+# ---------------------------------------------------------------------- checks
+def absent(path: Path) -> None:
+    assert not path.exists(), f"{path} was left behind"
+
+
+def empty(path: Path) -> None:
+    assert path.is_dir() and not any(path.iterdir()), f"{path} was written into"
+
+
+def status_is(folder: Path, status: str) -> None:
+    assert read_manifest(folder)["status"] == status
+
+
+def not_in(text: str, out: str) -> None:
+    assert text not in out
+
+
+def no_pickle_advice(r: Result) -> None:
+    assert "pickle" not in r.stderr
