@@ -24,6 +24,7 @@ from pathlib import Path
 from grounding.core import runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.errors import GroundingError
+from grounding.core.files import WriteError
 from grounding.core.names import PAPER_FINAL_RMS, STAGES
 from grounding.core.runfolder import RunFolder
 from grounding.learner.checkpoint import Checkpoint
@@ -261,22 +262,27 @@ class _Finish:
 
 def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig) -> None:
     """The report and the replay, from the logs.  The run is done and kept whatever happens
-    here, so what cannot be written (say, an interrupted run never reached the test) is noted
-    as skipped rather than failing the run."""
+    here: what there is nothing to make from (say, an interrupted run never reached the test)
+    is noted as skipped; a file that cannot be written (a full disk) is an error of the run."""
+    from grounding.logging.errors import LogWriteError
+
+    def follow(name: str, make):
+        try:
+            return make()
+        except (WriteError, LogWriteError) as e:
+            outcome.errors.append(f"{name}: {e}")
+        except GroundingError as e:
+            outcome.skipped[name] = str(e)
+        return None
+
     if config.run.report:
         from grounding.analysis.report import write_report
 
-        try:
-            outcome.report = write_report(folder.path)
-        except GroundingError as e:
-            outcome.skipped["report"] = str(e)
+        outcome.report = follow("report", lambda: write_report(folder.path))
     if config.run.replay:
         from grounding.logging.rerun.export import write_replay
 
-        try:
-            outcome.replay = write_replay(folder.path, folder.replay)
-        except GroundingError as e:
-            outcome.skipped["replay"] = str(e)
+        outcome.replay = follow("replay", lambda: write_replay(folder.path, folder.replay))
 
 
 def _progress_bar(total: int, show: bool, n: int, jobs: int):

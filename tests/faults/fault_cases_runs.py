@@ -212,6 +212,19 @@ def case_run_whose_log_fills_the_disk(ctx):
     return Call(["run", *SMOKE, "--out", str(out)], [ctx.tmp], faults=faults, after=after)
 
 
+@case(1, r"^grounding run: error: replay: cannot write .*replay\.rrd: No space left on device")
+def case_run_whose_replay_fills_the_disk(ctx):
+    disk, faults = ctx.disk(800, only="replay.rrd")  # the run fits (~500 KiB), its replay not
+    out = disk / "r"
+
+    def after(r: Result) -> None:
+        status_is(out, "complete")  # the run itself is whole
+        absent(out / "replay.rrd")
+
+    return Call(["run", "--preset", "smoke", "--quiet", "--no-report", "--out", str(out)],
+                [ctx.tmp], faults=faults, after=after)
+
+
 @case(2, r"cannot write .*x\.rrd: No space left on device")
 def case_replay_onto_a_full_disk(ctx):
     disk, faults = ctx.disk(0)
