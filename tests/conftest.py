@@ -30,6 +30,18 @@ def cli():
 
 
 @pytest.fixture(scope="session")
+def logged_run(tmp_path_factory):
+    """A real smoke run with its log of every step and its checkpoints (no report, no replay),
+    made once per session by `grounding run`: for the tests that read or damage a log (copy
+    it first to change it)."""
+    out = tmp_path_factory.mktemp("logged-run") / "run"
+    r = run_cli("run", "--preset", "smoke", "--quiet", "--no-report", "--no-replay",
+                "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory):
     """A real smoke run, trained once per session: the checkpoints the talk tests load."""
     return talk_support.trained_run(tmp_path_factory.getbasetemp(), "smoke")

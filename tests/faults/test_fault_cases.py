@@ -19,7 +19,7 @@ from pathlib import Path
 import fault_cases_files  # noqa: F401  (registers its cases)
 import fault_cases_runs  # noqa: F401  (registers its cases)
 import pytest
-from fault_registry import CASES, SMOKE, Ctx
+from fault_registry import CASES, Ctx
 from fault_support import (
     can_mount,
     changed,
@@ -37,15 +37,6 @@ def mountable():
 
 
 @pytest.fixture(scope="session")
-def fault_run(tmp_path_factory) -> Path:
-    """A logged smoke run (steps and checkpoints, no report, no replay), once a session."""
-    out = tmp_path_factory.mktemp("fault-run") / "run"
-    r = grounding("run", *SMOKE, "--out", str(out))
-    assert r.code == 0, r.stderr
-    return out
-
-
-@pytest.fixture(scope="session")
 def fault_sweep(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fault-sweep") / "sweep"
     r = grounding("sweep", "--preset", "smoke", "--grid", "imitation.alpha=0.5", "--seeds", "1",
@@ -55,9 +46,9 @@ def fault_sweep(tmp_path_factory) -> Path:
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_fault(name, tmp_path, fault_run, fault_sweep, smoke_run, mountable):
+def test_fault(name, tmp_path, logged_run, fault_sweep, smoke_run, mountable):
     make, code, first = CASES[name]
-    ctx = Ctx(tmp_path, fault_run, fault_sweep, smoke_run, mountable)
+    ctx = Ctx(tmp_path, logged_run, fault_sweep, smoke_run, mountable)
     try:
         call = make(ctx)
         before = snapshot(*call.watch)

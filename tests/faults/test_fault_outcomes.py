@@ -5,6 +5,7 @@ log that was never finished (read up to its last chunk, with a warning that says
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -31,17 +32,10 @@ def test_two_runs_started_into_one_folder_one_wins(tmp_path):
     assert json.loads((out / "summary.json").read_text())["run_seed"] == winner
 
 
-def _tampered(tmp_path):
-    """A logged smoke run whose log says success_tolerance = 0.9 (the run used 0.1)."""
+def test_no_verify_reads_a_damaged_log_and_says_what_it_skips(logged_run, tmp_path):
     out = tmp_path / "run"
-    r = grounding("run", *QUICK[:-2], "--out", str(out))
-    assert r.code == 0, r.stderr
+    shutil.copytree(logged_run, out)
     replace_once(out / "rep-000.mcap", b"success_tolerance = 0.1", b"success_tolerance = 0.9")
-    return out
-
-
-def test_no_verify_reads_a_damaged_log_and_says_what_it_skips(tmp_path):
-    out = _tampered(tmp_path)
     refused = grounding("replay", str(out), "--out", str(tmp_path / "a.rrd"))
     assert refused.code == 2 and "does not match its CRC" in refused.stderr
     r = grounding("replay", str(out), "--out", str(tmp_path / "b.rrd"), "--no-verify")
@@ -52,10 +46,9 @@ def test_no_verify_reads_a_damaged_log_and_says_what_it_skips(tmp_path):
     assert "CRC" in grounding("replay", "--help").stdout
 
 
-def test_an_unfinished_log_is_read_to_its_last_chunk_and_called_unfinished(tmp_path):
+def test_an_unfinished_log_is_read_to_its_last_chunk_and_called_unfinished(logged_run, tmp_path):
     out = tmp_path / "run"
-    r = grounding("run", *QUICK[:-2], "--out", str(out))
-    assert r.code == 0, r.stderr
+    shutil.copytree(logged_run, out)
     log = out / "rep-000.mcap"
     cut(log, log.stat().st_size - 300)  # the summary and part of the last chunk gone
     r = grounding("replay", str(out), "--stage", "BG", "--out", str(tmp_path / "bg.rrd"))

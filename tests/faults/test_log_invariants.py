@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zstandard
-from fault_support import grounding
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
@@ -29,12 +28,8 @@ from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC, McapLogWriter
 
 
 @pytest.fixture(scope="module")
-def smoke_log(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("invariants") / "run"
-    r = grounding("run", "--preset", "smoke", "--quiet", "--no-report", "--no-replay",
-                  "--out", str(out))
-    assert r.code == 0, r.stderr
-    return out / "rep-000.mcap"
+def smoke_log(logged_run) -> Path:
+    return logged_run / "rep-000.mcap"
 
 
 @pytest.fixture(scope="module")
