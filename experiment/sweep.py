@@ -260,15 +260,19 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
     items = [(t, t.job(out)) for t in todo]
     started = time.perf_counter()
     try:
-        if not items:
-            completed = True
-        elif engine == "ray":
-            completed = engines.run_ray(items, opts.jobs if address else 0, on_result, replicate)
-        else:
-            completed = engines.run_local(items, workers, on_result, replicate,
-                                          notice=lambda text: bar.write(text, sys.stderr))
-    finally:
-        bar.close()
+        try:
+            if not items:
+                completed = True
+            elif engine == "ray":
+                completed = engines.run_ray(items, opts.jobs if address else 0, on_result,
+                                            replicate)
+            else:
+                completed = engines.run_local(items, workers, on_result, replicate,
+                                              notice=lambda text: bar.write(text, sys.stderr))
+        finally:
+            bar.close()
+    except KeyboardInterrupt:  # what finished is kept; the folders say interrupted
+        completed = False
     elapsed = time.perf_counter() - started
 
     results = [outcomes[id(t)] for t in tasks]
@@ -279,12 +283,13 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
         status = "interrupted"
     else:
         status = "complete"
-    _update_folders(plan, outcomes, command)
     meta.update(status=status, elapsed_s=round(elapsed, 2), ran=len(todo),
                 skipped=len(tasks) - len(todo),
                 failed=[{"combination": o.task.combination.name, "seed": o.task.seed,
                          "error": o.error} for o in results if o.status == "failed"])
-    runfolder.write_json(out / runfolder.SWEEP, meta, replace=True)
+    with engines.sigint_deferred():  # the folders' last word is written whole
+        _update_folders(plan, outcomes, command, final=True)
+        runfolder.write_json(out / runfolder.SWEEP, meta, replace=True)
     return SweepOutcome(out, status, results, elapsed, errors)
 
 
@@ -311,8 +316,9 @@ def _sweep_meta(plan: SweepPlan, engine: str, address: str | None, command: str)
     }
 
 
-def _update_folders(plan: SweepPlan, outcomes: dict, command: str) -> None:
-    """Each combination folder: a run manifest and summary.json, as `grounding run` leaves."""
+def _update_folders(plan: SweepPlan, outcomes: dict, command: str, final: bool = False) -> None:
+    """Each combination folder: a run manifest and summary.json, as `grounding run` leaves;
+    ``final``: the sweep is over, so a task not run makes its folder interrupted, not running."""
     by_combo: dict[str, list[TaskOutcome]] = {}
     for o in outcomes.values():
         by_combo.setdefault(o.task.combination.name, []).append(o)
@@ -323,7 +329,7 @@ def _update_folders(plan: SweepPlan, outcomes: dict, command: str) -> None:
         done = [r for r in results if r.get("completed") and not r.get("error")]
         states = {o.status for o in mine}
         status = ("failed" if "failed" in states else "complete"
-                  if len(done) == plan.seeds else "running" if "not run" in states
+                  if len(done) == plan.seeds else "running" if "not run" in states and not final
                   else "interrupted")
         runfolder.write_json(folder.manifest, runfolder.manifest(
             replications=plan.seeds, seed=c.config.seed, log_level=c.config.run.log,
