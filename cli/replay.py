@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from grounding.cli.args import add_selection, say_written
+from . import args as common
+from .args import add_selection, say_written
 
 
 def add(parser: argparse.ArgumentParser) -> None:
@@ -14,6 +15,7 @@ def add(parser: argparse.ArgumentParser) -> None:
                            "a whole replication is ~1 GB at --every 1)")
     parser.add_argument("--spawn", action="store_true",
                         help="open the replay in the rerun viewer (needs a display)")
+    common.add_verify(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,9 +26,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.spawn:
         find_viewer()  # fail before the work, not after it
+    verify = common.verify(args, "replay")
     start = time.perf_counter()
     written = write_replay(Path(args.run), args.out, replication=args.replication,
-                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every)
+                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every,
+                           verify=verify)
     size = say_written(written, time.perf_counter() - start)
     if size > 300 and args.every == 1:
         print("that is a large file for the viewer: --every K keeps one step in K")

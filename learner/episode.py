@@ -183,6 +183,25 @@ class Session:
         row["average_posture_error"] = score.average
         self.sink.write_trial(row[0], self.step * self._dt_ns)
 
+    @staticmethod
+    def _check_physics(ctx: TrialContext, action: _Action, rows: int) -> None:
+        """A NaN angle comes from the physics, never from a weight (the motors refuse a NaN
+        command), so it is named as such, not blamed on the network."""
+        pe = action.a[1:rows + 1, kernels.COL_PE]
+        if np.isfinite(pe).all():
+            return
+        t = int(np.flatnonzero(~np.isfinite(pe))[0])
+        raise TrainingError(f"the physics gave a non-finite joint angle at step {t} of the "
+                            f"action in stage {ctx.stage}, epoch {ctx.epoch}, while performing "
+                            f"{ctx.word}: the simulation became unstable (check the [sim] "
+                            "values), not the network; the log up to there is kept")
+
+    def _refused(self, ctx: TrialContext, action: _Action, t: int):
+        """Step ``t``'s output was not a valid command: say why, from what went wrong first."""
+        self._check_physics(ctx, action, t)  # NaN angles made NaN targets, then weights
+        self._check_finite(ctx)  # else a NaN weight is the only way to get here
+        raise command_error(action.a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+
     def _check_finite(self, ctx: TrialContext) -> None:
         if not self.net.finite():
             raise TrainingError(f"a weight became NaN in stage {ctx.stage}, epoch {ctx.epoch}, "
@@ -254,15 +273,13 @@ class Session:
                                    action.object if poses else None)
                 for t in range(n):
                     if not step(t, *args):
-                        self._check_finite(ctx)  # a NaN weight is the only way to get here
-                        raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+                        self._refused(ctx, action, t)
                     io()
                     done = t + 1
             else:
                 for t in range(n):
                     if not step(t, *args):
-                        self._check_finite(ctx)
-                        raise command_error(a[t + 1, kernels.COL_OUT:kernels.COL_OUT + 8])
+                        self._refused(ctx, action, t)
                     world.send(1)
                     if live[t]:
                         world.command(0, program[t])
@@ -284,6 +301,7 @@ class Session:
             raise
         self._emit(action, n, ctx, phase, unit, cycle, lr if learn else 0.0,
                    (np.asarray(demo_base), np.asarray(demo_object)))
+        self._check_physics(ctx, action, n)
         if start is not None:
             self._keep(action, start, replay, demo_base, demo_object)
         return action.score()

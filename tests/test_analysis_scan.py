@@ -208,7 +208,7 @@ def test_damage_is_one_line_naming_the_file(chunked, tmp_path):
     summary_start = int.from_bytes(data[-8 - 20:-8 - 12], "little")
     data[summary_start + 40] ^= 0xFF
     damaged.write_bytes(bytes(data))
-    with pytest.raises(LogFormatError, match=r"rep-000\.mcap.*summary CRC"):
+    with pytest.raises(LogFormatError, match=r"rep-000\.mcap.*summary .* CRC"):
         scan_run(damaged).collect()
     data = bytearray((chunked / "rep-000.mcap").read_bytes())
     data[len(data) // 2] ^= 0xFF  # inside some chunk's compressed records

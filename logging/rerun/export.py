@@ -18,12 +18,13 @@ import numpy as np
 import rerun as rr
 
 from grounding.core import runfolder
-from grounding.logging.errors import LogWriteError
+from grounding.logging.errors import ReplaySelectionError
 from grounding.logging.reader import LogData
 from grounding.logging.select import choose, trial_words, trials_ending_in
 
 from .blueprint import blueprint
 from .events import describe_changes
+from .rrdfile import RrdFile
 from .scene import APPLICATION_ID, Scene
 
 SEND_ROWS = 1 << 16  # rows per send_columns call: chunks the viewer handles comfortably
@@ -38,6 +39,7 @@ def write_replay(
     epoch: int | str | None = None,
     word: str | None = None,
     every: int = 1,
+    verify: bool = True,
 ) -> Path:
     """Write the ``.rrd`` replay of a selection of one replication (default: its TEST stage).
 
@@ -45,30 +47,27 @@ def write_replay(
     LogData already read; ``out_path`` defaults to ``replay-<selection>.rrd`` beside the log
     (grounding.core.runfolder.replay_name).  ``stage`` is BG, HG1, HG2, TEST or ``all``;
     ``epoch`` a number or ``last``; ``word`` a word of the lexicon (its trials).  ``every``
-    keeps one step in ``every`` (a whole replication is ~1.5 KB a step in the file).  Raises
+    keeps one step in ``every`` (a whole replication is ~1.5 KB a step in the file).
+    ``verify``: check the log's CRCs (grounding.logging.reader.read_log).  Raises
     ReplaySelectionError (one line listing what exists) for a selection the run does not have,
-    LogWriteError if the file cannot be written.  Returns the path written.
+    LogWriteError if the file exists (a replay is never overwritten) or cannot be written
+    (checked before the log is read).  Returns the path written.
     """
-    episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch, word=word,
-                     every=every)
-    log, where, index, label = episode.log, episode.where, episode.shown, episode.label
-    out = Path(out_path) if out_path is not None else episode.default_out(runfolder.replay_name)
-    if out.is_dir():
-        raise LogWriteError(f"{out} is a folder, not a file name")
-    if out.exists() and out.suffix != ".rrd":
-        raise LogWriteError(f"refusing to overwrite {out}: not an .rrd file")
-    if not out.parent.is_dir():
-        raise LogWriteError(f"{out}: folder {out.parent} does not exist")
-    try:
-        with open(out, "wb"):
-            pass
-    except OSError as exc:
-        raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
-    scene = Scene.from_log(log)
-
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
-    try:
-        rec.save(out, default_blueprint=blueprint(scene))
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
+    if out_path is None:  # beside the log, or in the run folder
+        name = runfolder.replay_name(replication, stage, epoch, word, every)
+        given = run_or_log.path if isinstance(run_or_log, LogData) else Path(run_or_log)
+        if not given.exists():
+            raise ReplaySelectionError(f"{given}: no such run folder or log file")
+        out_path = (given if given.is_dir() else given.parent) / name
+    with RrdFile(out_path, APPLICATION_ID, uuid.uuid4()) as file:  # checked before reading
+        rec = file.rec
+        episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch,
+                         word=word, every=every, verify=verify)
+        log, where, index, label = episode.log, episode.where, episode.shown, episode.label
+        scene = Scene.from_log(log)
+        file.send_blueprint(blueprint(scene))
         rec.send_recording_name(f"{where}: {label}")
         scene.log_static(rec)
         steps, times = log.steps, log.step_log_time_ns
@@ -76,10 +75,7 @@ def write_replay(
             rows = index[a : a + SEND_ROWS]
             scene.send_steps(rec, steps[rows], times[rows])
         _send_replay_events(rec, log, episode.selected, index, label, scene)
-        rec.flush()
-    finally:
-        rec.disconnect()
-    return out
+        return file.finish()
 
 
 def _send_replay_events(

@@ -7,11 +7,31 @@ package: production code has no fault hooks.
 
 - ``nan-weight@LR``: every control step taken at learning rate LR writes NaN into an output
   bias, as a diverging learner would.
+- ``nan-physics@N``: from the N-th control step of the imitator on, its joints read back as
+  NaN, as an unstable simulation would.
+- ``kill-worker@I``: the worker running replication I is killed by the OS (SIGKILL) when it
+  reports its first progress.
+- ``raise-in-worker@I``: replication I raises a ZeroDivisionError (a bug, not a GroundingError)
+  when it reports its first progress.
+- ``sigint-at-shutdown``: Ctrl-C arrives as the parent shuts its process pool down, after the
+  replications have finished.
+- ``sigint-at-teach``: Ctrl-C arrives at the first grounding-transfer trial (while `grounding
+  talk` teaches a word).
+- ``sigint-in-replay``: Ctrl-C arrives while a replay's steps are being sent to rerun.
+- ``enospc@TEXT``: the project's own writers cannot create a file whose path contains TEXT:
+  "No space left on device" (the disk-full fault where no small tmpfs can be mounted; files
+  that libraries write themselves, a report's figures, are not reached).
 """
 
 import os
 
 _faults = [f for f in os.environ.get("GROUNDING_FAULTS", "").split(",") if f]
+
+
+def _sigint() -> None:
+    import signal
+
+    os.kill(os.getpid(), signal.SIGINT)
 
 
 def _nan_weight(lr_text: str) -> None:
@@ -30,9 +50,123 @@ def _nan_weight(lr_text: str) -> None:
     kernels.control_step = poisoned
 
 
+def _nan_physics(count: str) -> None:
+    from grounding.sim import kernels, world
+
+    stepper = world.World.stepper
+    calls = [0]
+
+    def unstable(self, role, *args, **kwargs):
+        once = stepper(self, role, *args, **kwargs)
+        current = self.motor_state[role][kernels.CURRENT]
+
+        def step() -> None:
+            once()
+            calls[0] += 1
+            if role == 1 and calls[0] >= int(count):
+                current[:] = float("nan")  # the joints read back as NaN
+
+        return step
+
+    world.World.stepper = unstable
+
+
+def _in_replication(index: str, act) -> None:
+    """``act()`` in the worker of replication ``index``, at its first progress report."""
+    from grounding.learner import replication
+
+    run = replication.run_replication
+
+    def faulty(config, lexicon, i, sink, *args, progress=None, **kwargs):
+        if i == int(index):
+            def progress(n, _report=progress):
+                act()
+        return run(config, lexicon, i, sink, *args, progress=progress, **kwargs)
+
+    replication.run_replication = faulty
+
+
+def _kill() -> None:
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _raise() -> None:
+    raise ZeroDivisionError("injected bug")
+
+
+def _sigint_at_shutdown() -> None:
+    from concurrent.futures import process
+
+    shutdown = process.ProcessPoolExecutor.shutdown
+    done = [False]
+
+    def interrupted(self, *args, **kwargs):
+        if not done[0]:
+            done[0] = True
+            _sigint()
+        return shutdown(self, *args, **kwargs)
+
+    process.ProcessPoolExecutor.shutdown = interrupted
+
+
+def _sigint_at_teach() -> None:
+    from grounding.learner import episode
+
+    transfer = episode.Session.transfer
+    done = [False]
+
+    def interrupted(self, ctx, lr):
+        if not done[0]:
+            done[0] = True
+            _sigint()
+        return transfer(self, ctx, lr)
+
+    episode.Session.transfer = interrupted
+
+
+def _sigint_in_replay() -> None:
+    from grounding.logging.rerun import scene
+
+    send = scene.Scene.send_steps
+
+    def interrupted(self, *args, **kwargs):
+        send(self, *args, **kwargs)
+        _sigint()
+
+    scene.Scene.send_steps = interrupted
+
+
+def _enospc(text: str) -> None:
+    """The project's own writers (grounding.core.files, the log container) open nothing
+    under a path containing ``text``: the disk is full."""
+    import builtins
+    import errno
+
+    from grounding.core import files
+    from grounding.logging import container
+
+    def full_open(path, *args, **kwargs):
+        if text in str(path) and any(m in str(args[:1] or kwargs.get("mode", "r"))
+                                     for m in "wxa"):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        return builtins.open(path, *args, **kwargs)
+
+    files.open = container.open = full_open
+
+
+_SIMPLE = {"sigint-at-shutdown": _sigint_at_shutdown, "sigint-at-teach": _sigint_at_teach,
+           "sigint-in-replay": _sigint_in_replay}
+_WITH_ARG = {"nan-weight": _nan_weight, "nan-physics": _nan_physics, "enospc": _enospc,
+             "kill-worker": lambda i: _in_replication(i, _kill),
+             "raise-in-worker": lambda i: _in_replication(i, _raise)}
+
 for fault in _faults:
     name, _, arg = fault.partition("@")
-    if name == "nan-weight":
-        _nan_weight(arg)
+    if name in _SIMPLE and not arg:
+        _SIMPLE[name]()
+    elif name in _WITH_ARG and arg:
+        _WITH_ARG[name](arg)
     else:
         raise SystemExit(f"unknown fault {fault!r} in GROUNDING_FAULTS")
