@@ -60,8 +60,15 @@ def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, ba
 
 @jit
 def imitation_target(o, x, y, alpha, beta, clamp, target):
-    """Section 2.2: f(t+1) = f(t) + alpha * tanh(beta * (x - y)), kept in [-1, 1] when
-    ``clamp`` (imitation.clamp_target)."""
+    """The imitation algorithm of section 2.2, the teaching input for the network:
+
+        f(t+1) = f(t) + g(x(t), y(t)),   g = alpha * tanh(beta * (x - y))
+
+    with x the demonstrator's and y the imitator's joint angles and f the imitator's motor
+    output.  The paper prints g as alpha * (2 / (1 + exp(-2 beta (x - y)))) - 1, whose
+    bracket would give -0.5 at x = y; the intended alpha * tanh(beta (x - y)) is what is used
+    (DESIGN.md).  With ``clamp`` (imitation.clamp_target, a departure: the paper does not bound
+    it) the estimate is kept inside the output range [-1, 1] of the bipolar units."""
     for i in range(o.size):
         t = o[i] + alpha * math.tanh(beta * (x[i] - y[i]))
         if clamp:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from grounding.learner.episode import merge
-from grounding.learner.imitation import imitation_target
+from grounding.learner import kernels
 from grounding.learner.network import Network
 
 
@@ -56,6 +56,13 @@ def test_bipolar_sigmoid_units():
     w = net.weights()
     pre = w.w_in[:, 0] + w.b_hidden
     np.testing.assert_allclose(h, 2 / (1 + np.exp(-pre)) - 1)
+
+
+def imitation_target(o, x, y, alpha, beta):
+    out = np.empty(len(o))
+    kernels.imitation_target(np.array(o, float), np.array(x, float), np.array(y, float),
+                             alpha, beta, True, out)
+    return out.tolist()
 
 
 def test_imitation_rule():
