@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from grounding.learner.episode import merge
 from grounding.learner import kernels
+from grounding.learner.episode import merge
 from grounding.learner.network import Network
 
 
