@@ -70,10 +70,17 @@ class _Action:
         self.a = np.zeros((steps + 1, kernels.COL_HIDDEN + n_hidden))
         self.n_hidden = n_hidden
         self.steps = steps
-        # per step, the imitator's base and object poses (x y z qx qy qz qw), when logged
+        # the imitator's base and object poses (x y z qx qy qz qw) step after step, as flat
+        # lists (7 floats a step), when logged
         self.poses = poses
-        self.base: list[tuple[float, ...]] = []
-        self.object: list[tuple[float, ...]] = []
+        self.base: list[float] = []
+        self.object: list[float] = []
+
+    def pose_rows(self, flat, rows: int) -> np.ndarray:
+        """The first ``rows`` poses of a flat list (or already an array of rows)."""
+        if isinstance(flat, np.ndarray):
+            return flat[:rows]
+        return np.array(flat[:7 * rows], dtype=np.float64).reshape(rows, 7)
 
     def column(self, start: int, rows: int, width: int = 8) -> np.ndarray:
         return self.a[1:rows + 1, start:start + width]
@@ -104,9 +111,9 @@ class _Action:
         if self.poses:
             base, obj = demonstrator_poses
             b["demonstrator_base_pose"] = base[:rows]
-            b["imitator_base_pose"] = np.array(self.base[:rows])
+            b["imitator_base_pose"] = self.pose_rows(self.base, rows)
             b["demonstrator_object_pose"] = obj[:rows]
-            b["imitator_object_pose"] = np.array(self.object[:rows])
+            b["imitator_object_pose"] = self.pose_rows(self.object, rows)
         return b
 
     def score(self) -> ActionScore:
@@ -137,6 +144,7 @@ class Session:
         self._replay = config.sim.demonstrator_replay
         self._recordings: dict[str, Recording] = {}
         self._replay_arrays: dict[str, tuple[np.ndarray, ...]] = {}
+        self._rest: tuple[np.ndarray, list] | None = None
         # The recording the last action replayed (None: the demonstrator acted live), for
         # whoever reports what it did: the world itself holds it asleep at its start.
         self.last_demonstration: Recording | None = None
@@ -290,8 +298,8 @@ class Session:
                     if poses:
                         demo_base.append(world.pose_tuple(world.robots[0]))
                         demo_object.append(world.pose_tuple(world.objects[0]))
-                        action.base.append(world.pose_tuple(world.robots[1]))
-                        action.object.append(world.pose_tuple(world.objects[1]))
+                        action.base.extend(world.pose_tuple(world.robots[1]))
+                        action.object.extend(world.pose_tuple(world.objects[1]))
             step(n, *args)  # the end of the last step: its readout and posture error
         except Exception:
             if done:  # keep the steps that did happen, for whoever debugs this
@@ -324,8 +332,11 @@ class Session:
         n = action.steps
         touching = {role: {side: w.contact(role, f"forearm_{side}") for side in
                            ("left", "right")} for role in (0, 1)}
+        def tuples(flat: list[float]) -> list[tuple[float, ...]]:
+            return [tuple(r) for r in action.pose_rows(flat, n).tolist()]
+
         self.last_imitation = Recording(y0, action.column(kernels.COL_Y, n).tolist(),
-                                        list(action.base), list(action.object), poses[1],
+                                        tuples(action.base), tuples(action.object), poses[1],
                                         poses[3], touching[1])
         if replay is None:
             self.last_demonstration = Recording(x0, action.column(kernels.COL_X, n).tolist(),
@@ -340,29 +351,37 @@ class Session:
     def _recall(self, ctx: TrialContext, unit: int, cycle: int) -> np.ndarray:
         """Fig. 3's first phase: the defining word's output, recorded for the action's steps
         without moving and without learning.  With no learning the network's output is the
-        same at every step, so one forward pass serves them all; returns (steps, 8)."""
+        same at every step, so one forward pass serves them all; returns (steps, 8).  Nothing
+        moves, so every logged row holds the robots at rest after a reset (``_at_rest``)."""
         h, o = self.net.forward(unit)
         n = self.steps_per_action
         if self.log_steps:
-            w = self.world
-            w.reset()
+            row, poses = self._at_rest()
             action = _Action(n, self.net.n_hidden, poses=True)
             a = action.a
-            w.read(0, a[0, kernels.COL_X:kernels.COL_X + 8])
-            w.read(1, a[0, kernels.COL_Y:kernels.COL_Y + 8])
-            a[1:, :kernels.COL_OUT] = a[0, :kernels.COL_OUT]
+            a[:, :kernels.COL_OUT] = row
             a[1:, kernels.COL_OUT:kernels.COL_OUT + 8] = o
             a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = math.nan
             a[1:, kernels.COL_PE] = math.nan
             a[1:, kernels.COL_HIDDEN:] = h
-            pose = w.poses()
-            action.base = [pose[1]] * n
-            action.object = [pose[3]] * n
-            self._emit(action, n, ctx, "recall", unit, cycle, 0.0,
-                       (np.array([pose[0]] * n), np.array([pose[2]] * n)))
+            still = [np.broadcast_to(np.array(pose), (n, 7)) for pose in poses]
+            action.base, action.object = still[1], still[3]
+            self._emit(action, n, ctx, "recall", unit, cycle, 0.0, (still[0], still[2]))
         else:
             self.step += n
         return np.tile(np.array(o), (n, 1))
+
+    def _at_rest(self) -> tuple[np.ndarray, list[tuple[float, ...]]]:
+        """Both robots' 8 angles (demonstrator, imitator) and the four poses after a reset:
+        the same every time (the reset is exact), so read once."""
+        if self._rest is None:
+            w = self.world
+            w.reset()
+            row = np.empty(kernels.COL_OUT)
+            w.read(0, row[kernels.COL_X:kernels.COL_X + 8])
+            w.read(1, row[kernels.COL_Y:kernels.COL_Y + 8])
+            self._rest = (row, w.poses())
+        return self._rest
 
     # ------------------------------------------------------------ trials
     def imitate(self, ctx: TrialContext, lr: float) -> ActionScore:

@@ -12,17 +12,25 @@ incrementally over the bytes as they are written) and the summary CRC in the foo
 filled, so a reader can tell a changed byte anywhere in a finished file (records.py).
 
 Crash safety is a matter of write order: schemas, channels and metadata go to the data section
-before any chunk, each chunk is written whole and flushed to the OS before the next one is
-started, so a SIGKILLed process leaves a valid prefix that loses only the chunk being filled.  If
-a write is interrupted (Ctrl-C inside ``write``, a full disk), the file is cut back to the last
-record written whole before anything else is appended.
+before any chunk, and each chunk is written whole and flushed to the OS before the next one is
+written, so a SIGKILLed process leaves a valid prefix that loses only the chunk being filled and,
+in the few milliseconds a full chunk takes to compress and write, the one before it.  If a write
+is interrupted (Ctrl-C inside ``write``, a full disk), the file is cut back to the last record
+written whole before anything else is appended.
+
+Compressing and writing a full chunk (~0.5 MiB of steps, ~2 ms) happens on one background thread
+(``background``), one chunk at a time and in order, so the file's bytes are the same either
+way: zstd, the CRC and the write release the GIL, and the control loop steps on meanwhile.
+Every other record is appended by the caller's thread once the chunk in flight is written.
 """
 
 from __future__ import annotations
 
 import os
 import struct
+import threading
 import zlib
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -102,6 +110,13 @@ class _Compressor:
         return data
 
 
+def _in_worker() -> bool:
+    return threading.current_thread().name.startswith(WORKER)
+
+
+WORKER = "mcap-chunks"  # the background thread's name
+
+
 class McapContainer:
     """Appends MCAP records to a new file; knows records and chunks, nothing about steps."""
 
@@ -114,8 +129,11 @@ class McapContainer:
         chunk_size: int = 1 << 20,
         compression: str = "zstd",
         compression_level: int | None = None,
+        background: bool = True,
     ):
         self.path = Path(path)
+        self._executor = ThreadPoolExecutor(1, WORKER) if background else None
+        self._inflight: Future | None = None
         self.chunk_size = int(chunk_size)
         self._compress = _Compressor(compression, compression_level)
         try:
@@ -166,6 +184,7 @@ class McapContainer:
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self.flush_chunk()  # keeps every record of the data section in file order
+        self.drain()
         rec = _record(Metadata(name=name, metadata=dict(data)))
         offset = self._end
         self._append(rec)
@@ -208,18 +227,37 @@ class McapContainer:
             self.flush_chunk()
 
     def flush_chunk(self) -> None:
-        """Close the open chunk (if any message is in it) and hand it to the OS."""
+        """Close the open chunk (if any message is in it) and hand it to the OS: on the
+        background thread, once the chunk before it is written (at most one in flight)."""
         if not self._pending:
             return
-        data = b"".join(self._pending)
+        job = (self._pending, self._index, self._chunk_start or 0, self._chunk_end)
+        self._reset_chunk()
+        if self._executor is None:
+            self._write_chunk(*job)
+            return
+        self.drain()
+        self._inflight = self._executor.submit(self._write_chunk, *job)
+
+    def drain(self) -> None:
+        """Wait until the chunk in flight is written; its write's error is raised here."""
+        inflight, self._inflight = self._inflight, None
+        if inflight is not None:
+            try:
+                inflight.result()
+            except BaseException:
+                self.abandon()  # as a failed write in this thread would
+                raise
+
+    def _write_chunk(self, pending: list[np.ndarray], index: dict, start: int, end: int) -> None:
+        data = b"".join(pending)
         compressed = self._compress(data)
-        start = self._chunk_start or 0
         chunk = _record(
             Chunk(
                 compression=self._compress.name,
                 data=compressed,
                 message_start_time=start,
-                message_end_time=self._chunk_end,
+                message_end_time=end,
                 uncompressed_crc=zlib.crc32(data),
                 uncompressed_size=len(data),
             )
@@ -229,9 +267,9 @@ class McapContainer:
         offsets: dict[int, int] = {}
         parts = [chunk]
         pos = index_offset
-        for cid in sorted(self._index):
-            times = np.concatenate([t for t, _ in self._index[cid]])
-            locs = np.concatenate([o for _, o in self._index[cid]])
+        for cid in sorted(index):
+            times = np.concatenate([t for t, _ in index[cid]])
+            locs = np.concatenate([o for _, o in index[cid]])
             pairs = np.empty((len(times), 2), dtype="<u8")
             pairs[:, 0] = times
             pairs[:, 1] = locs
@@ -244,7 +282,7 @@ class McapContainer:
         self._chunk_index.append(
             ChunkIndex(
                 message_start_time=start,
-                message_end_time=self._chunk_end,
+                message_end_time=end,
                 chunk_start_offset=chunk_offset,
                 chunk_length=len(chunk),
                 message_index_offsets=offsets,
@@ -254,7 +292,6 @@ class McapContainer:
                 uncompressed_size=len(data),
             )
         )
-        self._reset_chunk()
 
     # -- end of file ------------------------------------------------------------------------
 
@@ -264,6 +301,7 @@ class McapContainer:
             return
         try:
             self.flush_chunk()
+            self.drain()
             self._append(_record(DataEnd(data_section_crc=self._crc)))
             self._append(self._summary())
             os.fsync(self._file.fileno())
@@ -274,6 +312,8 @@ class McapContainer:
         """Close without writing anything more: the file stays a readable, unfinished prefix."""
         if self._closed:
             return
+        if self._executor is not None:  # let a chunk in flight land, whole or cut back
+            self._executor.shutdown(wait=not _in_worker())
         self._closed = True
         try:
             self._file.close()
@@ -352,7 +392,8 @@ class McapContainer:
                 self._cut_back()
             except OSError:
                 pass
-            self.abandon()
+            if not _in_worker():  # the worker's error closes the file where it is raised
+                self.abandon()
             raise self._error("cannot write", exc) from None
         self._end += len(data)
         self._crc = zlib.crc32(data, self._crc)

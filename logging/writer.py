@@ -29,10 +29,11 @@ ROBOT_TOPIC = "/robot_description"
 SCHEMA_RECORD = "schema"  # the metadata record this module writes itself
 STRING_SCHEMA = "std_msgs/msg/String"
 
-# Uncompressed bytes per chunk: a killed run loses at most one chunk.  1 MiB of steps is ~2900
-# steps (a fraction of a second of a run); trials are rare, so a smaller chunk keeps the loss
-# of a trials-only log to a few hundred trials.
-DEFAULT_CHUNK_SIZE = {"steps": 1 << 20, "trials": 1 << 14}
+# Uncompressed bytes per chunk.  A killed run loses the chunk being filled and, in the ~2 ms a
+# full one takes to compress and write on the container's background thread, the one before it:
+# at most 1 MiB of steps (~2900 steps, a fraction of a second of a run).  Trials are rare, so a
+# smaller chunk keeps the loss of a trials-only log to a few hundred trials.
+DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
 
 
 def _package_version() -> str:

@@ -287,6 +287,8 @@ class World:
         forces = getattr(self.motor, "forces", None)
         position, torque_mode = p.POSITION_CONTROL, p.TORQUE_CONTROL
         keep, torque_motor = base is not None, self.torque
+        if keep:
+            extend_base, extend_object = base.extend, obj.extend
 
         def once() -> None:
             if torque_motor:
@@ -299,9 +301,11 @@ class World:
             current[:] = [s[0] for s in states(rid, joints, physicsClientId=c)]
             if keep:
                 position_, orientation = pose(rid, physicsClientId=c)
-                base.append(position_ + orientation)
+                extend_base(position_)
+                extend_base(orientation)
                 position_, orientation = pose(oid, physicsClientId=c)
-                obj.append(position_ + orientation)
+                extend_object(position_)
+                extend_object(orientation)
 
         return once
 

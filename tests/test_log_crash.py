@@ -98,8 +98,9 @@ def _child(path, n_ready, chunk_size):
 
 def test_sigkilled_writer_leaves_every_flushed_step(tmp_path):
     path = tmp_path / "killed.mcap"
-    # 20 kB chunks: each 100-step block (36 kB) closes a chunk, so all steps of the
-    # first 25 trials are on disk when the child says ready; the trial rows lag one chunk
+    # 20 kB chunks: each 100-step block (36 kB) closes a chunk, so when the child says ready
+    # all steps of the first 25 trials have been handed over, the last of them perhaps still
+    # being compressed on the background thread; the trial rows lag one chunk
     proc = _child(path, 25, 20_000)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
@@ -107,20 +108,26 @@ def test_sigkilled_writer_leaves_every_flushed_step(tmp_path):
     with pytest.warns(IncompleteLogWarning):
         log = read_log(path)
     assert not log.complete
-    assert len(log.steps) >= 2500 and len(log.steps) % 100 == 0
+    assert len(log.steps) >= 2400 and len(log.steps) % 100 == 0
     assert (log.steps["step"] == np.arange(len(log.steps))).all()
-    assert len(log.trials) >= 24
+    assert len(log.trials) >= 23
 
 
-def test_sigkill_with_large_chunks_loses_at_most_the_open_chunk(tmp_path):
+def test_sigkill_loses_at_most_a_mebibyte_of_steps(tmp_path):
+    """At the default chunk size (0.5 MiB), a SIGKILL loses the chunk being filled and at most
+    the one before it, still being compressed on the background thread: 1 MiB of steps."""
+    from grounding.logging.writer import DEFAULT_CHUNK_SIZE
+
+    chunk = DEFAULT_CHUNK_SIZE["steps"]
     path = tmp_path / "killed.mcap"
-    proc = _child(path, 60, 1 << 20)  # 6000 steps written: ~2 full 1 MiB chunks + an open one
+    proc = _child(path, 60, chunk)  # 6000 steps written: several full chunks + an open one
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
     with pytest.warns(IncompleteLogWarning):
         log = read_log(path)
-    per_chunk = (1 << 20) // 361 + 100
-    assert 6000 - per_chunk <= len(log.steps) <= 6000 + 100
+    per_chunk = chunk // 361 + 100
+    assert 6000 - 2 * per_chunk <= len(log.steps) <= 6000 + 100
+    assert 2 * chunk <= 1 << 20
     assert (log.steps["step"] == np.arange(len(log.steps))).all()
 
 
