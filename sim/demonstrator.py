@@ -60,15 +60,20 @@ class UnknownWordError(GroundingError):
     """A word the demonstrator has no program for."""
 
 
-def basic_program(word: str, steps: int = STEPS_PER_ACTION,
-                  config: SimConfig | None = None) -> np.ndarray:
-    config = config or SimConfig()
+def basic_spec(word: str) -> dict[str, float]:
+    """Which outputs a basic word moves, and which way (+1, -1)."""
     try:
-        spec = BASIC_PROGRAMS[word]
+        return BASIC_PROGRAMS[word]
     except KeyError:
         raise UnknownWordError(
             f"the demonstrator has no program for {word!r}; "
             f"basic words: {', '.join(BASIC_PROGRAMS)}") from None
+
+
+def basic_program(word: str, steps: int = STEPS_PER_ACTION,
+                  config: SimConfig | None = None) -> np.ndarray:
+    config = config or SimConfig()
+    spec = basic_spec(word)
     program = np.zeros((steps, len(OUTPUT_NAMES)))
     for name, sign in spec.items():
         i = OUTPUT_NAMES.index(name)

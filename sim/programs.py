@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from .body import OUTPUT_KINDS, OUTPUT_NAMES
-from .demonstrator import BASIC_PROGRAMS, UnknownWordError, combined_program
+from .demonstrator import basic_spec, combined_program
 from .motor import per_kind
 from .world import World
 
@@ -68,13 +68,7 @@ def reference(world: World, basic_words: list[str], start: list[float],
     cfg = world.config
     ref = np.tile(np.asarray(start, dtype=float), (steps, 1))
     for word in basic_words:
-        try:
-            spec = BASIC_PROGRAMS[word]
-        except KeyError:
-            raise UnknownWordError(
-                f"the demonstrator has no program for {word!r}; "
-                f"basic words: {', '.join(BASIC_PROGRAMS)}") from None
-        for name, sign in spec.items():
+        for name, sign in basic_spec(word).items():
             i = OUTPUT_NAMES.index(name)
             if OUTPUT_KINDS[i] == "wheel":
                 stroke = sign * cfg.roll_distance / world.body.wheel_radius

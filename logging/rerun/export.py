@@ -53,8 +53,6 @@ def write_replay(
     LogWriteError if the file exists (a replay is never overwritten) or cannot be written
     (checked before the log is read).  Returns the path written.
     """
-    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
-        raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
     if out_path is None:  # beside the log, or in the run folder
         name = runfolder.replay_name(replication, stage, epoch, word, every)
         given = run_or_log.path if isinstance(run_or_log, LogData) else Path(run_or_log)
