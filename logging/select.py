@@ -12,6 +12,7 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -180,19 +181,33 @@ class Episode:
         return self.folder / name(*self.asked)
 
 
-def choose(
-    run_or_log: str | os.PathLike | LogData,
-    *,
-    replication: int = 0,
-    stage: str | None = None,
-    epoch: int | str | None = None,
-    word: str | None = None,
-    every: int = 1,
-    verify: bool = True,
-) -> Episode:
+class Choice(TypedDict, total=False):
+    """The episode choice every view of a run takes (``grounding replay`` and ``grounding
+    export``): which replication, stage (BG, HG1, HG2, TEST or ``all``), epoch (a number or
+    ``last``) and word's trials, and one step in ``every``."""
+
+    replication: int
+    stage: str | None
+    epoch: int | str | None
+    word: str | None
+    every: int
+
+
+def asked(choice: Choice) -> tuple:
+    """(replication, stage, epoch, word, every) as a choice gives them, with their defaults."""
+    unknown = set(choice) - set(Choice.__annotations__)
+    if unknown:  # a misspelt keyword must not silently choose the default
+        raise TypeError(f"unknown episode choice {', '.join(sorted(unknown))}")
+    return (choice.get("replication", 0), choice.get("stage"), choice.get("epoch"),
+            choice.get("word"), choice.get("every", 1))
+
+
+def choose(run_or_log: str | os.PathLike | LogData, *, verify: bool = True,
+           **choice: Unpack[Choice]) -> Episode:
     """The episode of ``run_or_log`` (a run folder, a log or a LogData) that ``replication``,
     ``stage``, ``epoch`` and ``word`` choose (select_steps), one step in ``every`` shown.
     Raises ReplaySelectionError, one line, for anything the run does not have."""
+    replication, stage, epoch, word, every = asked(choice)
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
     log, where = load_replication(run_or_log, replication, verify=verify)
@@ -201,7 +216,7 @@ def choose(
     folder = given if given is not None and given.is_dir() else log.path.parent
     label = sel.label if every == 1 else f"{sel.label}, every {every} steps"
     return Episode(log, where, sel.index, sel.index[::every], label, folder,
-                   (replication, stage, epoch, word, every))
+                   asked(choice))
 
 
 def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0, *,

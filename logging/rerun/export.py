@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import uuid
 from pathlib import Path
+from typing import Unpack
 
 import numpy as np
 import rerun as rr
@@ -20,7 +21,8 @@ import rerun as rr
 from grounding.core import runfolder
 from grounding.logging.errors import ReplaySelectionError
 from grounding.logging.reader import LogData
-from grounding.logging.select import choose, trial_words, trials_ending_in
+from grounding.logging.select import Choice, choose, trial_words, trials_ending_in
+from grounding.logging.select import asked as _asked
 
 from .blueprint import blueprint
 from .events import describe_changes
@@ -34,12 +36,8 @@ def write_replay(
     run_or_log: str | os.PathLike | LogData,
     out_path: str | os.PathLike | None = None,
     *,
-    replication: int = 0,
-    stage: str | None = None,
-    epoch: int | str | None = None,
-    word: str | None = None,
-    every: int = 1,
     verify: bool = True,
+    **choice: Unpack[Choice],
 ) -> Path:
     """Write the ``.rrd`` replay of a selection of one replication (default: its TEST stage).
 
@@ -54,15 +52,14 @@ def write_replay(
     (checked before the log is read).  Returns the path written.
     """
     if out_path is None:  # beside the log, or in the run folder
-        name = runfolder.replay_name(replication, stage, epoch, word, every)
+        name = runfolder.replay_name(*_asked(choice))
         given = run_or_log.path if isinstance(run_or_log, LogData) else Path(run_or_log)
         if not given.exists():
             raise ReplaySelectionError(f"{given}: no such run folder or log file")
         out_path = (given if given.is_dir() else given.parent) / name
     with RrdFile(out_path, APPLICATION_ID, uuid.uuid4()) as file:  # checked before reading
         rec = file.rec
-        episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch,
-                         word=word, every=every, verify=verify)
+        episode = choose(run_or_log, verify=verify, **choice)
         log, where, index, label = episode.log, episode.where, episode.shown, episode.label
         scene = Scene.from_log(log)
         file.send_blueprint(blueprint(scene))

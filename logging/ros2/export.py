@@ -25,7 +25,7 @@ import os
 import uuid
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Unpack
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
@@ -35,7 +35,7 @@ from grounding.core.body import OutputMap
 from grounding.logging import cdr, schema
 from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
 from grounding.logging.reader import LogData
-from grounding.logging.select import choose, trials_ending_in
+from grounding.logging.select import Choice, choose, trials_ending_in
 from grounding.logging.world import OBJECT_COLOR, ROLES, object_size
 
 from . import wire
@@ -50,12 +50,7 @@ EXPORT_RECORD = "ros2_export"  # the metadata record that says what this file is
 def write_ros2(
     run_or_log: str | os.PathLike | LogData,
     out_path: str | os.PathLike | None = None,
-    *,
-    replication: int = 0,
-    stage: str | None = None,
-    epoch: int | str | None = None,
-    word: str | None = None,
-    every: int = 1,
+    **choice: Unpack[Choice],
 ) -> Path:
     """Write the ROS 2 export of a selection of one replication (default: its TEST stage).
 
@@ -67,8 +62,7 @@ def write_ros2(
     is not a log (or a log without a URDF), LogExistsError if ``out_path`` exists and
     LogWriteError if it cannot be written.  Returns the path written.
     """
-    episode = choose(run_or_log, replication=replication, stage=stage, epoch=epoch, word=word,
-                     every=every)
+    episode = choose(run_or_log, **choice)
     log = episode.log
     out = _checked_out(Path(out_path) if out_path is not None
                        else episode.default_out(runfolder.ros2_name))
