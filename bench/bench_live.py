@@ -75,8 +75,8 @@ def sink_alone(folder: Path, rate: float, trials: int = 2000) -> tuple[float, in
 
     blocks = list(run_blocks(trials))
     clock = _Clock()
-    sink = LiveSink(NullSink(), f"save={folder}/alone.rrd", urdf=robot_urdf(), words=FAKE_WORDS,
-                    clock=clock)
+    sink = LiveSink(NullSink(), f"save={folder}/alone-{time.perf_counter_ns()}.rrd",
+                    urdf=robot_urdf(), words=FAKE_WORDS, clock=clock)
     cpu = time.process_time()
     n = 0
     for block, times, row, t in blocks:

@@ -1,11 +1,11 @@
 """A logged replication against the same replication with ``--log off``, in one run.
 
-    python bench/bench_logged.py [--repeat R] [--bg-epochs N]
+    python bench/bench_logged.py [--repeat R] [--epochs BG HG1 HG2]
 
-Both run the same curriculum (cut to a few epochs) in this process, alternating, best of R.
-"Logged" is everything ``--log steps`` does: the pose readout, the step blocks, CDR packing
-and the MCAP file; "off" skips all of it.  Prints steps/s, the ratio (budget: >= 0.85) and the
-bytes per step on disk.
+Both run the same replication (by default a paper-sized one: 50, 100 and 150 epochs) in this
+process, alternating, best of R.  "Logged" is everything ``--log steps`` does: the pose readout,
+the step blocks (recall rows included), CDR packing and the MCAP file; "off" skips all of it.
+Prints steps/s, the ratio (budget: >= 0.95) and the bytes per step on disk.
 """
 
 from __future__ import annotations
@@ -40,11 +40,13 @@ def one(config, lexicon, folder: Path | None) -> tuple[float, int, int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--bg-epochs", type=int, default=6)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--epochs", type=int, nargs=3, default=[50, 100, 150],
+                    metavar=("BG", "HG1", "HG2"))
     args = ap.parse_args()
-    config = load_config(overrides={"curriculum": {"bg_epochs": args.bg_epochs,
-                                                   "hg1_epochs": 2, "hg2_epochs": 2}})
+    bg, hg1, hg2 = args.epochs
+    config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
+                                                   "hg2_epochs": hg2}})
     lexicon = Lexicon.load()
     off, logged, size, steps = [], [], 0, 0
     with tempfile.TemporaryDirectory() as tmp:
@@ -56,7 +58,7 @@ def main() -> None:
     print(f"steps per replication: {steps}")
     print(f"--log off   : {best_off:9.0f} steps/s")
     print(f"--log steps : {best_logged:9.0f} steps/s   ratio {best_logged / best_off:.3f} "
-          f"(budget >= 0.85)")
+          f"(budget >= 0.95)")
     print(f"on disk     : {size / steps:9.1f} bytes/step")
 
 

@@ -14,13 +14,13 @@ makes it 2 epochs a stage (checks that the script runs; its figures mean nothing
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from grounding.core import runfolder
 from grounding.logging import schema
 from grounding.logging.reader import read_log
 from grounding.logging.rerun.export import write_replay
@@ -72,13 +72,16 @@ def make_run(folder: Path, quick: bool = False) -> Path:
                     row["word"], row["first_step"], row["n_steps"] = word, first, step - first
                     row["phase"] = schema.PHASE_CODE[cycles[-1][0]]
                     w.write_trial(row, int(block_times(blocks[-1])[-1]))
-    (folder / "manifest.json").write_text(json.dumps({"logs": ["rep-000.mcap"]}))
+    runfolder.write_json(folder / runfolder.MANIFEST, runfolder.manifest(
+        replications=1, seed=0, log_level="steps", status="complete",
+        command="bench/bench_replay.py"))
     return folder
 
 
 def timed(run: Path, out: Path, repeat: int, **kw) -> tuple[float, float]:
     best = float("inf")
     for _ in range(repeat):
+        out.unlink(missing_ok=True)  # a replay is never written over a file: clear our own
         t = time.perf_counter()
         write_replay(run, out, **kw)
         best = min(best, time.perf_counter() - t)

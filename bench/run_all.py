@@ -33,7 +33,10 @@ RESULTS = BENCH / "RESULTS.md"
 # small sizes for the scripts that have no --quick flag of their own
 QUICK_ARGS = {
     "bench_sim.py": ["--steps", "300", "--repeat", "1"],
-    "bench_logged.py": ["--repeat", "1", "--bg-epochs", "1"],
+    "bench_logged.py": ["--repeat", "1", "--epochs", "1", "1", "1"],
+    "bench_experiment.py": ["--replications", "2", "--bare-steps", "500", "--repeat", "1",
+                            "--set", "curriculum.bg_epochs=1", "--set", "curriculum.hg1_epochs=1",
+                            "--set", "curriculum.hg2_epochs=1"],
     "bench_live.py": ["--repeat", "1", "--bg-epochs", "1"],
     "bench_analysis.py": ["--replications", "2"],
     "bench_scan.py": ["--replications", "2", "--repeat", "1"],
