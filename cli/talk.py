@@ -49,6 +49,10 @@ folder as talk-NNN.mcap (a new file whenever a word is added), which `grounding 
     parser.add_argument("--epochs", type=int, metavar="N",
                         help="teaching epochs per description (default: the config's "
                              "hg1_epochs for a first-order word, hg2_epochs for higher)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a value of the config's [talk] table for this session, e.g. "
+                             "talk.transfer_learns=all (the paper's rule: every weight "
+                             "learns, with rehearsal); the rest is the trained run's")
     parser.add_argument("--no-log", action="store_true",
                         help="write no talk-NNN.mcap log")
     parser.add_argument("--rerun", metavar="MODE",
@@ -66,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--replication must be >= 0")
     script = _read_script(args.script) if args.script else None
     operator = Operator.open(args.run, args.replication, args.stage, epochs=args.epochs,
-                             log=not args.no_log, live=args.rerun)
+                             log=not args.no_log, live=args.rerun,
+                             talk=_talk_settings(args.set))
     interrupted: list[str] = []  # the words whose teaching a Ctrl-C stopped
     with operator:
         conversation = Conversation(operator, teacher=lambda w: _teacher(w, interrupted))
@@ -74,6 +79,18 @@ def run(args: argparse.Namespace) -> int:
         if script is not None:
             return _run_script(conversation, script, interrupted)
         return _interactive(conversation, operator)
+
+
+def _talk_settings(items: list[str]) -> dict | None:
+    """``--set talk.KEY=VALUE`` as the [talk] table's overrides (checked by the operator)."""
+    from grounding.core.config import parse_overrides
+
+    table = parse_overrides(items)
+    other = sorted(set(table) - {"talk"})
+    if other:
+        raise UsageError(f"--set changes only talk.* at the prompt, not {other[0]}: the model "
+                         "is the trained run's (change it with grounding run --set)")
+    return table.get("talk")
 
 
 # ---------------------------------------------------------------------- modes

@@ -35,10 +35,17 @@ from .network import Architecture
 
 # the config API: ours, and the mechanism's (grounding.core.config) that callers use with it
 __all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConfig",
-           "NetworkConfig", "RunConfig", "ScoringConfig", "check_buildable", "config_from_toml",
-           "load_config", "parse_override", "parse_overrides", "preset_names", "to_toml"]
+           "NetworkConfig", "RunConfig", "ScoringConfig", "TalkConfig", "check_buildable",
+           "config_from_toml", "load_config", "parse_override", "parse_overrides",
+           "preset_names", "to_toml"]
 
 Positive = Range(gt=0)
+# what a grounding-transfer trial changes: every weight and bias (section 2.2), or the
+# described word's own input column (a departure; CurriculumConfig, TalkConfig)
+TransferLearns = Literal["all", "word_input"]
+# where a described word's input column starts: as initialised (section 3), or as its defining
+# words' on the modules they drive (a departure; CurriculumConfig, TalkConfig)
+NewWordStart = Literal["random", "defining_words"]
 NonNegative = Range(ge=0)
 
 
@@ -90,6 +97,20 @@ class CurriculumConfig:
     # |output| in the agent's own recall).  It is the default because Fig. 3 as printed fails
     # section 3 under both motors (docs/REPRODUCTION.md).
     transfer: Literal["merge", "sequential"] = "merge"
+    # Which parameters a grounding-transfer trial changes.  "all" is section 2.2 as printed
+    # ("All weights and biases are subject to change").  "word_input" is a DEPARTURE from it
+    # (an option, off for `grounding run`): the described word's own input column alone, read
+    # from section 2.3.2's "adaptively linking the hidden units' activations of the words
+    # contained in the description".  It keeps a new word's first, large errors out of the
+    # weights every word shares, which is what makes the BG words' error jump at the HG1 and
+    # HG2 starts (docs/INTERFERENCE.md).  Rehearsal and the rest of the curriculum stay.
+    transfer_learns: TransferLearns = "all"
+    # Where a described word's input column starts at its first transfer trial.  "random" is
+    # section 3 ("initialized in the range +-1.0").  "defining_words" is a DEPARTURE (an option,
+    # off for `grounding run`): on each module's hidden units the column starts as that of the
+    # defining word that drives the module most, so the first transfer trials start near their
+    # targets and send no large errors into the shared weights (docs/INTERFERENCE.md).
+    new_word_start: NewWordStart = "random"
 
 
 @dataclass(frozen=True)
@@ -97,6 +118,32 @@ class ScoringConfig:
     # A word is executed successfully when every one of the 8 joints is within this many
     # radians of the demonstrator's at the action's last step (not in the paper).
     success_tolerance: Annotated[float, NonNegative] = 0.1
+
+
+@dataclass(frozen=True)
+class TalkConfig:
+    """How `grounding talk` teaches a described word (section 2.3.2's natural language
+    interface, at runtime); nothing here changes how `grounding run` trains."""
+
+    # DEPARTURE from section 2.2 ("All weights and biases are subject to change"), chosen from
+    # the measurements of docs/INTERFERENCE.md: "word_input" teaches the new word by grounding
+    # transfer on its own input column alone (a reading of section 2.3.2's "adaptively linking
+    # the hidden units' activations of the words contained in the description").  No weight
+    # another word uses changes, so no known word can be lost, and an epoch is the new word's
+    # trial alone: there is nothing to rehearse.  "all" is the paper's rule with each epoch
+    # rehearsing every taught word (section 2.3.2, as the curriculum's HG stages do); there
+    # a new word costs known ones for many epochs (docs/INTERFERENCE.md).
+    transfer_learns: TransferLearns = "word_input"
+    # Where a new word's input column starts.  "random" keeps the column the network was
+    # initialised with (section 3: weights in +-1.0).  "defining_words" is a DEPARTURE from it:
+    # on each module's hidden units the column starts as the column of the defining word that
+    # drives that module most (the merge's choice, module by module), so the new word starts
+    # out calling up its defining words' hidden activations, section 2.3.2's "adaptively
+    # linking the hidden units' activations of the words contained in the description".
+    # From a random start, learning on the column alone reaches a wheel pair's target only
+    # very slowly (the pair's two outputs move almost together), and a new word taught to a
+    # BG checkpoint misses on a wheel (docs/INTERFERENCE.md).
+    new_word_start: NewWordStart = "defining_words"
 
 
 @dataclass(frozen=True)
@@ -123,6 +170,7 @@ class ExperimentConfig:
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    talk: TalkConfig = field(default_factory=TalkConfig)
     run: RunConfig = field(default_factory=RunConfig)
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.core.errors import GroundingError
+from grounding.core.names import Word
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
 from grounding.logging.sink import StepSink
 from grounding.sim import kernels as sim_kernels
@@ -126,11 +127,17 @@ class _Action:
 
 class Session:
     """``keep_actions``: keep both robots' last action as Recordings (``last_demonstration``,
-    ``last_imitation``), for whoever reports what they did (the operator)."""
+    ``last_imitation``), for whoever reports what they did (the operator).
+    ``transfer_learns``: what a transfer trial changes, "all" or "word_input" (None: the
+    config's ``curriculum.transfer_learns``; the operator passes its ``talk`` one).
+    ``start_words``: described words whose input column starts from their defining words' at
+    their first transfer trial (``unstarted``; None: every described word of the lexicon if
+    ``curriculum.new_word_start`` says so, else none)."""
 
     def __init__(self, world: World, network: Network, lexicon: Lexicon,
                  config: ExperimentConfig, sink: StepSink, log_steps: bool = True,
-                 first_step: int = 0, keep_actions: bool = False):
+                 first_step: int = 0, keep_actions: bool = False,
+                 transfer_learns: str | None = None, start_words: set[str] | None = None):
         self.world = world
         self.net = network
         self.lexicon = lexicon
@@ -150,6 +157,10 @@ class Session:
         self.last_demonstration: Recording | None = None
         self.keep_actions = keep_actions
         self.last_imitation: Recording | None = None
+        self.transfer_learns = transfer_learns or config.curriculum.transfer_learns
+        if start_words is None and config.curriculum.new_word_start == "defining_words":
+            start_words = {w.name for w in lexicon.words.values() if w.parts}
+        self.unstarted = set(start_words or ())
 
     # ------------------------------------------------------------ helpers
     def program(self, word: str) -> np.ndarray:
@@ -224,10 +235,11 @@ class Session:
         return self._replay_arrays[word]
 
     def _act(self, ctx: TrialContext, unit: int, demo_word: str, phase: str, lr: float,
-             teacher, cycle: int = 0) -> ActionScore:
+             teacher, cycle: int = 0, word_input: bool = False) -> ActionScore:
         """One action of the imitator on input ``unit`` beside the demonstrator performing
         ``demo_word``.  ``teacher``: None (no learning), "imitate", or a recorded target per
-        step (grounding transfer, whose ``cycle`` the log records).
+        step (grounding transfer, whose ``cycle`` the log records).  ``word_input``: a
+        recorded target learns on ``unit``'s input column alone.
 
         Each step: the compiled control step (learner/kernels.py), the imitator's motor
         commands out, physics, the imitator's joints read back; the demonstrator's angles are
@@ -243,10 +255,11 @@ class Session:
         a = action.a
         learn = teacher is not None and lr > 0
         mode = (kernels.NO_TEACHER if teacher is None else
-                kernels.IMITATE if isinstance(teacher, str) else kernels.RECORDED)
+                kernels.IMITATE if isinstance(teacher, str) else
+                kernels.RECORDED_INPUT if word_input else kernels.RECORDED)
         if mode == kernels.NO_TEACHER:
             a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = math.nan
-        elif mode == kernels.RECORDED:
+        elif mode != kernels.IMITATE:
             a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = teacher
         world.reset()
         if replay is not None:
@@ -399,15 +412,21 @@ class Session:
         first = self.step
         word = self.lexicon.words[ctx.word]
         parts = [self.lexicon.words[p] for p in word.parts]
+        if word.name in self.unstarted:
+            self.unstarted.discard(word.name)
+            start_from_definition(self.net, self.lexicon, word)
         mode = self.config.curriculum.transfer
+        own = self.transfer_learns == "word_input"
         if mode == "sequential":
             score = None
             for cycle, part in enumerate(parts):
                 record = self._recall(ctx, part.unit, cycle)
-                score = self._act(ctx, word.unit, word.name, "transfer", lr, record, cycle)
+                score = self._act(ctx, word.unit, word.name, "transfer", lr, record, cycle,
+                                  word_input=own)
         else:
             records = [self._recall(ctx, part.unit, cycle) for cycle, part in enumerate(parts)]
-            score = self._act(ctx, word.unit, word.name, "transfer", lr, merge(records))
+            score = self._act(ctx, word.unit, word.name, "transfer", lr, merge(records),
+                              word_input=own)
         self._trial_record(ctx, "transfer", first, score)
         self._check_finite(ctx)
         return score
@@ -439,3 +458,15 @@ def merge(records: list[list[list[float]]]) -> list[list[float]]:
     pick = drive.argmax(axis=0)  # (outputs,)
     merged = arr[pick, :, np.arange(arr.shape[2])].T  # (steps, outputs)
     return merged.tolist()
+
+
+def start_from_definition(network: Network, lexicon: Lexicon, word: Word) -> None:
+    """Start ``word``'s input column as its defining words': on each module's hidden units,
+    the column of the defining word that drives the module's outputs most (the merge's
+    choice, made per module), so that the new word begins by calling up the hidden
+    activations its transfer targets come from (``new_word_start = "defining_words"``)."""
+    parts = [lexicon.words[p].unit for p in word.parts]
+    drive = {unit: network.forward(unit)[1] for unit in parts}  # the recall: no learning
+    for outputs, hidden in network.modules():
+        source = max(parts, key=lambda u: sum(abs(drive[u][i]) for i in outputs))
+        network.copy_input(source, word.unit, hidden)

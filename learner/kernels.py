@@ -40,9 +40,13 @@ def forward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o):
 
 
 @jit
-def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back):
+def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back,
+             shared=True):
     """One step of gradient descent on (target - o)^2 / 2 for the last forward pass (the
-    bipolar sigmoid's derivative is (1 - f^2) / 2).  ``back``: scratch, one per hidden unit."""
+    bipolar sigmoid's derivative is (1 - f^2) / 2).  ``back``: scratch, one per hidden unit.
+    ``shared=False``: the step on the heard word's input column alone, no change to any
+    weight or bias another word uses (``transfer_learns = "word_input"``,
+    docs/INTERFERENCE.md)."""
     for k in range(b_h.size):
         back[k] = 0.0
     for i in range(b_o.size):
@@ -50,12 +54,15 @@ def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, ba
         for j in range(n_links[i]):
             k = links[i, j]
             back[k] += w_out[i, k] * d
-            w_out[i, k] += lr * d * h[k]
-        b_o[i] += lr * d
+            if shared:
+                w_out[i, k] += lr * d * h[k]
+        if shared:
+            b_o[i] += lr * d
     for k in range(b_h.size):
         dk = back[k] * 0.5 * (1.0 - h[k] * h[k])
         w_in_t[unit, k] += lr * dk
-        b_h[k] += lr * dk
+        if shared:
+            b_h[k] += lr * dk
 
 
 @jit
@@ -96,8 +103,9 @@ def rms(x, y) -> float:
 # demonstrator, imitator, output, target, posture error, hidden
 COL_X, COL_Y, COL_OUT, COL_TARGET, COL_PE, COL_HIDDEN = 0, 8, 16, 24, 32, 33
 # Modes of a step's teacher: none (a test), the imitation rule, a recorded target (transfer,
-# written into A's target columns beforehand).
-NO_TEACHER, IMITATE, RECORDED = 0, 1, 2
+# written into A's target columns beforehand), and a recorded target that learns on the heard
+# word's input column alone (backward's shared=False).
+NO_TEACHER, IMITATE, RECORDED, RECORDED_INPUT = 0, 1, 2, 3
 # ipar: unit, mode, clamp, torque motor, then the readout pairs (first[8], second[8]);
 # fpar: alpha, beta, lr, deadband, scale, dt, hold gain, track gain, then start angles[8].
 IPAR_PAIRS, FPAR_START = 4, 8
@@ -141,5 +149,6 @@ def control_step(t, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, ta
         return False
     lr = fpar[2]
     if mode != NO_TEACHER and lr > 0:
-        backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back)
+        backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back,
+                 mode != RECORDED_INPUT)
     return True

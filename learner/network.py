@@ -93,6 +93,19 @@ class Network:
         return Weights(self.w_in_t.T.copy(), self.b_h.copy(), self.w_out.copy(),
                        self.b_o.copy(), self.mask.copy())
 
+    def modules(self) -> list[tuple[list[int], list[int]]]:
+        """The groups of outputs that hang on the same hidden units, with those units: the
+        four pairs of a modular net, one group of every output in a full one."""
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for i in range(self.n_out):
+            groups.setdefault(tuple(self.links[i, :self.n_links[i]].tolist()), []).append(i)
+        return [(outputs, list(hidden)) for hidden, outputs in groups.items()]
+
+    def copy_input(self, source: int, unit: int, hidden: list[int]) -> None:
+        """Set ``unit``'s input weights to ``source``'s on the ``hidden`` units: on them, the
+        two words then call up the same activations."""
+        self.w_in_t[unit, hidden] = self.w_in_t[source, hidden]
+
     def finite(self) -> bool:
         return all(np.isfinite(a).all() for a in (self.w_in_t, self.b_h, self.w_out, self.b_o))
 
@@ -116,3 +129,17 @@ class Network:
         self.backward_arrays(unit, np.asarray(h, dtype=np.float64),
                              np.asarray(out, dtype=np.float64),
                              np.asarray(target, dtype=np.float64), lr)
+
+    def backward_input(self, unit: int, h, out, target, lr: float) -> None:
+        """The same step as ``backward``, applied to the heard word's input column alone.
+
+        Every other parameter (the hidden biases, the hidden-to-output weights, the output
+        biases, the other columns) is shared with, or owned by, another word; leaving them as
+        they are is what lets a word be taught without moving any other word's output
+        (docs/INTERFERENCE.md).  In the modular net each output pair hangs on its own two
+        hidden units, and the column sets those two freely, so the column alone can still
+        reach any pair's target that the pair's fixed weights can produce.
+        """
+        kernels.backward(*self._params, unit, np.asarray(h, dtype=np.float64),
+                         np.asarray(out, dtype=np.float64),
+                         np.asarray(target, dtype=np.float64), lr, self.back, False)

@@ -177,21 +177,52 @@ def teaching_text(t: Teaching, tolerance: float, again: bool = False) -> str:
     how = "taught" if again else "learned"
     epochs = (f"{t.epochs_done} of {t.epochs_asked} epochs (stopped)" if t.stopped
               else f"{t.epochs_done} epoch{'s' if t.epochs_done != 1 else ''}")
+    what = ("with rehearsal of the other words" if t.rehearsed
+            else f"on {w.name}'s own input weights")
     lines = [f"{how} {w.name} ({w.level_name}, input unit {w.unit}) = {' and '.join(w.parts)}: "
-             f"{epochs}, {t.trials} trials with rehearsal of the other words, "
+             f"{epochs}, {t.trials} trial{'s' if t.trials != 1 else ''} {what}, "
              f"{t.seconds:.1f} s"]
     if t.epochs_asked == 0:
         lines[0] += " (no teaching asked: --epochs 0 or a config with 0 HG epochs)"
     lines.append(performance_text(t.result, tolerance))
+    if not t.result.success:
+        lines.append(_new_word_off_text(t, tolerance))
     if t.retained:
-        now = sum(p.success for p in t.retained)
-        was = sum(p.success for p in t.before)
-        lost = t.forgotten
-        lines.append(f"other words within {tolerance:g} rad: {now}/{len(t.retained)} after, "
-                     f"{was}/{len(t.before)} before"
-                     + (f"; lost for now: {', '.join(lost)} (more epochs: :teach {w.name})"
-                        if lost else ""))
+        lines.append(_others_text(t, tolerance))
     return "\n".join(lines)
+
+
+def _new_word_off_text(t: Teaching, tolerance: float) -> str:
+    """Where the new word is still off, and how far off its defining words are there: a
+    described word repeats their outputs, so it can be no closer than they are."""
+    w = t.word
+    off = [j for j, e in t.result.final_joint_errors.items() if abs(e) > tolerance]
+    parts = {p.word: p for p in t.before if p.word in w.parts}
+    there = "; ".join(
+        f"{j}: " + ", ".join(f"{name} {parts[name].final_joint_errors[j]:+.2f} rad"
+                             for name in w.parts if name in parts)
+        for j in off)
+    return (f"{w.name} is still off; its defining words themselves, where it is off: {there} "
+            f"(a described word repeats their outputs); more epochs: :teach {w.name} [EPOCHS]")
+
+
+def _others_text(t: Teaching, tolerance: float) -> str:
+    """How the other words stand after a teaching: every one that is off, and why."""
+    now = sum(p.success for p in t.retained)
+    was = sum(p.success for p in t.before)
+    text = (f"other words within {tolerance:g} rad: {now}/{len(t.retained)} after, "
+            f"{was}/{len(t.before)} before")
+    if not t.rehearsed:
+        moved = t.moved
+        text += ("; none moved: the teaching changed no weight another word uses "
+                 "(talk.transfer_learns = word_input)" if not moved
+                 else f"; moved although no weight they use changed: {', '.join(moved)}")
+    elif t.forgotten:
+        text += (f"; lost for now: {', '.join(t.forgotten)} (rehearsed in every epoch but not "
+                 f"back yet; more epochs: :teach {t.word.name})")
+    if t.off_before:
+        text += f"; off before the teaching too: {', '.join(t.off_before)}"
+    return text
 
 
 def test_table(results: list[Performance], tolerance: float) -> str:

@@ -5,10 +5,9 @@ results; this module loads a run's checkpoint into a world and a `Session`, and 
 utterance into actions.  A *command* ("GRAB") makes the imitator perform the word beside the
 demonstrator, which performs the same word (it knows every word's basic parts), and measures
 what moved and how far the imitator's posture is from the demonstrator's.  A *description*
-("WAVE is ARMS_UP and MOVE_BACKWARD") defines the word and teaches it by grounding transfer,
-with epochs of rehearsal of every known word (basic words by imitation, described words by
-their descriptions, all at the HG learning rate) so that old words are not forgotten; then the
-new word is tested by its name alone.
+("WAVE is ARMS_UP and MOVE_BACKWARD") defines the word and teaches it by grounding transfer
+(talk/teaching.py: by default on the new word's own input weights alone, so that no known word
+can be lost); then the new word is tested by its name alone, and every other word again.
 
 Every action goes through the `Session` and so is logged exactly as training is (talk/log.py):
 commands and tests under stage TEST, a taught word's epochs under HG1 or HG2 by its level, the
@@ -21,75 +20,35 @@ what they were before the description.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from grounding.core.body import OUTPUT_NAMES
+from grounding.core.config import merge
 from grounding.core.errors import GroundingError
 from grounding.core.files import WriteError
 from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.checkpoint import Checkpoint, CheckpointError
-from grounding.learner.config import config_from_toml
-from grounding.learner.curriculum import epoch_trials, learning_rate, steps_through, taught_through
-from grounding.learner.episode import (
-    ActionScore,
-    ActionSummary,
-    Session,
-    TrainingError,
-    TrialContext,
-)
+from grounding.learner.config import config_from_toml, to_toml
+from grounding.learner.curriculum import steps_through, taught_through
+from grounding.learner.episode import ActionScore, Session, TrainingError, TrialContext
 from grounding.learner.lexicon import Command, Description, LexiconError
 from grounding.learner.replication import open_world, robot_description
 from grounding.logging.sink import NullSink, StepSink
 
 from .log import TalkLog
+from .results import Performance, Teaching
+from .teaching import teach
+
+__all__ = ["Operator", "OperatorError", "Performance", "Teaching", "find_checkpoint"]
 
 TALK_STAGE = "TALK"  # the stage a checkpoint written by `:save` says it was taken at
 
 
 class OperatorError(GroundingError):
     """Bad operator input that is not an utterance (a path, an option); one line."""
-
-
-# ---------------------------------------------------------------------- results
-@dataclass
-class Performance:
-    """A word performed by name: the paper's two posture errors and what moved."""
-
-    word: str
-    level: str
-    final_rms: float
-    average_rms: float
-    success: bool  # every joint within the config's success_tolerance at the last step
-    taught: bool  # False: the word is in the lexicon but this imitator was never taught it
-    final_joint_errors: dict[str, float]  # demonstrator - imitator per joint, last step
-    imitator: ActionSummary  # what each robot did (sim/perform.py, as `grounding demo` says)
-    demonstrator: ActionSummary
-
-
-@dataclass
-class Teaching:
-    """A word learned from a description, and how well it is executed afterwards."""
-
-    word: Word
-    stage: str  # HG1 or HG2: the stage code its epochs are logged under
-    epochs_asked: int
-    epochs_done: int  # whole epochs; fewer than asked only if stopped
-    trials: int
-    seconds: float
-    stopped: bool
-    result: Performance  # the new word, tested by its name alone
-    before: list[Performance] = field(default_factory=list)  # the other words, before
-    retained: list[Performance] = field(default_factory=list)  # the same words, after
-
-    @property
-    def forgotten(self) -> list[str]:
-        """Words executed successfully before the teaching and not after it."""
-        was = {p.word for p in self.before if p.success}
-        return [p.word for p in self.retained if p.word in was and not p.success]
 
 
 # ---------------------------------------------------------------------- loading
@@ -118,10 +77,6 @@ def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = N
     return folder.checkpoint(replication, have[-1])
 
 
-def _teaching_stage(word: Word) -> str:
-    return "HG1" if word.level <= 1 else "HG2"
-
-
 # ---------------------------------------------------------------------- the operator
 class Operator:
     """A trained imitator in a world, taking commands and descriptions one at a time.
@@ -129,17 +84,20 @@ class Operator:
     ``epochs``: teaching epochs for every description (None: the config's ``hg1_epochs`` for a
     level-1 word, ``hg2_epochs`` for a higher one).  ``log_dir``: where the session's MCAP logs
     go (None: no log).  ``live``: a rerun live view of the session (spawn, connect[=URL] or
-    save=FILE.rrd; grounding.logging.rerun.live).
+    save=FILE.rrd; grounding.logging.rerun.live).  ``talk``: values of the config's ``[talk]``
+    table for this session (``{"transfer_learns": "all"}``), over the checkpoint's.
     """
 
     def __init__(self, checkpoint: Checkpoint, *, source: str = "",
                  log_dir: str | Path | None = None, epochs: int | None = None,
-                 live: str | None = None):
+                 live: str | None = None, talk: dict[str, Any] | None = None):
         if epochs is not None and epochs < 0:
             raise OperatorError(f"epochs must be >= 0, got {epochs}")
         self.checkpoint = checkpoint
         self.source = source
         self.config = config_from_toml(checkpoint.config_toml)
+        if talk:  # how this session teaches; the trained model stays the checkpoint's
+            self.config = merge(self.config, {"talk": talk})
         self.lexicon = checkpoint.lexicon
         self.network = checkpoint.network
         if self.network.n_in != self.lexicon.input_units:
@@ -165,33 +123,41 @@ class Operator:
                 self.log = TalkLog(
                     Path(log_dir) if log_dir is not None else None,
                     urdf=robot_description(self.config),
-                    config_toml=checkpoint.config_toml,
+                    config_toml=to_toml(self.config),
                     run={"seed": str(self.config.seed),
                          "replication": str(checkpoint.replication),
                          "replication_seed": str(checkpoint.replication_seed)},
-                    talk={"checkpoint": source, "checkpoint_stage": checkpoint.stage},
+                    talk={"checkpoint": source, "checkpoint_stage": checkpoint.stage,
+                          "transfer_learns": self.config.talk.transfer_learns},
                     live=live, replication=checkpoint.replication)
                 sink = self.log.open(self.lexicon, first)
-            self.session = Session(self.world, self.network, self.lexicon, self.config, sink,
-                                   log_steps=self.log is not None, first_step=first,
-                                   keep_actions=True)
+            self.session = self._session(sink, first)
         except BaseException:
             if self.log is not None:
                 self.log.close()
             self.world.close()
             raise
-        self._epoch = {"HG1": 0, "HG2": 0}  # epochs logged so far, per stage, this session
+        self.epochs_logged = {"HG1": 0, "HG2": 0}  # teaching epochs so far, per stage
         self._tests = 0  # TEST trials logged so far this session
+
+    def _session(self, sink: StepSink, first_step: int) -> Session:
+        """The Session every action goes through; a transfer learns as ``[talk]`` says, and
+        only a word described in this session starts from its defining words (teaching.py)."""
+        return Session(self.world, self.network, self.lexicon, self.config, sink,
+                       log_steps=self.log is not None, first_step=first_step,
+                       keep_actions=True, transfer_learns=self.config.talk.transfer_learns,
+                       start_words=set())
 
     @classmethod
     def open(cls, run: str | Path, replication: int = 0, stage: str | None = None, *,
              epochs: int | None = None, log: bool = True,
-             live: str | None = None) -> Operator:
+             live: str | None = None, talk: dict[str, Any] | None = None) -> Operator:
         """Load replication ``replication`` of a run at ``stage`` (default: its last)."""
         path = find_checkpoint(run, replication, stage)
         checkpoint = Checkpoint.load(path)
         return cls(checkpoint, source=str(path), epochs=epochs,
-                   log_dir=RunFolder.of_checkpoint(path).path if log else None, live=live)
+                   log_dir=RunFolder.of_checkpoint(path).path if log else None, live=live,
+                   talk=talk)
 
     # ------------------------------------------------------------ state
     @property
@@ -257,7 +223,8 @@ class Operator:
             final_joint_errors=dict(zip(OUTPUT_NAMES, score.final_joint_errors, strict=True)),
             imitator=self.session.summary(1), demonstrator=self.session.summary(0))
 
-    def _test(self, name: str) -> Performance:
+    def perform(self, name: str) -> Performance:
+        """Perform a word of the lexicon by name, logged as a test (no learning)."""
         ctx = TrialContext(TEST, 0, self._tests % 65536, name)
         self._tests += 1
         score = self.session.test(ctx)
@@ -265,7 +232,7 @@ class Operator:
 
     def command(self, name: str) -> Performance:
         """Perform a known word by its name alone (no learning)."""
-        return self._test(self.lexicon.require(name.strip().strip("[]").upper()).name)
+        return self.perform(self.lexicon.require(name.strip().strip("[]").upper()).name)
 
     def test(self, names: list[str] | None = None) -> list[Performance]:
         """Perform each of ``names`` (default: every word taught) by name, as a run's test
@@ -274,7 +241,7 @@ class Operator:
             words = [self.lexicon.require(n.strip().upper()).name for n in names]
         else:
             words = [w.name for w in self.words() if w.name in self.taught]
-        return [self._test(n) for n in words]
+        return [self.perform(n) for n in words]
 
     # ------------------------------------------------------------ learning
     def describe(self, description: Description, epochs: int | None = None,
@@ -292,7 +259,7 @@ class Operator:
         try:
             if existing is None and self.log is not None:  # a log's head names all its words
                 self.log.open(self.lexicon, self.session.step)
-            return self._teach(word, epochs, progress, should_stop)
+            return self._teach(word, epochs, progress, should_stop, new=True)
         except TrainingError:
             self._restore(saved)
             raise
@@ -315,38 +282,10 @@ class Operator:
             self._restore(saved)
             raise
 
-    def _teach(self, word: Word, epochs: int | None, progress, should_stop) -> Teaching:
+    def _teach(self, word: Word, epochs: int | None, progress, should_stop,
+               new: bool = False) -> Teaching:
         n_epochs = self.default_epochs(word) if epochs is None else epochs
-        stage = _teaching_stage(word)
-        self.taught.add(word.name)
-        names = [w.name for w in self.words() if w.name in self.taught]
-        others = [n for n in names if n != word.name]
-        before = [self._test(n) for n in others]
-        started = time.perf_counter()
-        trials = done = 0
-        stopped = False
-        if progress is not None:
-            progress(0, n_epochs)
-        for _ in range(n_epochs):
-            epoch = self._epoch[stage]
-            for trial in epoch_trials(stage, epoch % 65536, names, self.lexicon,
-                                      self.config.curriculum, self.rng):
-                if should_stop is not None and should_stop():
-                    stopped = True
-                    break
-                self.session.trial(trial, learning_rate(trial, self.config.curriculum))
-                trials += 1
-            self._epoch[stage] += 1
-            if stopped:
-                break
-            done += 1
-            if progress is not None:
-                progress(done, n_epochs)
-        seconds = time.perf_counter() - started
-        result = self._test(word.name)
-        retained = [self._test(n) for n in others]
-        return Teaching(word, stage, n_epochs, done, trials, seconds, stopped, result, before,
-                        retained)
+        return teach(self, word, n_epochs, progress, should_stop, new)
 
     def _snapshot(self):
         return (self.network.weights(), dict(self.lexicon.words), self.rng.bit_generator.state,
@@ -361,9 +300,7 @@ class Operator:
         self.lexicon.words.update(words)
         self.rng.bit_generator.state = rng_state
         # a fresh session forgets the demonstrator programs of words that no longer exist
-        self.session = Session(self.world, self.network, self.lexicon, self.config,
-                               self.session.sink, log_steps=self.session.log_steps,
-                               first_step=self.session.step, keep_actions=True)
+        self.session = self._session(self.session.sink, self.session.step)
 
     # ------------------------------------------------------------ keeping
     def save(self, path: str | Path) -> Path:

@@ -1,9 +1,11 @@
 """Trained runs for the talk tests, built once per test session and copied per test.
 
 ``smoke``: the smoke preset (20 steps an action, 2 epochs a stage): fast, learns nothing
-useful; for the prompt and the script.  ``bg``: the paper's config with basic grounding only
-(``bg_epochs`` below, no HG stages): a small but real imitator whose 8 basic words are learned,
-for the must-show test.  Each test talks to its own copy, so its talk-NNN.mcap logs are its own.
+useful; for the prompt and the script.  ``learning``: the learning preset, whose 5 words are
+all learned in seconds; for what teaching costs the words a robot knows.  ``bg``: the paper's
+config with basic grounding only (``bg_epochs`` below, no HG stages): a small but real
+imitator whose 8 basic words are learned, for the must-show test.  Each test talks to its own
+copy, so its talk-NNN.mcap logs are its own.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ RUNS = {
                                                               "hg2_epochs": 0}}},
     "bg": {"preset": None, "overrides": {"curriculum": {"bg_epochs": BG_EPOCHS, "hg1_epochs": 0,
                                                         "hg2_epochs": 0}}},
+    # the learning fixture (configs/presets/learning.toml): 5 words, all learned, in seconds
+    "learning": {"preset": "learning", "overrides": {}},
 }
 
 

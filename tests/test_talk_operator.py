@@ -56,8 +56,11 @@ def test_a_command_is_performed_beside_the_demonstrator_and_measured(run):
         assert p.success == all(abs(e) <= op.tolerance for e in errors)
 
 
-def test_a_description_teaches_the_word_logged_as_training_is(run):
-    with Operator.open(run, epochs=2) as op:
+@pytest.mark.parametrize("learns, per_epoch", [("word_input", 1), ("all", 17)])
+def test_a_description_teaches_the_word_logged_as_training_is(run, learns, per_epoch):
+    """An epoch is the new word's trial alone under word_input (the default), and every
+    taught word's trial (rehearsal) under the paper's rule."""
+    with Operator.open(run, epochs=2, talk={"transfer_learns": learns}) as op:
         first = op.step
         op.command("GRAB")
         seen = []
@@ -65,7 +68,8 @@ def test_a_description_teaches_the_word_logged_as_training_is(run):
                         progress=lambda done, total: seen.append((done, total)))
         assert seen == [(0, 2), (1, 2), (2, 2)]
         assert (t.word.name, t.word.level, t.word.unit, t.stage) == ("WAVE", 1, 16, "HG1")
-        assert t.epochs_done == 2 and t.trials == 2 * 17 and not t.stopped
+        assert t.epochs_done == 2 and t.trials == 2 * per_epoch and not t.stopped
+        assert t.learns == learns and t.rehearsed == (learns == "all")
         assert [p.word for p in t.before] == [p.word for p in t.retained]
         assert len(t.retained) == 16 and t.result.word == "WAVE"
         assert set(t.forgotten) <= {p.word for p in t.before if p.success}
@@ -96,7 +100,9 @@ def test_a_description_teaches_the_word_logged_as_training_is(run):
     wave = logs[1].trials[logs[1].trials["word"] == 16]
     assert len(wave) == 2 + 1  # two transfer trials and the test
     grab = logs[1].trials[logs[1].trials["word"] == 8]
-    assert len(grab) == 1 + 2 + 1  # tested before, rehearsed twice, tested after
+    rehearsals = 2 if learns == "all" else 0
+    assert len(grab) == 1 + rehearsals + 1  # tested before, rehearsed, tested after
+    assert logs[1].metadata["talk"]["transfer_learns"] == learns
     # another session never overwrites: it takes the next free number
     with Operator.open(run) as op:
         assert op.log_paths[0].name == "talk-003.mcap"
@@ -146,7 +152,7 @@ def test_a_failed_teaching_is_undone(run, monkeypatch):
 
         def broken(ctx, lr):
             calls.append(ctx.word)
-            if len(calls) > 3:
+            if len(calls) > 1:  # after one transfer has changed the weights
                 raise TrainingError(f"a weight became NaN while learning {ctx.word}")
             return original(ctx, lr)
 
@@ -162,7 +168,8 @@ def test_a_failed_teaching_is_undone(run, monkeypatch):
 
 
 def test_stop_ends_teaching_after_the_current_trial_and_keeps_it(run):
-    with Operator.open(run, epochs=3, log=False) as op:
+    """Mid-epoch: under the paper's rule an epoch holds every taught word's trial."""
+    with Operator.open(run, epochs=3, log=False, talk={"transfer_learns": "all"}) as op:
         asked = []
         t = op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"),
                         should_stop=lambda: asked.append(1) or len(asked) > 20)
@@ -185,7 +192,7 @@ def test_a_bg_checkpoint_knows_only_the_basic_words(run):
         t = op.describe(op.parse("GRAB is CLOSE_RIGHT_ARM and CLOSE_LEFT_ARM"))  # as in the run
         assert t.word.unit == 8 and op.is_taught("GRAB")
         assert op.log_paths == logs  # no new word, so the same log
-        assert len(t.retained) == len(t.before) == 8  # only what it knows is rehearsed
+        assert len(t.retained) == len(t.before) == 8  # only what it knows is performed
         op.describe(op.parse("CARRY is GRAB and MOVE_FORWARD"))
 
 

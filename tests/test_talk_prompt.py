@@ -47,7 +47,7 @@ def test_commands_descriptions_line_editing_and_history(run, terminal):
 
     t.line("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD",
            r"learned WAVE \(HG1, input unit 16\) = LIFT_LEFT_ARM and MOVE_BACKWARD: 1 epoch, "
-           r"17 trials")
+           r"1 trial on WAVE's own input weights")
     t.expect(r"WAVE \(HG1\): final RMS")
     t.expect(r"other words within 0\.1 rad: \d+/16 after, \d+/16 before")
     t.line("hello is wave and grab", r"learned HELLO \(HG2, input unit 17\) = WAVE and GRAB")

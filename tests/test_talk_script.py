@@ -48,8 +48,8 @@ def test_a_recorded_session_runs_end_to_end(run, tmp_path):
                              f":save {saved}", ":quit"]
     assert answers["GRAB"].startswith("GRAB (HG1): final RMS")
     assert answers["WAVE [is] LIFT_LEFT_ARM [and] MOVE_BACKWARD"].startswith(
-        "learned WAVE (HG1, input unit 16) = LIFT_LEFT_ARM and MOVE_BACKWARD: 2 epochs, 34 "
-        "trials")
+        "learned WAVE (HG1, input unit 16) = LIFT_LEFT_ARM and MOVE_BACKWARD: 2 epochs, 2 "
+        "trials on WAVE's own input weights")
     assert answers["WAVE"].startswith("WAVE (HG1): final RMS")
     assert answers["HELLO is WAVE and GRAB"].startswith("learned HELLO (HG2, input unit 17)")
     assert "17  HELLO            HG2    WAVE and GRAB   (taught this session)" in answers[
