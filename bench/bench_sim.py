@@ -23,8 +23,9 @@ import time
 import numpy as np
 import pybullet
 
+from grounding.learner.action import TrialContext
 from grounding.learner.config import ExperimentConfig
-from grounding.learner.episode import Session, TrialContext
+from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.logging.sink import NullSink

@@ -14,13 +14,11 @@ step, so the record of step 100 is the final posture the paper scores.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from grounding.core.errors import GroundingError
-from grounding.core.names import Word
-from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps, empty_trials
+from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_trials
 from grounding.logging.sink import StepSink
 from grounding.sim import kernels as sim_kernels
 from grounding.sim.motor import command_error
@@ -29,101 +27,16 @@ from grounding.sim.programs import program_for
 from grounding.sim.world import World
 
 from . import kernels
+from .action import ActionBuffer, ActionScore, TrialContext
 from .config import ExperimentConfig
 from .curriculum import Trial
 from .lexicon import Lexicon
 from .network import Network
+from .transfer import merge, start_from_definition
 
 
 class TrainingError(GroundingError):
     """Training cannot go on, e.g. a weight became NaN; the message says where."""
-
-
-@dataclass
-class ActionScore:
-    """What the paper measures of one action (section 3)."""
-
-    final: float  # RMS posture error at the last step, rad
-    average: float  # RMS posture error averaged over the steps
-    final_joint_errors: list[float]  # demonstrator - imitator per joint at the last step
-
-    def success(self, tolerance: float) -> bool:
-        """Executed successfully: every joint within ``tolerance`` rad of the demonstrator's
-        at the action's last step (the paper does not define success; README)."""
-        return all(abs(e) <= tolerance for e in self.final_joint_errors)
-
-
-@dataclass
-class TrialContext:
-    stage: str
-    epoch: int
-    trial: int
-    word: str
-
-
-class _Action:
-    """One action's per-step values in one preallocated array (learner/kernels.py's layout:
-    row 0 the angles before the first step, row r the record of step r - 1), turned into one
-    STEP_DTYPE block at the end; a structured-row write per step would cost more than the
-    network."""
-
-    def __init__(self, steps: int, n_hidden: int, poses: bool):
-        self.a = np.zeros((steps + 1, kernels.COL_HIDDEN + n_hidden))
-        self.n_hidden = n_hidden
-        self.steps = steps
-        # the imitator's base and object poses (x y z qx qy qz qw) step after step, as flat
-        # lists (7 floats a step), when logged
-        self.poses = poses
-        self.base: list[float] = []
-        self.object: list[float] = []
-
-    def pose_rows(self, flat, rows: int) -> np.ndarray:
-        """The first ``rows`` poses of a flat list (or already an array of rows)."""
-        if isinstance(flat, np.ndarray):
-            return flat[:rows]
-        return np.array(flat[:7 * rows], dtype=np.float64).reshape(rows, 7)
-
-    def column(self, start: int, rows: int, width: int = 8) -> np.ndarray:
-        return self.a[1:rows + 1, start:start + width]
-
-    def block(self, rows: int, first_step: int, ctx: TrialContext, phase: str, unit: int,
-              cycle: int, lr: float, demonstrator_poses: tuple[np.ndarray, np.ndarray]
-              ) -> np.ndarray:
-        """The first ``rows`` steps' records; ``demonstrator_poses``: its base and object
-        poses per step (rows x 7 each)."""
-        b = empty_steps(rows)
-        b["step"] = np.arange(first_step, first_step + rows)
-        b["stage"] = STAGE_CODE[ctx.stage]
-        b["epoch"] = ctx.epoch
-        b["trial"] = ctx.trial
-        b["trial_step"] = np.arange(rows)
-        b["phase"] = PHASE_CODE[phase]
-        b["word"] = unit
-        b["cycle"] = cycle
-        b["demonstrator_angles"] = self.column(kernels.COL_X, rows)
-        b["imitator_angles"] = self.column(kernels.COL_Y, rows)
-        out, target = self.column(kernels.COL_OUT, rows), self.column(kernels.COL_TARGET, rows)
-        b["output"] = out
-        b["target"] = target
-        b["hidden"] = self.column(kernels.COL_HIDDEN, rows, self.n_hidden)
-        b["error"] = target - out
-        b["posture_error"] = self.a[1:rows + 1, kernels.COL_PE]
-        b["learning_rate"] = lr
-        if self.poses:
-            base, obj = demonstrator_poses
-            b["demonstrator_base_pose"] = base[:rows]
-            b["imitator_base_pose"] = self.pose_rows(self.base, rows)
-            b["demonstrator_object_pose"] = obj[:rows]
-            b["imitator_object_pose"] = self.pose_rows(self.object, rows)
-        return b
-
-    def score(self) -> ActionScore:
-        pe = self.a[1:, kernels.COL_PE].tolist()
-        last = self.a[-1]
-        final = last[kernels.COL_X:kernels.COL_X + 8] - last[kernels.COL_Y:kernels.COL_Y + 8]
-        # a left-to-right sum, as the paper's average has always been computed here
-        return ActionScore(pe[-1], sum(pe) / len(pe), final.tolist())
-
 
 class Session:
     """``keep_actions``: keep both robots' last action as Recordings (``last_demonstration``,
@@ -179,7 +92,7 @@ class Session:
             self._recordings[word] = record(self.world, 0, program)
         return self._recordings[word]
 
-    def _emit(self, action: _Action, rows: int, ctx: TrialContext, phase: str, unit: int,
+    def _emit(self, action: ActionBuffer, rows: int, ctx: TrialContext, phase: str, unit: int,
               cycle: int, lr: float, demonstrator_poses) -> None:
         if self.log_steps and rows:
             block = action.block(rows, self.step, ctx, phase, unit, cycle, lr,
@@ -203,7 +116,7 @@ class Session:
         self.sink.write_trial(row[0], self.step * self._dt_ns)
 
     @staticmethod
-    def _check_physics(ctx: TrialContext, action: _Action, rows: int) -> None:
+    def _check_physics(ctx: TrialContext, action: ActionBuffer, rows: int) -> None:
         """A NaN angle comes from the physics, never from a weight (the motors refuse a NaN
         command), so it is named as such, not blamed on the network."""
         pe = action.a[1:rows + 1, kernels.COL_PE]
@@ -215,7 +128,7 @@ class Session:
                             f"{ctx.word}: the simulation became unstable (check the [sim] "
                             "values), not the network; the log up to there is kept")
 
-    def _refused(self, ctx: TrialContext, action: _Action, t: int):
+    def _refused(self, ctx: TrialContext, action: ActionBuffer, t: int):
         """Step ``t``'s output was not a valid command: say why, from what went wrong first."""
         self._check_physics(ctx, action, t)  # NaN angles made NaN targets, then weights
         self._check_finite(ctx)  # else a NaN weight is the only way to get here
@@ -251,7 +164,7 @@ class Session:
         self.last_demonstration = replay
         n = len(program)
         poses = self.log_steps or self.keep_actions
-        action = _Action(n, net.n_hidden, poses)
+        action = ActionBuffer(n, net.n_hidden, poses)
         a = action.a
         learn = teacher is not None and lr > 0
         mode = (kernels.NO_TEACHER if teacher is None else
@@ -327,7 +240,7 @@ class Session:
             self._keep(action, start, replay, demo_base, demo_object)
         return action.score()
 
-    def _finish_row(self, action: _Action, row: int) -> None:
+    def _finish_row(self, action: ActionBuffer, row: int) -> None:
         """What the next control step would have done first: row ``row``'s imitator angles
         and posture error from the last joint readout (for a loop cut short)."""
         w, a = self.world, action.a
@@ -337,7 +250,7 @@ class Session:
         a[row, kernels.COL_PE] = kernels.rms(a[row, kernels.COL_X:kernels.COL_X + 8],
                                          a[row, kernels.COL_Y:kernels.COL_Y + 8])
 
-    def _keep(self, action: _Action, start: tuple, replay: Recording | None,
+    def _keep(self, action: ActionBuffer, start: tuple, replay: Recording | None,
               demo_base: list, demo_object: list) -> None:
         """Both robots' action as Recordings (the replayed demonstrator's is its own)."""
         poses, x0, y0 = start
@@ -370,7 +283,7 @@ class Session:
         n = self.steps_per_action
         if self.log_steps:
             row, poses = self._at_rest()
-            action = _Action(n, self.net.n_hidden, poses=True)
+            action = ActionBuffer(n, self.net.n_hidden, poses=True)
             a = action.a
             a[:, :kernels.COL_OUT] = row
             a[1:, kernels.COL_OUT:kernels.COL_OUT + 8] = o
@@ -447,26 +360,3 @@ class Session:
         if trial.kind == "transfer":
             return self.transfer(ctx, lr)
         return self.test(ctx)
-
-
-def merge(records: list[list[list[float]]]) -> list[list[float]]:
-    """The Discussion's merge of the motor simulations: each output unit takes its target from
-    the defining word that drives it most (largest mean |output| over the recall), judged from
-    the agent's own recorded outputs only."""
-    arr = np.array(records)  # (words, steps, outputs)
-    drive = np.abs(arr).mean(axis=1)  # (words, outputs)
-    pick = drive.argmax(axis=0)  # (outputs,)
-    merged = arr[pick, :, np.arange(arr.shape[2])].T  # (steps, outputs)
-    return merged.tolist()
-
-
-def start_from_definition(network: Network, lexicon: Lexicon, word: Word) -> None:
-    """Start ``word``'s input column as its defining words': on each module's hidden units,
-    the column of the defining word that drives the module's outputs most (the merge's
-    choice, made per module), so that the new word begins by calling up the hidden
-    activations its transfer targets come from (``new_word_start = "defining_words"``)."""
-    parts = [lexicon.words[p].unit for p in word.parts]
-    drive = {unit: network.forward(unit)[1] for unit in parts}  # the recall: no learning
-    for outputs, hidden in network.modules():
-        source = max(parts, key=lambda u: sum(abs(drive[u][i]) for i in outputs))
-        network.copy_input(source, word.unit, hidden)

@@ -18,9 +18,10 @@ from grounding.logging.sink import StepSink
 from grounding.sim.urdf import UrdfOptions, robot_urdf
 from grounding.sim.world import World
 
+from .action import ActionScore
 from .config import ExperimentConfig
 from .curriculum import learning_rate, trials
-from .episode import ActionScore, Session
+from .episode import Session
 from .lexicon import Lexicon
 from .network import Network
 

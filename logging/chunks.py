@@ -30,8 +30,8 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import ChunkIndex
 
-from grounding.logging.container import MAGIC, RECORD_PREFIX
 from grounding.logging.errors import LogFormatError
+from grounding.logging.mcap_layout import MAGIC, RECORD_PREFIX
 from grounding.logging.reader import _Walk
 from grounding.logging.records import FOOTER_SIZE, Records
 

@@ -51,63 +51,19 @@ from mcap.records import (
 )
 
 from grounding.logging.errors import LogExistsError, LogWriteError
-
-MAGIC = b"\x89MCAP0\r\n"
-RECORD_PREFIX = 9  # opcode u8 + record length u64
-MESSAGE_HEADER = RECORD_PREFIX + 2 + 4 + 8 + 8  # + channel id, sequence, log time, publish time
-COMPRESSIONS = ("zstd", "lz4", "")
-
-
-def message_record_dtype(payload_size: int) -> np.dtype:
-    """One Message record with a ``payload_size``-byte payload, as a packed structured dtype."""
-    return np.dtype(
-        {
-            "names": [
-                "opcode",
-                "record_length",
-                "channel_id",
-                "sequence",
-                "log_time",
-                "publish_time",
-                "payload",
-            ],
-            "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8", f"V{payload_size}"],
-            "offsets": [0, 1, 9, 11, 15, 23, MESSAGE_HEADER],
-            "itemsize": MESSAGE_HEADER + payload_size,
-        }
-    )
+from grounding.logging.mcap_layout import (
+    MAGIC,
+    MESSAGE_HEADER,
+    RECORD_PREFIX,
+    Compressor,
+    message_record_dtype,
+)
 
 
 def _record(rec) -> bytes:
     builder = RecordBuilder()
     rec.write(builder)
     return builder.end()
-
-
-class _Compressor:
-    def __init__(self, name: str, level: int | None):
-        if name not in COMPRESSIONS:
-            raise ValueError(f"compression must be one of {COMPRESSIONS}, not {name!r}")
-        self.name = name
-        if name == "zstd":
-            import zstandard
-
-            # the frame checksum (xxhash, ~free) makes a damaged chunk fail to decompress
-            self._zstd = zstandard.ZstdCompressor(
-                level=3 if level is None else level, write_checksum=True
-            )
-        elif name == "lz4":
-            import lz4.frame
-
-            self._lz4 = lz4.frame
-            self._level = 0 if level is None else level
-
-    def __call__(self, data: bytes) -> bytes:
-        if self.name == "zstd":
-            return self._zstd.compress(data)
-        if self.name == "lz4":
-            return self._lz4.compress(data, compression_level=self._level)
-        return data
 
 
 def _in_worker() -> bool:
@@ -135,7 +91,7 @@ class McapContainer:
         self._executor = ThreadPoolExecutor(1, WORKER) if background else None
         self._inflight: Future | None = None
         self.chunk_size = int(chunk_size)
-        self._compress = _Compressor(compression, compression_level)
+        self._compress = Compressor(compression, compression_level)
         try:
             # unbuffered: every record reaches the OS whole when _append returns, and nothing
             # half-written lingers in a Python buffer to be flushed after an error

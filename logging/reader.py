@@ -31,8 +31,8 @@ import zstandard
 from mcap.opcode import Opcode
 
 from grounding.logging import cdr, schema
-from grounding.logging.container import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
+from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.records import (
     Finish,
     Records,

@@ -25,8 +25,8 @@ from pathlib import Path
 
 from mcap.opcode import Opcode
 
-from grounding.logging.container import MAGIC, RECORD_PREFIX
 from grounding.logging.errors import LogFormatError
+from grounding.logging.mcap_layout import MAGIC, RECORD_PREFIX
 from grounding.logging.writer import SCHEMA_RECORD
 
 FOOTER_SIZE = RECORD_PREFIX + 20

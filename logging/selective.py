@@ -30,8 +30,8 @@ import numpy as np
 
 from grounding.logging import cdr
 from grounding.logging.chunks import ChunkRef, LogChunks
-from grounding.logging.container import MESSAGE_HEADER
 from grounding.logging.errors import LogFormatError
+from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 KEY_BITS = 16  # epoch is a uint16

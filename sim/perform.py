@@ -16,7 +16,7 @@ import numpy as np
 import pybullet as p
 
 from .body import OUTPUT_NAMES
-from .world import World, tilt
+from .world import World
 
 MOVED_RAD = 0.05  # a joint "moved" in an action if its angle changed by more than this
 
@@ -98,3 +98,9 @@ def summarise(rec: Recording) -> ActionSummary:
         object_forward_m=round(float((obj1[:3] - obj0[:3]) @ fwd), 6),
         forearms_touch_object=rec.forearms_touch_object,
     )
+
+
+def tilt(orientation) -> float:
+    """Angle between a body's up axis (quaternion x y z w) and the world's, in radians."""
+    up_z = p.getMatrixFromQuaternion(tuple(orientation))[8]
+    return math.acos(max(-1.0, min(1.0, up_z)))

@@ -8,7 +8,6 @@ and in another process.
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 
@@ -381,12 +380,6 @@ class World:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def tilt(orientation) -> float:
-    """Angle between a body's up axis (quaternion x y z w) and the world's, in radians."""
-    up_z = p.getMatrixFromQuaternion(tuple(orientation))[8]
-    return math.acos(max(-1.0, min(1.0, up_z)))
 
 
 _ASLEEP = p.ACTIVATION_STATE_ENABLE_SLEEPING | p.ACTIVATION_STATE_SLEEP

@@ -30,10 +30,11 @@ from grounding.core.errors import GroundingError
 from grounding.core.files import WriteError
 from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
+from grounding.learner.action import ActionScore, TrialContext
 from grounding.learner.checkpoint import Checkpoint, CheckpointError
 from grounding.learner.config import config_from_toml, to_toml
 from grounding.learner.curriculum import steps_through, taught_through
-from grounding.learner.episode import ActionScore, Session, TrainingError, TrialContext
+from grounding.learner.episode import Session, TrainingError
 from grounding.learner.lexicon import Command, Description, LexiconError
 from grounding.learner.replication import open_world, robot_description
 from grounding.logging.sink import NullSink, StepSink

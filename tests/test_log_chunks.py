@@ -6,8 +6,8 @@ import pytest
 
 from grounding.logging import schema
 from grounding.logging.chunks import LogChunks, ScanStats
-from grounding.logging.container import MESSAGE_HEADER
 from grounding.logging.errors import LogFormatError
+from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.selective import INF, STEPS, TRIALS, KeyFilter, LogScan, gather, keys
 from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, trial_row, write_fake_log
 from grounding.logging.writer import McapLogWriter

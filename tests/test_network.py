@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from grounding.learner import kernels
-from grounding.learner.episode import merge
 from grounding.learner.network import Network
+from grounding.learner.transfer import merge
 
 
 def test_initial_weights_in_the_papers_range_and_modular_mask():

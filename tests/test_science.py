@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from grounding.core.names import PHASES, STAGES
+from grounding.learner.action import ActionScore
 from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.config import load_config
-from grounding.learner.episode import ActionScore
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.reader import read_log
 

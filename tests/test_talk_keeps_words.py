@@ -17,9 +17,10 @@ import talk_support
 
 from grounding.learner.config import ExperimentConfig, load_config
 from grounding.learner.curriculum import Trial, load_lexicon
-from grounding.learner.episode import Session, start_from_definition
+from grounding.learner.episode import Session
 from grounding.learner.network import Network
 from grounding.learner.replication import open_world
+from grounding.learner.transfer import start_from_definition
 from grounding.logging.sink import NullSink
 from grounding.talk.conversation import teaching_text
 from grounding.talk.operator import Operator
