@@ -1,0 +1,304 @@
+"""Mutation testing of the science modules (issue 18): one command, outside the default suite.
+
+    .venv/bin/python bench/mutation.py [--fresh] [--jobs N] [--allow-dirty] [MUTANT ...]
+
+Runs mutmut (the `dev` extra installs it) on the modules [tool.mutmut] only_mutate lists in
+pyproject.toml (the network and its kernels, the success rule, the curriculum, grounding
+transfer, the episode loop, scoring, the motor and its kernels, the MCAP container) against the
+tests [tool.grounding.mutation] tests lists, then prints per module the mutants generated,
+killed, survived, timed out and without tests, and the score:
+
+    score = (killed + timeout) / (generated - equivalent)
+
+where the equivalent mutants are those bench/mutation_equivalent.toml lists, each with the
+reason no test can tell it from the original.  The same table, and every survivor's diff, go to
+mutants/results.md and mutants/results.json.  Exit status 1 if the score is below 90 %, or if
+a mutant listed as equivalent no longer exists or was killed (the list is then out of date).
+
+mutmut keeps its verdicts in mutants/: a second run tries only the mutants of functions that
+changed and re-tries survivors that new or changed tests cover.  ``--fresh`` starts from
+nothing (what docs/TESTING.md's timing is of).  ``MUTANT ...`` (names or globs as mutmut prints
+them) re-tries only those.
+
+Why a staging tree.  mutmut copies the code it mutates into a folder and names each mutant
+after the file's path (``learner/network.py`` -> ``learner.network.x_...``), then only runs a
+mutant when a function of the module of that name is called.  Our import package is mapped
+from top-level folders ([tool.setuptools.package-dir]) and installed editable, so the tests
+import ``grounding.learner.network`` from the repository, a name no path spells.  So this
+script copies the package's folders into mutants/grounding/<subpackage>/, where a file's path
+is its import name, with pyproject.toml and tests/, and runs mutmut there: its mutants
+folder, mutants/mutated/, comes first on sys.path, ahead of the editable install, and
+tests/mutation_plugin.py refuses to run if it does not.
+
+Why the kernels run as Python.  The arithmetic of a control step is compiled by numba
+(learner/kernels.py, sim/kernels.py).  mutmut does not mutate decorated functions, and the
+dispatch it puts in front of each mutated function cannot run inside compiled code, so in the
+staging copy the ``@jit`` lines are commented out (line numbers unchanged) and NUMBA_DISABLE_JIT
+is set: the kernels run as the plain Python they are written in, which tests/test_kernels.py
+holds to the bit against its references, and are mutated like everything else.
+
+The source tree is only read.  A modified product .py file (a hand-applied mutation, say) stops
+the run before anything is copied, unless ``--allow-dirty``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import filecmp
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+STAGE = ROOT / "mutants"
+EQUIVALENT = ROOT / "bench" / "mutation_equivalent.toml"
+TARGET = 0.90
+JIT_LINE = re.compile(r"^@jit\s*$")
+STATUS = {  # mutmut's exit codes (mutmut.stats.status_by_exit_code), as counted here
+    1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped",
+    36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout",
+    -11: "segfault", -9: "segfault", None: "not checked", 37: "type check",
+}
+
+
+# ------------------------------------------------------------------ the staging tree
+def dirty_product_files() -> list[str]:
+    """Modified or untracked .py files outside tests/, bench/ and docs/."""
+    out = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"], capture_output=True,
+                         text=True, check=True).stdout
+    paths = [line[3:].strip() for line in out.splitlines()]
+    return [p for p in paths if p.endswith(".py")
+            and not p.startswith(("tests/", "bench/", "docs/"))]
+
+
+def _sync_file(src: Path, dst: Path, text: str | None = None) -> None:
+    """Write ``dst`` only if it would change, so mutmut's per-file cache keeps its mutants."""
+    if text is None:
+        if dst.exists() and filecmp.cmp(src, dst, shallow=False):
+            return
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dst)
+        return
+    if dst.exists() and dst.read_text() == text:
+        return
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    dst.write_text(text)
+
+
+def _sync_tree(src: Path, dst: Path, transform=None) -> None:
+    wanted = set()
+    for path in src.rglob("*"):
+        if "__pycache__" in path.parts or path.is_dir():
+            continue
+        rel = path.relative_to(src)
+        wanted.add(rel)
+        text = transform(path) if transform else None
+        _sync_file(path, dst / rel, text)
+    if dst.exists():
+        for path in list(dst.rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts \
+                    and path.relative_to(dst) not in wanted:
+                path.unlink()
+
+
+def _unjit(path: Path) -> str | None:
+    """A kernel module with its ``@jit`` decorators commented out; None for other files."""
+    if path.suffix != ".py":
+        return None
+    text = path.read_text()
+    if "numba" not in text:
+        return None
+    return "".join("# @jit  (off for the mutation run: bench/mutation.py)\n"
+                   if JIT_LINE.match(line) else line for line in text.splitlines(True))
+
+
+def build_stage(pyproject: dict) -> None:
+    """mutants/: the package under grounding/, tests/, and pyproject.toml for mutmut."""
+    mapping = pyproject["tool"]["setuptools"]["package-dir"]
+    folders = sorted(set(mapping.values()))
+    for name, folder in mapping.items():
+        if any(folder != f and folder.startswith(f + "/") for f in folders):
+            continue  # copied with its parent folder
+        sub = name.removeprefix("grounding.")
+        _sync_tree(ROOT / folder, STAGE / "grounding" / sub, _unjit)
+    _sync_tree(ROOT / "tests", STAGE / "tests")
+    _sync_file(ROOT / "pyproject.toml", STAGE / "pyproject.toml")
+
+
+def sync_mutated_data(mutants_dir: Path) -> None:
+    """mutmut copies the package's non-.py files (configs, lexicons) once; keep them current."""
+    src = STAGE / "grounding"
+    for path in src.rglob("*"):
+        if path.is_file() and path.suffix != ".py" and "__pycache__" not in path.parts:
+            dst = mutants_dir / "grounding" / path.relative_to(src)
+            if dst.exists():
+                _sync_file(path, dst)
+
+
+# ------------------------------------------------------------------ the results
+def load_equivalent() -> dict[str, str]:
+    if not EQUIVALENT.exists():
+        return {}
+    data = tomllib.loads(EQUIVALENT.read_text())
+    return {m["name"]: m["reason"] for m in data.get("mutant", [])}
+
+
+def verdicts(mutants_dir: Path) -> dict[str, dict[str, str]]:
+    """Per mutated module (its path in the repository), mutant name -> status."""
+    out: dict[str, dict[str, str]] = {}
+    for meta in sorted((mutants_dir / "grounding").rglob("*.py.meta")):
+        data = json.loads(meta.read_text())
+        module = meta.relative_to(mutants_dir / "grounding").as_posix().removesuffix(".meta")
+        out[module] = {k: STATUS.get(v, "suspicious")
+                       for k, v in data["exit_code_by_key"].items()}
+    return out
+
+
+def diff_of(name: str) -> str:
+    r = subprocess.run([str(mutmut_command()), "show", name], cwd=STAGE, capture_output=True,
+                       text=True, env=run_env())
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith(("+", "-"))
+             and not ln.startswith(("+++", "---"))]
+    return "\n".join(lines) or r.stdout.strip()
+
+
+def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
+              wall: float | None) -> tuple[str, dict, float, list[str]]:
+    rows, problems = [], []
+    totals: Counter = Counter()
+    known = {name for v in by_module.values() for name in v}
+    for name in equivalent:
+        if name not in known:
+            problems.append(f"listed as equivalent but not generated: {name}")
+    table = ["| module | generated | killed | timeout | survived | no tests | equivalent | "
+             "score |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    survivors: list[str] = []
+    for module, v in by_module.items():
+        c = Counter(v.values())
+        eq = 0
+        for name, status in v.items():
+            if name in equivalent:
+                if status != "survived":
+                    problems.append(f"listed as equivalent but {status}: {name}")
+                else:
+                    eq += 1
+            elif status not in ("killed", "timeout"):
+                survivors.append(name)
+        gen = len(v)
+        score = (c["killed"] + c["timeout"]) / max(gen - eq, 1)
+        other = gen - c["killed"] - c["timeout"] - c["survived"] - c["no tests"]
+        rows.append(dict(module=module, generated=gen, killed=c["killed"],
+                         timeout=c["timeout"], survived=c["survived"] - eq,
+                         no_tests=c["no tests"], other=other, equivalent=eq, score=score))
+        table.append(f"| {module} | {gen} | {c['killed']} | {c['timeout']} | "
+                     f"{c['survived'] - eq} | {c['no tests']} | {eq} | {100 * score:.1f} % |"
+                     + (f" ({other} other)" if other else ""))
+        totals.update(generated=gen, killed=c["killed"], timeout=c["timeout"],
+                      survived=c["survived"] - eq, no_tests=c["no tests"], equivalent=eq)
+    score = (totals["killed"] + totals["timeout"]) / max(
+        totals["generated"] - totals["equivalent"], 1)
+    table.append(f"| **all** | {totals['generated']} | {totals['killed']} | "
+                 f"{totals['timeout']} | {totals['survived']} | {totals['no_tests']} | "
+                 f"{totals['equivalent']} | **{100 * score:.1f} %** |")
+    text = "\n".join(table)
+    if wall is not None:
+        text += f"\n\nwall time of `mutmut run`: {wall / 60:.1f} min"
+    data = {"modules": rows, "totals": dict(totals), "score": score, "wall_s": wall,
+            "survivors": survivors, "problems": problems}
+    return text, data, score, problems
+
+
+def mutmut_command() -> Path:
+    return Path(sys.executable).parent / "mutmut"
+
+
+def run_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["NUMBA_DISABLE_JIT"] = "1"
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"  # no test here needs one; ~0.1 s a mutant
+    env.pop("PYTHONPATH", None)
+    return env
+
+
+def run_mutmut(cmd: list[str]) -> int:
+    """mutmut in a process group of its own, ended whole when it is done or interrupted: a
+    mutant killed for its time leaves the CLI process its test started running."""
+    proc = subprocess.Popen(cmd, cwd=STAGE, env=run_env(), start_new_session=True)
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait()
+        return 130
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fresh", action="store_true", help="forget every earlier verdict")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--allow-dirty", action="store_true",
+                    help="run even if product .py files have uncommitted changes")
+    ap.add_argument("--report-only", action="store_true", help="summarise the last run")
+    ap.add_argument("mutants", nargs="*", help="re-try only these mutants (names or globs)")
+    args = ap.parse_args()
+
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    mutants_dir = STAGE / pyproject["tool"]["mutmut"].get("mutants_dir", "mutants")
+    wall = None
+    if not args.report_only:
+        dirty = dirty_product_files()
+        if dirty and not args.allow_dirty:
+            print("product code has uncommitted changes (a hand-applied mutation?): "
+                  + ", ".join(dirty), file=sys.stderr)
+            return 2
+        if not mutmut_command().exists():
+            print("mutmut is not installed: pip install -e '.[dev]'", file=sys.stderr)
+            return 2
+        if args.fresh and STAGE.exists():
+            shutil.rmtree(STAGE)
+        build_stage(pyproject)
+        if mutants_dir.exists():
+            sync_mutated_data(mutants_dir)
+        cmd = [str(mutmut_command()), "run", "--max-children", str(args.jobs), *args.mutants]
+        print("$ (cd mutants && NUMBA_DISABLE_JIT=1 " + " ".join(cmd[1:]) + ")", flush=True)
+        t = time.perf_counter()
+        code = run_mutmut(cmd)
+        wall = time.perf_counter() - t
+        if code != 0:
+            print(f"mutmut exited {code}", file=sys.stderr)
+            return code
+    equivalent = load_equivalent()
+    text, data, score, problems = summarise(verdicts(mutants_dir), equivalent, wall)
+    print()
+    print(text)
+    lines = ["# Mutation run", "", text, ""]
+    if data["survivors"]:
+        lines += ["## Survivors", ""]
+        for name in data["survivors"]:
+            lines += [f"### {name}", "", "```diff", diff_of(name), "```", ""]
+    if equivalent:
+        lines += ["## Equivalent (bench/mutation_equivalent.toml)", ""]
+        lines += [f"- `{n}`: {r}" for n, r in equivalent.items()]
+    (STAGE / "results.md").write_text("\n".join(lines) + "\n")
+    (STAGE / "results.json").write_text(json.dumps(data, indent=1))
+    print(f"\n{len(data['survivors'])} survivors not listed as equivalent; "
+          f"details: {STAGE.relative_to(ROOT)}/results.md")
+    for p in problems:
+        print(p, file=sys.stderr)
+    return 0 if score >= TARGET and not problems else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
