@@ -1,6 +1,7 @@
 """Mutation testing of the science modules (issue 18): one command, outside the default suite.
 
-    .venv/bin/python bench/mutation.py [--fresh] [--jobs N] [--allow-dirty] [MUTANT ...]
+    .venv/bin/python bench/mutation.py [--fresh] [--jobs N] [--check-equivalent]
+                                       [--allow-dirty] [--report-only] [MUTANT ...]
 
 Runs mutmut (the `dev` extra installs it) on the modules [tool.mutmut] only_mutate lists in
 pyproject.toml (the network and its kernels, the success rule, the curriculum, grounding
@@ -11,9 +12,12 @@ killed, survived, timed out and without tests, and the score:
     score = (killed + timeout) / (generated - equivalent)
 
 where the equivalent mutants are those bench/mutation_equivalent.toml lists, each with the
-reason no test can tell it from the original.  The same table, and every survivor's diff, go to
-mutants/results.md and mutants/results.json.  Exit status 1 if the score is below 90 %, or if
-a mutant listed as equivalent no longer exists or was killed (the list is then out of date).
+reason no test can tell it from the original.  A listed mutant is not tried (it would cost
+every test that reaches it, for nothing): it is marked skipped before mutmut runs, unless
+``--check-equivalent``, which tries them all and fails if one is killed.  The same table,
+and every survivor's diff, go to mutants/results.md and mutants/results.json.  Exit status 1
+if the score is below 90 %, or if a mutant listed as equivalent no longer exists or was
+killed (the list is then out of date).
 
 mutmut keeps its verdicts in mutants/: a second run tries only the mutants of functions that
 changed and re-tries survivors that new or changed tests cover.  ``--fresh`` starts from
@@ -144,6 +148,52 @@ def sync_mutated_data(mutants_dir: Path) -> None:
                 _sync_file(path, dst)
 
 
+GENERATE = """
+import os
+from mutmut.__main__ import (copy_also_copy_files, copy_src_dir, create_mutants,
+                             setup_source_paths, store_lines_covered_by_tests)
+from mutmut.configuration import config, get_mutants_dir
+from mutmut.mutation.trampoline import set_mutant_under_test
+set_mutant_under_test("mutant_generation")
+config()
+os.makedirs(get_mutants_dir(), exist_ok=True)
+copy_src_dir()
+copy_also_copy_files()
+setup_source_paths()
+store_lines_covered_by_tests()
+create_mutants({jobs})
+"""
+
+
+def generate(jobs: int) -> None:
+    """Generate the mutants as ``mutmut run`` first does (mutmut 3.10's own functions), so that
+    the equivalent ones can be marked before any is tried; ``mutmut run`` then finds the files
+    mutated already and keeps the marks."""
+    r = subprocess.run([sys.executable, "-c", GENERATE.format(jobs=jobs)], cwd=STAGE,
+                       env=run_env(), capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"generating the mutants failed:\n{r.stderr}")
+
+
+SKIPPED = 34  # mutmut's exit code for "skipped"
+
+
+def mark_equivalent(mutants_dir: Path, equivalent: dict[str, str], check: bool) -> None:
+    """Listed mutants not tried yet (or survivors of an earlier try) are marked skipped; with
+    ``check``, every listed one is set to be tried again."""
+    for meta in (mutants_dir / "grounding").rglob("*.py.meta"):
+        data = json.loads(meta.read_text())
+        codes = data["exit_code_by_key"]
+        changed = False
+        for name in equivalent.keys() & codes.keys():
+            new = None if check else SKIPPED if codes[name] in (None, 0) else codes[name]
+            if codes[name] != new and (check or codes[name] in (None, 0)):
+                codes[name] = new
+                changed = True
+        if changed:
+            meta.write_text(json.dumps(data, indent=4))
+
+
 # ------------------------------------------------------------------ the results
 def load_equivalent() -> dict[str, str]:
     if not EQUIVALENT.exists():
@@ -183,27 +233,29 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
              "score |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     survivors: list[str] = []
     for module, v in by_module.items():
-        c = Counter(v.values())
-        eq = 0
+        c: Counter = Counter()
         for name, status in v.items():
             if name in equivalent:
-                if status != "survived":
+                if status not in ("survived", "skipped"):
                     problems.append(f"listed as equivalent but {status}: {name}")
+                    c[status] += 1
                 else:
-                    eq += 1
-            elif status not in ("killed", "timeout"):
-                survivors.append(name)
+                    c["equivalent"] += 1
+            else:
+                c[status if status in ("killed", "timeout", "no tests") else "survived"] += 1
+                if status not in ("killed", "timeout"):
+                    survivors.append(name)
         gen = len(v)
-        score = (c["killed"] + c["timeout"]) / max(gen - eq, 1)
-        other = gen - c["killed"] - c["timeout"] - c["survived"] - c["no tests"]
+        score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"], 1)
         rows.append(dict(module=module, generated=gen, killed=c["killed"],
-                         timeout=c["timeout"], survived=c["survived"] - eq,
-                         no_tests=c["no tests"], other=other, equivalent=eq, score=score))
+                         timeout=c["timeout"], survived=c["survived"], no_tests=c["no tests"],
+                         equivalent=c["equivalent"], score=score))
         table.append(f"| {module} | {gen} | {c['killed']} | {c['timeout']} | "
-                     f"{c['survived'] - eq} | {c['no tests']} | {eq} | {100 * score:.1f} % |"
-                     + (f" ({other} other)" if other else ""))
+                     f"{c['survived']} | {c['no tests']} | {c['equivalent']} | "
+                     f"{100 * score:.1f} % |")
         totals.update(generated=gen, killed=c["killed"], timeout=c["timeout"],
-                      survived=c["survived"] - eq, no_tests=c["no tests"], equivalent=eq)
+                      survived=c["survived"], no_tests=c["no tests"],
+                      equivalent=c["equivalent"])
     score = (totals["killed"] + totals["timeout"]) / max(
         totals["generated"] - totals["equivalent"], 1)
     table.append(f"| **all** | {totals['generated']} | {totals['killed']} | "
@@ -229,10 +281,13 @@ def run_env() -> dict[str, str]:
     return env
 
 
-def run_mutmut(cmd: list[str]) -> int:
+def run_mutmut(cmd: list[str], tests: str = "") -> int:
     """mutmut in a process group of its own, ended whole when it is done or interrupted: a
     mutant killed for its time leaves the CLI process its test started running."""
-    proc = subprocess.Popen(cmd, cwd=STAGE, env=run_env(), start_new_session=True)
+    env = run_env()
+    if tests:
+        env["MUTATION_TESTS"] = tests
+    proc = subprocess.Popen(cmd, cwd=STAGE, env=env, start_new_session=True)
     try:
         return proc.wait()
     except KeyboardInterrupt:
@@ -251,6 +306,13 @@ def main() -> int:
     ap.add_argument("--allow-dirty", action="store_true",
                     help="run even if product .py files have uncommitted changes")
     ap.add_argument("--report-only", action="store_true", help="summarise the last run")
+    ap.add_argument("--check-equivalent", action="store_true",
+                    help="try the mutants listed as equivalent too (each must survive)")
+    ap.add_argument("--tests", default="",
+                    help="comma-separated globs of test files to use instead of "
+                         "[tool.grounding.mutation] tests (a quick look for survivors; "
+                         "verdicts are kept, and a later run with all the tests re-tries "
+                         "the survivors)")
     ap.add_argument("mutants", nargs="*", help="re-try only these mutants (names or globs)")
     args = ap.parse_args()
 
@@ -271,10 +333,12 @@ def main() -> int:
         build_stage(pyproject)
         if mutants_dir.exists():
             sync_mutated_data(mutants_dir)
+        generate(args.jobs)
+        mark_equivalent(mutants_dir, load_equivalent(), args.check_equivalent)
         cmd = [str(mutmut_command()), "run", "--max-children", str(args.jobs), *args.mutants]
         print("$ (cd mutants && NUMBA_DISABLE_JIT=1 " + " ".join(cmd[1:]) + ")", flush=True)
         t = time.perf_counter()
-        code = run_mutmut(cmd)
+        code = run_mutmut(cmd, args.tests)
         wall = time.perf_counter() - t
         if code != 0:
             print(f"mutmut exited {code}", file=sys.stderr)

@@ -361,5 +361,5 @@ class McapContainer:
         self._torn = False
 
     def _error(self, what: str, exc: OSError) -> LogWriteError:
-        reason = exc.strerror or str(exc)
+        reason = exc.strerror or str(exc)  # pragma: no mutate (message text)
         return LogWriteError(f"{what} log {self.path}: {reason}")

@@ -70,7 +70,7 @@ def _table(spread: np.ndarray, limits: list[tuple[float, float]], max_speed=None
 
 
 def command_error(output) -> MotorCommandError:
-    values = np.asarray(output, dtype=np.float64).tolist()
+    values = np.asarray(output, dtype=np.float64).tolist()  # pragma: no mutate (message text)
     return MotorCommandError(f"joint commands must be numbers in [-1, 1], got {values}")
 
 

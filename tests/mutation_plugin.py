@@ -171,6 +171,8 @@ def pytest_collection_modifyitems(session, config, items):
     together (so its fixtures are set up once)."""
     pyproject = tomllib.loads((Path(config.rootpath) / "pyproject.toml").read_text())
     patterns = pyproject["tool"]["grounding"]["mutation"]["tests"]
+    if os.environ.get("MUTATION_TESTS"):  # bench/mutation.py --tests
+        patterns = os.environ["MUTATION_TESTS"].split(",")
     keep = [it for it in items if _selected(it.nodeid, patterns)]
     if len(keep) != len(items):
         config.hook.pytest_deselected(items=[it for it in items

@@ -143,6 +143,13 @@ def test_load_lexicon_checks_the_networks_input_units():
             "input_units": 30}}))
 
 
+def test_a_lexicon_of_basic_words_alone_can_be_taught():
+    basic = Lexicon.from_toml('input_units = 26\nbasic = ["CLOSE_LEFT_ARM"]\n', "basic")
+    cur.check_lexicon(basic)
+    assert [t.kind for t in cur.trials(basic, CFG, np.random.default_rng(0))] == \
+        ["imitate"] * (2 + 3 + 4) + ["test"]  # HG1 and HG2 rehearse it
+
+
 def test_a_lexicon_without_basic_words_is_refused():
     empty = Lexicon.from_toml("input_units = 26\n", "empty")
     with pytest.raises(ConfigError, match="no basic words"):

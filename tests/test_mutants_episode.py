@@ -213,6 +213,23 @@ def test_a_transfer_trial_recalls_then_trains_on_the_recalled_outputs(world, mod
         np.testing.assert_allclose(trains[0]["target"], np.tile(pick, (STEPS, 1)), atol=1e-6)
 
 
+def test_a_recall_logs_both_robots_at_rest(world):
+    """A recall does not move: its rows hold each robot's angles and poses after a reset."""
+    s, sink = session(world)
+    s.transfer(ctx("HG1", "GRAB"), 0.03)
+    recall = sink.steps()[:2 * STEPS]
+    world.reset()
+    rest, poses = (world.angles_list(0), world.angles_list(1)), world.poses()
+    np.testing.assert_allclose(recall["demonstrator_angles"], np.tile(rest[0], (2 * STEPS, 1)),
+                               atol=1e-6)
+    np.testing.assert_allclose(recall["imitator_angles"], np.tile(rest[1], (2 * STEPS, 1)),
+                               atol=1e-6)
+    for name, pose in zip(("demonstrator_base_pose", "imitator_base_pose",
+                           "demonstrator_object_pose", "imitator_object_pose"), poses,
+                          strict=True):
+        np.testing.assert_allclose(recall[name], np.tile(pose, (2 * STEPS, 1)), atol=1e-6)
+
+
 def test_transfer_learns_what_transfer_learns_says(world):
     for learns in ("all", "word_input"):
         s, _ = session(world, transfer_learns=learns)
@@ -404,3 +421,177 @@ def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch):
         s, sink = session(w, cfg)
         with pytest.raises(RuntimeError, match="physics server lost"):
             s.imitate(ctx(), 0.05)
+
+
+# ------------------------------------------------------------------ more of one session
+def test_each_word_replays_its_own_recording_in_one_session(world):
+    from grounding.sim.perform import record
+    from grounding.sim.programs import program_for
+
+    s, sink = session(world)
+    s.imitate(ctx(word="CLOSE_LEFT_ARM"), 0.05)
+    s.imitate(ctx(word="MOVE_FORWARD"), 0.05)
+    s.imitate(ctx(word="CLOSE_LEFT_ARM"), 0.05)
+    blocks = sink.blocks
+    for block, word in zip(blocks, ("CLOSE_LEFT_ARM", "MOVE_FORWARD", "CLOSE_LEFT_ARM"),
+                           strict=True):
+        rec = record(world, 0, program_for(world, [word], STEPS))
+        np.testing.assert_allclose(block["demonstrator_angles"], np.array(rec.angles),
+                                   atol=1e-6)
+        np.testing.assert_allclose(block["demonstrator_base_pose"], np.array(rec.base),
+                                   atol=1e-6)
+    assert blocks[1]["step"][0] == STEPS and blocks[2]["step"][0] == 2 * STEPS
+
+
+def test_the_first_target_is_the_rule_from_both_robots_at_rest(world):
+    s, sink = session(world)
+    unit = TINY.words["CLOSE_LEFT_ARM"].unit
+    _, o = s.net.forward(unit)
+    s.imitate(ctx(), 0.05)
+    # the robots start in the same posture, so the first target is the first output (clamped)
+    np.testing.assert_allclose(sink.steps()["target"][0], np.clip(o, -1, 1), atol=1e-6)
+
+
+def test_a_nan_weight_before_the_first_step_logs_nothing(world):
+    for replay in (True, False):
+        cfg = config(demonstrator_replay=replay)
+        s, sink = session(world, cfg)
+        s.net.b_o[0] = math.nan
+        with pytest.raises(TrainingError, match="weight became NaN"):
+            s.imitate(ctx(), 0.05)
+        assert sink.blocks == [] and s.step == 0, replay
+
+
+def _poison_at(monkeypatch, step_index):
+    step = kernels.control_step
+
+    def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
+        ok = step(t, w_in_t, b_h, w_out, b_o, *rest)
+        if t == step_index:
+            b_o[0] = math.nan
+        return ok
+
+    monkeypatch.setattr(kernels, "control_step", poisoned)
+
+
+def test_a_live_action_with_a_nan_weight_keeps_the_steps_before_it(monkeypatch):
+    cfg = config(demonstrator_replay=False)
+    with open_world(cfg) as w:
+        clean_s, clean_sink = session(w, cfg)
+        clean_s.imitate(ctx(), 0.05)
+        clean = clean_sink.steps()
+        _poison_at(monkeypatch, 8)
+        s, sink = session(w, cfg)
+        with pytest.raises(TrainingError, match="weight became NaN.*stage BG, epoch 2"):
+            s.imitate(ctx(), 0.05)
+    steps = sink.steps()
+    assert len(steps) == 9 and s.step == 9 and sink.trials == []
+    for name in ("imitator_angles", "demonstrator_angles", "posture_error",
+                 "demonstrator_base_pose", "imitator_base_pose", "demonstrator_object_pose"):
+        np.testing.assert_array_equal(steps[name], clean[name][:9], err_msg=name)
+
+
+def test_a_weight_that_becomes_nan_at_the_last_step_is_named_by_its_trial(world, monkeypatch):
+    _poison_at(monkeypatch, STEPS - 1)
+    s, sink = session(world)
+    with pytest.raises(TrainingError, match="weight became NaN in stage BG, epoch 2"):
+        s.imitate(ctx(), 0.05)
+    assert len(sink.steps()) == STEPS and len(sink.trials) == 1  # the action itself was whole
+    s2, _ = session(world)
+    with pytest.raises(TrainingError, match="stage HG1, epoch 2, while learning GRAB"):
+        s2.transfer(ctx("HG1", "GRAB"), 0.05)
+
+
+def _nan_physics_at(monkeypatch, calls_from, calls_to=10**9):
+    stepper = world_module.World.stepper
+    calls = [0]
+
+    def unstable(self, role, *args, **kwargs):
+        once = stepper(self, role, *args, **kwargs)
+        current = self.motor_state[role][sim_kernels.CURRENT]
+
+        def step():
+            once()
+            calls[0] += 1
+            if role == 1 and calls_from <= calls[0] <= calls_to:
+                current[:] = math.nan
+
+        return step
+
+    monkeypatch.setattr(world_module.World, "stepper", unstable)
+
+
+def test_the_physics_error_names_the_step_it_happened_at(world, monkeypatch):
+    _nan_physics_at(monkeypatch, 6)
+    s, _ = session(world)
+    with pytest.raises(TrainingError, match="angle at step 5 of the action in stage BG, "
+                                            "epoch 2, while performing CLOSE_LEFT_ARM"):
+        s.imitate(ctx(), 0.05)
+
+
+def test_one_bad_readout_at_the_first_step_is_named_as_physics(world, monkeypatch):
+    _nan_physics_at(monkeypatch, 1, 1)
+    s, _ = session(world)
+    with pytest.raises(TrainingError, match="physics gave a non-finite joint angle at step 0"):
+        s.imitate(ctx(), 0.05)
+
+
+def test_a_bad_readout_at_the_last_step_is_named_as_physics(world, monkeypatch):
+    _nan_physics_at(monkeypatch, STEPS, STEPS)
+    s, sink = session(world)
+    with pytest.raises(TrainingError, match=f"step {STEPS - 1} of the action in stage BG"):
+        s.imitate(ctx(), 0.05)
+    assert len(sink.steps()) == STEPS and sink.trials == []
+
+
+def test_a_trial_is_run_as_its_kind_says(world):
+    s, sink = session(world)
+    for kind, word, stage in (("imitate", "MOVE_FORWARD", "BG"), ("transfer", "GRAB", "HG1"),
+                              ("test", "GRAB", "TEST")):
+        s.trial(Trial(stage, 1, 0, word, kind), 0.05)
+    phases = [int(t["phase"]) for t in sink.trials]
+    assert phases == [PHASE["imitate"], PHASE["transfer"], PHASE["test"]]
+    lrs = [np.unique(b["learning_rate"]).tolist() for b in sink.blocks]
+    assert lrs[0] == [np.float32(0.05)] and lrs[-1] == [0.0]
+
+
+def test_sequential_transfer_on_the_words_column_alone(world):
+    cfg = load_config(preset="learning", overrides={"curriculum": {
+        "steps_per_action": STEPS, "transfer": "sequential"}})
+    s, _ = session(world, cfg, transfer_learns="word_input")
+    before = s.net.weights()
+    s.transfer(ctx("HG1", "GRAB"), 0.05)
+    after = s.net.weights()
+    assert np.array_equal(after.b_out, before.b_out)
+    assert np.array_equal(after.w_out, before.w_out)
+    grab = TINY.words["GRAB"].unit
+    assert not np.array_equal(after.w_in[:, grab], before.w_in[:, grab])
+
+
+def test_a_replayed_demonstration_kept_is_its_recording(world):
+    s, _ = session(world, keep_actions=True)
+    s.imitate(ctx(word="MOVE_FORWARD"), 0.05)
+    from grounding.sim.perform import record
+    from grounding.sim.programs import program_for
+
+    rec = record(world, 0, program_for(world, ["MOVE_FORWARD"], STEPS))
+    assert s.last_demonstration == rec
+
+
+def test_a_live_demonstrator_performs_its_program(monkeypatch):
+    """Performing live beside the imitator, the demonstrator does what its recording (made
+    alone) does, within the solver's reordering of contacts (docs: sim/perform.py)."""
+    from grounding.sim.perform import record
+    from grounding.sim.programs import program_for
+
+    cfg = config(demonstrator_replay=False)
+    with open_world(cfg) as w:
+        s, sink = session(w, cfg)
+        s.imitate(ctx(word="GRAB"), 0.05)
+        rec = record(w, 0, program_for(w, ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"], STEPS))
+    steps = sink.steps()
+    np.testing.assert_allclose(steps["demonstrator_angles"], np.array(rec.angles), atol=0.05)
+    np.testing.assert_allclose(steps["demonstrator_base_pose"], np.array(rec.base), atol=0.01)
+    np.testing.assert_allclose(steps["demonstrator_object_pose"], np.array(rec.object),
+                               atol=0.01)
+    assert np.abs(np.array(rec.angles)[-1, :4] - np.array(rec.start)[:4]).max() > 0.2

@@ -205,3 +205,26 @@ def test_merge_takes_a_negative_drive_by_its_size_and_keeps_every_step():
     b = [[-0.9, 0.2], [0.5, 0.1]]
     # output 0: mean |a| 0.2 < mean |b| 0.7 -> b; output 1: mean |a| 0.7 > 0.15 -> a
     assert merge([a, b]) == [[-0.9, -0.8], [0.5, -0.6]]
+
+
+def test_a_network_loaded_from_single_precision_weights_computes_in_double():
+    w = _net(14).weights()
+    net = Network(Weights(*(a.astype(np.float32) for a in (w.w_in, w.b_hidden, w.w_out,
+                                                          w.b_out)), w.mask))
+    for name in ("w_in_t", "b_h", "w_out", "b_o"):
+        assert getattr(net, name).dtype == np.float64, name
+    assert net.w_in_t.flags["C_CONTIGUOUS"]
+    assert net.links.dtype == np.int64 and net.n_links.dtype == np.int64
+
+
+def test_a_full_net_of_another_hidden_size():
+    net = Network.initial(np.random.default_rng(0), n_hidden=4, architecture="full")
+    assert (net.n_in, net.n_hidden, net.n_out) == (26, 4, 8)
+    h, o = net.forward(1)
+    assert len(h) == 4 and len(o) == 8
+    assert net.modules() == [(list(range(8)), [0, 1, 2, 3])]
+
+
+def test_initial_takes_its_module_size():
+    w = Network.initial(np.random.default_rng(0), module_size=4).weights()
+    np.testing.assert_array_equal(w.mask, np.kron(np.eye(2), np.ones((4, 4))))
