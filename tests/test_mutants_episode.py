@@ -397,8 +397,19 @@ def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypa
     steps = sink.steps()
     assert len(steps) == 7 and s.step == 7 and sink.trials == []
     for name in ("imitator_angles", "posture_error", "output", "target", "step",
-                 "imitator_base_pose"):
+                 "imitator_base_pose", "learning_rate"):
         np.testing.assert_array_equal(steps[name], clean[name][:7], err_msg=name)
+    assert np.all(steps["learning_rate"] == np.float32(0.05))
+
+
+def test_a_failed_test_action_keeps_its_steps_at_rate_0(world, monkeypatch):
+    _nan_physics_at(monkeypatch, 6)
+    s, sink = session(world)
+    with pytest.raises(TrainingError, match="physics"):
+        s.test(ctx("TEST", "GRAB"))
+    steps = sink.steps()
+    assert len(steps) > 5 and np.all(steps["learning_rate"] == 0)
+    assert np.all(np.isnan(steps["target"]))
 
 
 @pytest.mark.xfail(strict=True, raises=ValueError, reason=(
@@ -578,13 +589,14 @@ def test_a_replayed_demonstration_kept_is_its_recording(world):
     assert s.last_demonstration == rec
 
 
-def test_a_live_demonstrator_performs_its_program(monkeypatch):
+@pytest.mark.parametrize("motor", ["servo", "torque"])
+def test_a_live_demonstrator_performs_its_program(motor):
     """Performing live beside the imitator, the demonstrator does what its recording (made
     alone) does, within the solver's reordering of contacts (docs: sim/perform.py)."""
     from grounding.sim.perform import record
     from grounding.sim.programs import program_for
 
-    cfg = config(demonstrator_replay=False)
+    cfg = config(demonstrator_replay=False, motor=motor)
     with open_world(cfg) as w:
         s, sink = session(w, cfg)
         s.imitate(ctx(word="GRAB"), 0.05)

@@ -17,7 +17,7 @@ from grounding.learner.network import Network
 from grounding.sim import kernels as sk
 
 ALPHA, BETA, LR = 0.9, 0.7, 0.2
-BAND, SCALE, DT, HOLD, TRACK = 0.05, 1.0 / 0.95, 0.01, 0.4, 0.9
+BAND, SCALE, DT, HOLD, TRACK = 0.3, 1.0 / 0.7, 0.01, 0.4, 0.9  # some outputs in the band
 
 
 def _setup(mode, clamp=1, torque=0, unit=3, seed=0):
@@ -70,6 +70,7 @@ def test_an_imitation_step_is_forward_the_rule_the_servo_and_backward(clamp):
     assert sk.servo_targets(np.array(o), spread, table, BAND, SCALE, DT, HOLD, TRACK,
                             ref_state)
     np.testing.assert_array_equal(state, ref_state)
+    assert set(state[sk.GAINS]) == {HOLD, TRACK}  # joints held and joints moving
     ref.backward(3, h, o, target.tolist(), LR)
     assert _same(net, ref)
 

@@ -111,7 +111,13 @@ def test_every_record_reaches_the_file_when_it_is_appended(tmp_path):
 
 def test_a_container_without_background_writes_on_the_callers_thread(tmp_path):
     before = {t.name for t in threading.enumerate()}
-    c = McapContainer(tmp_path / "a.mcap", library="test", background=False)
+    path = tmp_path / "a.mcap"
+    c = McapContainer(path, library="test", background=False)
+    ch = c.add_channel("/a", c.add_schema("s", "ros2msg", b""), "cdr")
+    size = path.stat().st_size
+    c.add_messages(ch, _payloads(3), np.array([1, 2, 3]) * DT)
+    c.flush_chunk()
+    assert path.stat().st_size > size  # written before flush_chunk returned
     assert not {t.name for t in threading.enumerate()} - before
     c.finish()
 
@@ -210,3 +216,45 @@ def test_no_compression_is_the_bytes_and_a_bad_name_is_refused():
     assert Compressor("", None)(DATA) == DATA
     with pytest.raises(ValueError, match="compression must be one of"):
         Compressor("gzip", None)
+
+
+def _u8(b, at):
+    return int.from_bytes(b[at:at + 8], "little")
+
+
+def test_every_index_points_at_its_record(tmp_path):
+    """Each message index entry at the Message record of its time in the uncompressed chunk,
+    each chunk index at its message indexes (and their total length), each summary offset at
+    its group."""
+    path = _write(tmp_path / "a.mcap", [(1, 3, 0), (2, 2, 3), (1, 4, 5), (2, 1, 9)],
+                  chunk_size=47 * 6, compression="")
+    b = path.read_bytes()
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert len(summary.chunk_indexes) == 2
+    for ci in summary.chunk_indexes:
+        at = ci.chunk_start_offset
+        assert b[at] == 0x06  # Chunk
+        name_len = int.from_bytes(b[at + 37:at + 41], "little")
+        records_at = at + 41 + name_len + 8
+        records = b[records_at:records_at + ci.uncompressed_size]
+        total = 0
+        for channel, offset in ci.message_index_offsets.items():
+            assert b[offset] == 0x07  # MessageIndex
+            length = _u8(b, offset + 1)
+            total += 9 + length
+            assert int.from_bytes(b[offset + 9:offset + 11], "little") == channel
+            n = int.from_bytes(b[offset + 11:offset + 15], "little") // 16
+            assert n > 0
+            for k in range(n):
+                t, o = _u8(b, offset + 15 + 16 * k), _u8(b, offset + 23 + 16 * k)
+                assert records[o] == 0x05  # Message
+                assert int.from_bytes(records[o + 9:o + 11], "little") == channel
+                assert _u8(records, o + 15) == t
+        assert ci.message_index_length == total
+    from mcap.records import SummaryOffset
+
+    offsets = [r for r in _records(path) if isinstance(r, SummaryOffset)]
+    assert len(offsets) >= 4
+    for so in offsets:
+        assert b[so.group_start] == so.group_opcode
