@@ -143,9 +143,16 @@ def failed_tests(tree: Path, tests: list[str]) -> tuple[set[str], set[str]]:
     return failed, ran
 
 
+def _matching(name: str, ids: set[str]) -> bool:
+    """A named test is a node id, or a parametrized test's name (then any of its cases)."""
+    return name in ids or any(i.startswith(name + "[") for i in ids)
+
+
 def main() -> int:
     picked = {int(a) for a in sys.argv[1:]}
     bad = 0
+    # each named test must fail under its mutation: all cases of a parametrized one run, and
+    # one failing case counts
     with tempfile.TemporaryDirectory(prefix="mutation-listed-") as tmp:
         tree = Path(tmp)
         copy_tree(tree)
@@ -168,8 +175,8 @@ def main() -> int:
                 failed, ran = failed_tests(tree, tests)
             finally:
                 target.write_text(original)
-            missed = [x for x in tests if x not in failed]
-            unknown = [x for x in tests if x not in ran]
+            missed = [x for x in tests if not _matching(x, failed)]
+            unknown = [x for x in tests if not _matching(x, ran)]
             status = "caught" if not missed else "NOT CAUGHT by " + ", ".join(missed)
             print(f"{number:2d}. {what} ({file}): {status}; {len(tests) - len(missed)} of "
                   f"{len(tests)} named tests fail ({time.perf_counter() - t:.0f} s)"

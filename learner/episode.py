@@ -200,7 +200,7 @@ class Session:
         args = (net.w_in_t, net.b_h, net.w_out, net.b_o, net.links, net.n_links, net.back, a,
                 motor.spread, motor.table, state, fpar, ipar)
         step = kernels.control_step
-        done = 0
+        done = whole = 0  # steps whose physics ran; steps whose every reading was taken too
         try:
             if live is None:  # the default: the imitator alone in the solver
                 io = world.stepper(1, action.base if poses else None,
@@ -226,9 +226,12 @@ class Session:
                         demo_object.append(world.pose_tuple(world.objects[0]))
                         action.base.extend(world.pose_tuple(world.robots[1]))
                         action.object.extend(world.pose_tuple(world.objects[1]))
+                    whole = t + 1
             step(n, *args)  # the end of the last step: its readout and posture error
         except Exception:
             if done:  # keep the steps that did happen, for whoever debugs this
+                if live is not None and whole < done:
+                    self._unread(action, done, demo_base, demo_object, poses)
                 self._finish_row(action, done)
                 self._emit(action, done, ctx, phase, unit, cycle, lr if learn else 0.0,
                            (np.array(demo_base), np.array(demo_object)))
@@ -239,6 +242,22 @@ class Session:
         if start is not None:
             self._keep(action, start, replay, demo_base, demo_object)
         return action.score()
+
+    @staticmethod
+    def _unread(action: ActionBuffer, done: int, demo_base: list, demo_object: list,
+                poses: bool) -> None:
+        """A live step cut off after its physics, while the world was read: its demonstrator
+        angles and both robots' poses are logged as unknown (NaN), so the kept steps line up
+        and the error that cut it off is the one raised."""
+        action.a[done, kernels.COL_X:kernels.COL_X + 8] = math.nan
+        if poses:
+            unknown = (math.nan,) * 7
+            for rows in (demo_base, demo_object):
+                del rows[done - 1:]
+                rows.append(unknown)
+            for flat in (action.base, action.object):
+                del flat[7 * (done - 1):]
+                flat.extend(unknown)
 
     def _finish_row(self, action: ActionBuffer, row: int) -> None:
         """What the next control step would have done first: row ``row``'s imitator angles

@@ -403,20 +403,34 @@ def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypa
 
 
 def test_a_failed_test_action_keeps_its_steps_at_rate_0(world, monkeypatch):
-    _nan_physics_at(monkeypatch, 6)
+    """The same failure in a test action: its kept steps say it learned nothing."""
+    stepper = world_module.World.stepper
+
+    def failing(self, role, *args, **kwargs):
+        once, calls = stepper(self, role, *args, **kwargs), [0]
+
+        def step():
+            calls[0] += 1
+            if calls[0] == 8:
+                raise RuntimeError("physics server lost")
+            once()
+
+        return step
+
+    monkeypatch.setattr(world_module.World, "stepper", failing)
     s, sink = session(world)
-    with pytest.raises(TrainingError, match="physics"):
+    with pytest.raises(RuntimeError, match="physics server lost"):
         s.test(ctx("TEST", "GRAB"))
     steps = sink.steps()
-    assert len(steps) > 5 and np.all(steps["learning_rate"] == 0)
+    assert len(steps) == 7 and np.all(steps["learning_rate"] == 0)
     assert np.all(np.isnan(steps["target"]))
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason=(
-    "a bug, reported: with the demonstrator performing live, an error after a step's physics "
-    "(here reading the demonstrator's pose) makes the keep-the-steps path raise a ValueError "
-    "(one demonstrator pose short) in place of the error"))
-def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch):
+@pytest.mark.parametrize("step,which", [(7, 1), (7, 2), (7, 3), (7, 4), (1, 1)])
+def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch, step, which):
+    """Cut off at any of a step's pose readings (the demonstrator's, its object's, the
+    imitator's, its object's), the original error is raised and the steps whose physics ran
+    are logged, the last one's readings as unknown."""
     cfg = config(demonstrator_replay=False)
     with open_world(cfg) as w:
         real = world_module.World.pose_tuple
@@ -424,7 +438,7 @@ def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch):
 
         def failing(self, body):
             calls[0] += 1
-            if calls[0] == 4 * 6 + 1:  # the demonstrator's base after the 7th step
+            if calls[0] == 4 * (step - 1) + which:
                 raise RuntimeError("physics server lost")
             return real(self, body)
 
@@ -432,6 +446,16 @@ def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch):
         s, sink = session(w, cfg)
         with pytest.raises(RuntimeError, match="physics server lost"):
             s.imitate(ctx(), 0.05)
+    steps = sink.steps()
+    last = step - 1
+    assert len(steps) == step
+    for field in ("demonstrator_angles", "demonstrator_base_pose", "demonstrator_object_pose",
+                  "imitator_base_pose", "imitator_object_pose"):
+        assert np.isfinite(steps[field][:last]).all(), field
+        assert np.isnan(steps[field][last]).all(), field
+    for field in ("imitator_angles", "output", "target", "hidden"):
+        assert np.isfinite(steps[field]).all(), field
+    assert np.isnan(steps["posture_error"][last])
 
 
 # ------------------------------------------------------------------ more of one session
@@ -589,18 +613,24 @@ def test_a_replayed_demonstration_kept_is_its_recording(world):
     assert s.last_demonstration == rec
 
 
-@pytest.mark.parametrize("motor", ["servo", "torque"])
-def test_a_live_demonstrator_performs_its_program(motor):
+@pytest.mark.parametrize("motor,word,steps", [("servo", "GRAB", STEPS),
+                                              ("torque", "GRAB", STEPS),
+                                              ("torque", "CLOSE_LEFT_ARM", 100)])
+def test_a_live_demonstrator_performs_its_program(motor, word, steps):
     """Performing live beside the imitator, the demonstrator does what its recording (made
-    alone) does, within the solver's reordering of contacts (docs: sim/perform.py)."""
+    alone) does, within the solver's reordering of contacts (docs: sim/perform.py).  (A
+    100-step force program changes every output at every step of its push: a command not
+    sent is a torque not applied.)"""
     from grounding.sim.perform import record
     from grounding.sim.programs import program_for
 
-    cfg = config(demonstrator_replay=False, motor=motor)
+    cfg = load_config(preset="learning", overrides={
+        "curriculum": {"steps_per_action": steps},
+        "sim": {"demonstrator_replay": False, "motor": motor}})
     with open_world(cfg) as w:
         s, sink = session(w, cfg)
-        s.imitate(ctx(word="GRAB"), 0.05)
-        rec = record(w, 0, program_for(w, ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"], STEPS))
+        s.imitate(ctx(word=word), 0.05)
+        rec = record(w, 0, program_for(w, TINY.basic_parts(word), steps))
     steps = sink.steps()
     np.testing.assert_allclose(steps["demonstrator_angles"], np.array(rec.angles), atol=0.05)
     np.testing.assert_allclose(steps["demonstrator_base_pose"], np.array(rec.base), atol=0.01)
