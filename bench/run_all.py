@@ -1,6 +1,6 @@
 """Run every benchmark and rewrite bench/RESULTS.md with their figures and the machine.
 
-    python bench/run_all.py [--quick] [--only NAME ...] [--output FILE] [--timeout S]
+    python bench/run_all.py [--quick] [--only NAME ...] [--from RUN] [--output FILE] [--timeout S]
 
 Runs each ``bench/bench_*.py`` (bare physics and the control loop, logged vs unlogged, MCAP
 writing and reading against ``iter_messages``, analysis, the lazy scans against the eager
@@ -14,6 +14,8 @@ memory, Python, load average at the start, date) into ``bench/RESULTS.md``.
 one, else the small flags below) and only checks that the suite runs: its figures mean nothing,
 and it writes to ``--output`` (default: a temporary file, never RESULTS.md unless asked).
 The machine should be quiet: a busy one shows in the load average and in every figure.
+``--from RUN`` hands a real run folder (``grounding run --replications 10``) to the scripts
+that can read one (``bench_scan.py``), so their figures are a real run's, not a fake one's.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ QUICK_ARGS = {
     "bench_scan.py": ["--replications", "2", "--repeat", "1"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
 }
+# the scripts that measure a real run folder when given one (--from)
+FROM_RUN = ("bench_scan.py",)
 
 
 def scripts(only: list[str]) -> list[Path]:
@@ -128,6 +132,8 @@ def main() -> int:
     ap.add_argument("--output", type=Path,
                     help="where to write (default: bench/RESULTS.md; with --quick a temp file)")
     ap.add_argument("--timeout", type=float, default=3600, help="seconds per script")
+    ap.add_argument("--from", dest="run", type=Path, metavar="RUN",
+                    help=f"a run folder for the scripts that read one ({', '.join(FROM_RUN)})")
     args = ap.parse_args()
     output = args.output or (Path(tempfile.gettempdir()) / "RESULTS-quick.md" if args.quick
                              else RESULTS)
@@ -147,6 +153,8 @@ def main() -> int:
     started = time.perf_counter()
     for script in found:
         extra = quick_args(script) if args.quick else []
+        if args.run and script.name in FROM_RUN:
+            extra = ["--from", str(args.run)] + (["--repeat", "1"] if args.quick else [])
         cmd = " ".join(["python", f"bench/{script.name}", *extra])
         print(f"== {cmd}", file=sys.stderr, flush=True)
         out, rc, wall = run_script(script, extra, args.timeout)

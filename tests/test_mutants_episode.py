@@ -430,7 +430,7 @@ def test_a_failed_test_action_keeps_its_steps_at_rate_0(world, monkeypatch):
 def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch, step, which):
     """Cut off at any of a step's pose readings (the demonstrator's, its object's, the
     imitator's, its object's), the original error is raised and the steps whose physics ran
-    are logged, the last one's readings as unknown."""
+    are logged, the last one's readings as unknown, and its imitator angles as they are."""
     cfg = config(demonstrator_replay=False)
     with open_world(cfg) as w:
         real = world_module.World.pose_tuple
@@ -446,8 +446,11 @@ def test_a_live_action_that_fails_after_a_step_keeps_its_steps(monkeypatch, step
         s, sink = session(w, cfg)
         with pytest.raises(RuntimeError, match="physics server lost"):
             s.imitate(ctx(), 0.05)
+        monkeypatch.setattr(world_module.World, "pose_tuple", real)
+        where = w.angles(1)  # the imitator where the cut-off step's physics left it
     steps = sink.steps()
     last = step - 1
+    assert np.array_equal(steps["imitator_angles"][last], where.astype(np.float32))  # as logged
     assert len(steps) == step
     for field in ("demonstrator_angles", "demonstrator_base_pose", "demonstrator_object_pose",
                   "imitator_base_pose", "imitator_object_pose"):
