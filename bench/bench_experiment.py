@@ -1,6 +1,6 @@
 """The paper experiment against its physics floor, in one run.
 
-    python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R]
+    python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R] [--keep RUN]
 
 The floor of an experiment is its physics (DESIGN.md, "Performance budget"): the number of
 physics steps it takes times the bare step time of the world it steps, divided by the cores.
@@ -15,7 +15,9 @@ This script measures, one after the other on the same machine:
    (``summary.json``'s ``elapsed_s``) and the wall time of the whole command, report and replay
    included.
 
-It prints the floor, the training time and their ratio (the budget: at most 1.4).
+It prints the floor, the training time and their ratio (the budget: at most 1.4).  ``--keep RUN``
+keeps the run of step 3 in a new folder RUN (for ``bench_scan.py --from RUN``, which then reads
+a real 10-replication paper run rather than a fake one).
 """
 
 from __future__ import annotations
@@ -81,7 +83,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override for every part (e.g. sim.motor=torque)")
+    ap.add_argument("--keep", type=Path, metavar="RUN",
+                    help="keep the timed run in this new folder (default: a temporary one)")
     args = ap.parse_args()
+    if args.keep and args.keep.exists():
+        sys.exit(f"bench_experiment.py: {args.keep} exists; the run needs a new folder")
     from grounding.core.config import parse_overrides
 
     config = load_config(overrides=parse_overrides(args.set))
@@ -89,7 +95,7 @@ def main() -> None:
     step_time = bare_step_time(config, args.bare_steps, args.repeat)
     n_physics, n_logged, one_rep = physics_steps(config)
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "run"
+        out = args.keep or Path(tmp) / "run"
         cmd = [sys.executable, "-m", "grounding.cli.main", "run", "--quiet",
                "--replications", str(args.replications), "--out", str(out)]
         for item in args.set:

@@ -1,6 +1,7 @@
 """Run every benchmark and rewrite bench/RESULTS.md with their figures and the machine.
 
-    python bench/run_all.py [--quick] [--only NAME ...] [--from RUN] [--output FILE] [--timeout S]
+    python bench/run_all.py [--quick] [--only NAME ...] [--paper-run RUN] [--output FILE]
+                            [--timeout S]
 
 Runs each ``bench/bench_*.py`` (bare physics and the control loop, logged vs unlogged, MCAP
 writing and reading against ``iter_messages``, analysis, the lazy scans against the eager
@@ -14,8 +15,10 @@ memory, Python, load average at the start, date) into ``bench/RESULTS.md``.
 one, else the small flags below) and only checks that the suite runs: its figures mean nothing,
 and it writes to ``--output`` (default: a temporary file, never RESULTS.md unless asked).
 The machine should be quiet: a busy one shows in the load average and in every figure.
-``--from RUN`` hands a real run folder (``grounding run --replications 10``) to the scripts
-that can read one (``bench_scan.py``), so their figures are a real run's, not a fake one's.
+``--paper-run RUN`` keeps bench_experiment.py's 10-replication paper run in the new folder RUN
+and hands it to bench_scan.py (which runs after it), so the scan figures are a real paper run's,
+not a fake one's; with RUN already there, bench_experiment makes its own run as usual and
+bench_scan reads RUN.
 """
 
 from __future__ import annotations
@@ -44,8 +47,16 @@ QUICK_ARGS = {
     "bench_scan.py": ["--replications", "2", "--repeat", "1"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
 }
-# the scripts that measure a real run folder when given one (--from)
-FROM_RUN = ("bench_scan.py",)
+
+
+def paper_run_args(script: Path, run: Path, quick: bool, extra: list[str]) -> list[str]:
+    """--paper-run: the experiment keeps its run (unless RUN is there already), the scan reads
+    it (after the experiment: the scripts run in name order)."""
+    if script.name == "bench_experiment.py" and not run.exists():
+        return [*extra, "--keep", str(run)]
+    if script.name == "bench_scan.py":
+        return ["--from", str(run)] + (["--repeat", "1"] if quick else [])
+    return extra
 
 
 def scripts(only: list[str]) -> list[Path]:
@@ -132,8 +143,9 @@ def main() -> int:
     ap.add_argument("--output", type=Path,
                     help="where to write (default: bench/RESULTS.md; with --quick a temp file)")
     ap.add_argument("--timeout", type=float, default=3600, help="seconds per script")
-    ap.add_argument("--from", dest="run", type=Path, metavar="RUN",
-                    help=f"a run folder for the scripts that read one ({', '.join(FROM_RUN)})")
+    ap.add_argument("--paper-run", type=Path, metavar="RUN",
+                    help="keep bench_experiment's 10-replication run here (a new folder) and "
+                         "scan it in bench_scan")
     args = ap.parse_args()
     output = args.output or (Path(tempfile.gettempdir()) / "RESULTS-quick.md" if args.quick
                              else RESULTS)
@@ -153,8 +165,8 @@ def main() -> int:
     started = time.perf_counter()
     for script in found:
         extra = quick_args(script) if args.quick else []
-        if args.run and script.name in FROM_RUN:
-            extra = ["--from", str(args.run)] + (["--repeat", "1"] if args.quick else [])
+        if args.paper_run:
+            extra = paper_run_args(script, args.paper_run, args.quick, extra)
         cmd = " ".join(["python", f"bench/{script.name}", *extra])
         print(f"== {cmd}", file=sys.stderr, flush=True)
         out, rc, wall = run_script(script, extra, args.timeout)
