@@ -127,7 +127,7 @@ def test_abandon_lets_the_chunk_in_flight_land(tmp_path):
     c = McapContainer(path, library="test", compression_level=19)
     sid = c.add_schema("s", "ros2msg", b"")
     ch = c.add_channel("/a", sid, "cdr")
-    n = 40_000
+    n = 10_000  # 0.64 MB at zstd level 19: about a second to compress, so still in flight
     payloads = np.random.default_rng(0).integers(0, 4, (n, 64), dtype=np.uint8)
     c.add_messages(ch, payloads, (np.arange(n, dtype=np.int64) + 1) * DT)
     c.flush_chunk()  # handed to the background thread

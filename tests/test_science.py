@@ -30,7 +30,8 @@ CFG = load_config(preset="learning")
 @pytest.fixture(scope="module")
 def learned(cli, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("science") / "run"
-    r = cli("run", "--preset", "learning", "--out", str(out), "--no-replay", "--quiet")
+    r = cli("run", "--preset", "learning", "--out", str(out), "--no-replay", "--no-report",
+            "--quiet")
     assert r.returncode == 0, r.stderr
     return out
 
