@@ -55,6 +55,8 @@ def one(config, lexicon, folder: Path, target: str | None
     shown = sink.steps_shown if target is not None else 0
     stride = sink.stride if target is not None else 0
     path.unlink()
+    if target is not None and target.startswith("save="):
+        Path(target.removeprefix("save=")).unlink()  # the next repeat saves to the same name
     return rate, result.steps, shown, stride, cpu_us
 
 
