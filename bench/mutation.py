@@ -135,7 +135,19 @@ def build_stage(pyproject: dict) -> None:
         sub = name.removeprefix("grounding.")
         _sync_tree(ROOT / folder, STAGE / "grounding" / sub, _unjit)
     _sync_tree(ROOT / "tests", STAGE / "tests")
-    _sync_file(ROOT / "pyproject.toml", STAGE / "pyproject.toml")
+    _sync_file(ROOT / "pyproject.toml", STAGE / "pyproject.toml",
+               _serial((ROOT / "pyproject.toml").read_text()))
+
+
+def _serial(pyproject: str) -> str:
+    """The suite's pytest options without its xdist workers (``-n ...``): mutmut runs each
+    mutant's tests in a process of its own and collects its stats in one."""
+    lines = []
+    for line in pyproject.splitlines(keepends=True):
+        if line.startswith("addopts = "):
+            line = re.sub(r' (-n|--maxprocesses|--dist) [^\s"]+', "", line)
+        lines.append(line)
+    return "".join(lines)
 
 
 def sync_mutated_data(mutants_dir: Path) -> None:
