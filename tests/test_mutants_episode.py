@@ -371,12 +371,8 @@ def test_success_is_judged_per_joint_not_on_the_rms():
     assert ActionScore(0.0, 0.0, [-0.1] * 8).success(0.1)
 
 
-def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypatch):
-    """An error in a step's I/O (pybullet failing before the 8th physics step) is raised as
-    it is, and the 7 steps done are logged as the clean action logs them."""
-    clean_s, clean_sink = session(world)
-    clean_s.imitate(ctx(), 0.05)
-    clean = clean_sink.steps()
+def fail_at_physics_step(monkeypatch, n: int) -> None:
+    """pybullet failing at the ``n``-th physics step of every action from now on."""
     stepper = world_module.World.stepper
 
     def failing(self, role, *args, **kwargs):
@@ -384,13 +380,22 @@ def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypa
 
         def step():
             calls[0] += 1
-            if calls[0] == 8:
+            if calls[0] == n:
                 raise RuntimeError("physics server lost")
             once()
 
         return step
 
     monkeypatch.setattr(world_module.World, "stepper", failing)
+
+
+def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypatch):
+    """An error in a step's I/O (pybullet failing before the 8th physics step) is raised as
+    it is, and the 7 steps done are logged as the clean action logs them."""
+    clean_s, clean_sink = session(world)
+    clean_s.imitate(ctx(), 0.05)
+    clean = clean_sink.steps()
+    fail_at_physics_step(monkeypatch, 8)
     s, sink = session(world)
     with pytest.raises(RuntimeError, match="physics server lost"):
         s.imitate(ctx(), 0.05)
@@ -404,20 +409,7 @@ def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypa
 
 def test_a_failed_test_action_keeps_its_steps_at_rate_0(world, monkeypatch):
     """The same failure in a test action: its kept steps say it learned nothing."""
-    stepper = world_module.World.stepper
-
-    def failing(self, role, *args, **kwargs):
-        once, calls = stepper(self, role, *args, **kwargs), [0]
-
-        def step():
-            calls[0] += 1
-            if calls[0] == 8:
-                raise RuntimeError("physics server lost")
-            once()
-
-        return step
-
-    monkeypatch.setattr(world_module.World, "stepper", failing)
+    fail_at_physics_step(monkeypatch, 8)
     s, sink = session(world)
     with pytest.raises(RuntimeError, match="physics server lost"):
         s.test(ctx("TEST", "GRAB"))
