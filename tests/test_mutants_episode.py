@@ -312,22 +312,7 @@ def test_without_keep_actions_nothing_is_kept(world):
 
 # ------------------------------------------------------------------ an action that fails
 def test_a_nan_from_the_physics_is_named_and_the_steps_before_it_are_logged(world, monkeypatch):
-    stepper = world_module.World.stepper
-    calls = [0]
-
-    def unstable(self, role, *args, **kwargs):
-        once = stepper(self, role, *args, **kwargs)
-        current = self.motor_state[role][sim_kernels.CURRENT]
-
-        def step():
-            once()
-            calls[0] += 1
-            if role == 1 and calls[0] >= 6:
-                current[:] = math.nan
-
-        return step
-
-    monkeypatch.setattr(world_module.World, "stepper", unstable)
+    _nan_physics_at(monkeypatch, 6)
     s, sink = session(world)
     with pytest.raises(TrainingError, match="physics"):
         s.imitate(ctx(), 0.05)
