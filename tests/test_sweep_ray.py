@@ -12,7 +12,7 @@ from grounding.logging.reader import read_log
 
 pytest.importorskip("ray", reason="Ray is the optional extra grounding-transfer[ray]")
 
-GRID = ["--grid", "network.architecture=modular,full"]
+GRID = ["--grid", "network.architecture=modular,full", "--grid", "imitation.alpha=0.4,0.5"]
 SEEDS = 2
 
 
@@ -26,11 +26,11 @@ def test_ray_and_the_local_pool_give_identical_results(cli, tmp_path):
         r = cli("sweep", "--config", str(config), *GRID, "--seeds", str(SEEDS), "--jobs", "2",
                 "--engine", engine, "--quiet", "--out", str(out), timeout=300)
         assert r.returncode == 0, r.stderr
-        assert "4 tasks run" in r.stdout
+        assert "8 tasks run" in r.stdout
         outs[engine] = out
     meta = json.loads((outs["ray"] / "sweep.json").read_text())
     assert meta["engine"] == "ray" and meta["status"] == "complete"
-    assert len(meta["tasks"]) == 2 * SEEDS
+    assert len(meta["tasks"]) == 2 * 2 * SEEDS
     for task in meta["tasks"]:
         a, b = (json.loads((outs[e] / task["result"]).read_text()) for e in ("local", "ray"))
         assert a["completed"] and a == b, task
@@ -41,4 +41,4 @@ def test_ray_and_the_local_pool_give_identical_results(cli, tmp_path):
                 for e in ("local", "ray"))
         assert a == b
     a, b = (pl.read_parquet(outs[e] / "results.parquet") for e in ("local", "ray"))
-    assert a.equals(b) and a.height == 4
+    assert a.equals(b) and a.height == 8
