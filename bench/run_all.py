@@ -99,6 +99,16 @@ def memory() -> str:
     return "unknown"
 
 
+def commit() -> str:
+    """The checkout's commit, marked when its files differ from it: what the figures are of."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(BENCH.parent), *args], capture_output=True,
+                              text=True).stdout.strip()
+
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    return head + (" (with uncommitted changes)" if git("status", "--porcelain", "-uno") else "")
+
+
 def machine() -> list[tuple[str, str]]:
     try:
         load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
@@ -110,6 +120,7 @@ def machine() -> list[tuple[str, str]]:
         affinity = os.cpu_count() or 0
     return [
         ("date", dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")),
+        ("commit", commit()),
         ("cpu", cpu_model()),
         ("cores", f"{os.cpu_count()} ({affinity} usable by this process)"),
         ("memory", memory()),
