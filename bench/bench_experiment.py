@@ -33,6 +33,7 @@ from pathlib import Path
 
 import pybullet
 
+from grounding.learner import kernels
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.replication import run_replication
@@ -59,20 +60,25 @@ def bare_step_time(config, steps: int, repeat: int) -> float:
 def physics_steps(config) -> tuple[int, int, float]:
     """(physics steps, logged control steps, seconds) of replication 0, counted in-process."""
     count = [0]
-    real = pybullet.stepSimulation
+    real, real_loop = pybullet.stepSimulation, kernels.action_loop
 
     def counting(*args, **kwargs):
         count[0] += 1
         return real(*args, **kwargs)
 
-    pybullet.stepSimulation = counting
+    def counting_loop(*args):  # the compiled loop (sim/direct.py): a physics step per step
+        done, code = real_loop(*args)
+        count[0] += done
+        return done, code
+
+    pybullet.stepSimulation, kernels.action_loop = counting, counting_loop
     try:
         t = time.perf_counter()
         result, _ = run_replication(config, load_lexicon(config), 0, NullSink(),
                                     log_steps=False)
         seconds = time.perf_counter() - t
     finally:
-        pybullet.stepSimulation = real
+        pybullet.stepSimulation, kernels.action_loop = real, real_loop
     return count[0], result.steps, seconds
 
 

@@ -64,19 +64,24 @@ def with_io(world: World, steps: int) -> float:
     return n / (time.perf_counter() - t)
 
 
-def control_loop(world: World, steps: int, replay: bool, physics: list | None = None) -> float:
+def control_loop(world: World, steps: int, replay: bool, physics: list | None = None,
+                 python_io: bool = False) -> float:
     """The BG imitation loop exactly as training runs it, with no step log; ``replay``: the
     demonstrator replays its recordings (the default) or performs live every trial.  Given a
     list ``physics``, also times every ``stepSimulation`` inside the loop and appends the
     physics' steps/s (the loop's own physics: its robot moves, so a step costs more than an
     idle one); the wrapper that times it slows the loop, so the loop's own rate is measured
-    without it."""
+    without it.  ``python_io`` (implied by ``physics``, whose timer only pybullet's Python
+    functions reach): the loop through pybullet's Python functions, not the compiled one of
+    sim/direct.py; the physics is the same either way."""
     cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
     session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
     for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
         session.imitate(TrialContext("BG", 0, i, word), 0.05)
+    if python_io or physics is not None:
+        world.direct_io = lambda role: None
     real, spent = pybullet.stepSimulation, [0.0, 0]
     if physics is not None:
         def timed(*args, **kwargs):
@@ -95,6 +100,7 @@ def control_loop(world: World, steps: int, replay: bool, physics: list | None = 
         rate = n / (time.perf_counter() - t)
     finally:
         pybullet.stepSimulation = real
+        vars(world).pop("direct_io", None)
     if physics is not None:
         physics.append(spent[1] / spent[0])
     return rate
@@ -114,8 +120,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     print(f"{'world':46s} {'bare':>7s} {'+ io':>7s} {'live':>7s} {'asleep':>7s} "
-          f"{'in-loop':>8s} {'loop':>7s} {'live/bare':>10s} {'loop/asleep':>12s} "
-          f"{'loop/in-loop':>13s}   (steps/s)")
+          f"{'in-loop':>8s} {'py-loop':>8s} {'loop':>7s} {'live/bare':>10s} "
+          f"{'py-loop/asleep':>15s} {'loop/asleep':>12s} {'loop/in-loop':>13s}   (steps/s)")
     for name, config in VARIANTS.items():
         with World(config) as world:
             bare(world, args.steps)  # warm-up: a process's first thousands of steps run slow
@@ -128,15 +134,21 @@ def main() -> None:
             for _ in range(args.repeat):
                 control_loop(world, args.steps, True, physics)
             in_loop = max(physics)
+            py_loop = max(control_loop(world, args.steps, True, python_io=True)
+                          for _ in range(args.repeat))
             loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
         print(f"{name:46s} {b:7.0f} {io:7.0f} {live:7.0f} {asleep:7.0f} {in_loop:8.0f} "
-              f"{loop:7.0f} {live / b:10.2f} {loop / asleep:12.2f} {loop / in_loop:13.2f}")
+              f"{py_loop:8.0f} {loop:7.0f} {live / b:10.2f} {py_loop / asleep:15.2f} "
+              f"{loop / asleep:12.2f} {loop / in_loop:13.2f}")
     print("bare: both robots awake and idle; + io: both read and commanded every step, the "
           "demonstrator running\nits programs; live: the imitation loop with the demonstrator "
           "performing live in every trial;\nasleep: bare stepping with the demonstrator asleep "
           "(the world a training step steps, idle);\nin-loop: the physics alone of that world "
           "as the loop steps it (its robot moving), timed inside the loop;\nloop: the imitation "
-          "loop replaying the demonstrator's recordings (the default, sim.demonstrator_replay).\n"
+          "loop replaying the demonstrator's recordings (the default, sim.demonstrator_replay),"
+          "\ncompiled with its I/O through pybullet's C API (sim/direct.py, the default); "
+          "py-loop: the same loop\nthrough pybullet's Python functions (same data to the "
+          "bit).\n"
           "loop/asleep is the control loop against bare stepping of the world it steps; "
           "loop/in-loop against the physics it cannot avoid.")
 

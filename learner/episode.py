@@ -20,6 +20,7 @@ import numpy as np
 from grounding.core.errors import GroundingError
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_trials
 from grounding.logging.sink import StepSink
+from grounding.sim import direct as sim_direct
 from grounding.sim import kernels as sim_kernels
 from grounding.sim.motor import command_error
 from grounding.sim.perform import ActionSummary, Recording, record, summarise
@@ -201,8 +202,18 @@ class Session:
                 motor.spread, motor.table, state, fpar, ipar)
         step = kernels.control_step
         done = whole = 0  # steps whose physics ran; steps whose every reading was taken too
+        direct = world.direct_io(1) if live is None else None
         try:
-            if live is None:  # the default: the imitator alone in the solver
+            if direct is not None:  # the default: the whole action compiled (sim/direct.py)
+                if poses:
+                    action.base, action.object = np.empty((n, 7)), np.empty((n, 7))
+                rows = (action.base, action.object) if poses else (np.empty((n, 0)),) * 2
+                done, code = kernels.action_loop(n, *args, *direct.args(), *rows)
+                if code == kernels.REFUSED:
+                    self._refused(ctx, action, done)
+                if code:
+                    raise sim_direct.failure(code)
+            elif live is None:  # the imitator alone in the solver, through pybullet's Python
                 io = world.stepper(1, action.base if poses else None,
                                    action.object if poses else None)
                 for t in range(n):
@@ -227,7 +238,8 @@ class Session:
                         action.base.extend(world.pose_tuple(world.robots[1]))
                         action.object.extend(world.pose_tuple(world.objects[1]))
                     whole = t + 1
-            step(n, *args)  # the end of the last step: its readout and posture error
+            if direct is None:
+                step(n, *args)  # the end of the last step: its readout and posture error
         except Exception:
             if done:  # keep the steps that did happen, for whoever debugs this
                 if live is not None and whole < done:

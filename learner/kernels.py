@@ -20,6 +20,7 @@ import math
 
 import numba
 
+from grounding.sim import direct
 from grounding.sim import kernels as sim_kernels
 
 jit = numba.njit(cache=True, nogil=True)
@@ -152,3 +153,30 @@ def control_step(t, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, ta
         backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back,
                  mode != RECORDED_INPUT)
     return True
+
+
+# What ``action_loop`` returns beside the steps done: sim/direct.py's DONE or a failed call's
+# code, or REFUSED (step t's output was not a valid command).
+REFUSED = -1
+
+
+@jit
+def action_loop(n, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, table, state,
+                fpar, ipar, fn, handle, robot, obj, joints, q_index, u_index, velocity_gains,
+                forces, torque, sensor, pointer, base, object_pose):
+    """A whole action of ``n`` steps in compiled code, the robot's I/O through pybullet's C
+    API (sim/direct.py): per step ``control_step`` then ``sim.direct.step``, and after the
+    last one the end of it, exactly as the Python loop of learner/episode.py does.  ``base``
+    and ``object_pose``: (n, 7) rows for the poses, or (n, 0) when they are not logged.
+    Returns the steps whose I/O completed and DONE, or the step at which it stopped and why."""
+    for t in range(n):
+        if not control_step(t, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread,
+                            table, state, fpar, ipar):
+            return t, REFUSED
+        code = direct.step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains,
+                           forces, torque, sensor, pointer, state, base[t], object_pose[t])
+        if code != direct.DONE:
+            return t, code
+    control_step(n, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, table, state,
+                 fpar, ipar)
+    return n, direct.DONE

@@ -16,7 +16,7 @@ import pybullet as p
 
 from grounding.core.errors import GroundingError
 
-from . import kernels
+from . import direct, kernels, torque_joints
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor, TorqueMotor
@@ -93,7 +93,7 @@ class World:
         self.output_limits = [limits[list(spread).index(i)] for i in range(len(OUTPUT_JOINTS))]
         self.torque = cfg.motor == "torque"
         self.motor = (TorqueMotor if self.torque else Motor)(cfg, spread, limits)
-        self._velocity_gains = [1.0] * len(self.driven)
+        self.velocity_gains = [1.0] * len(self.driven)
         # Reading the 8 angles: per output, the mean of its (one or two) driven-joint columns,
         # as a pair of columns ((q + q) / 2 is q exactly; sim/kernels.py readout).
         columns = [[c for c, o in enumerate(spread) if o == out]
@@ -116,9 +116,9 @@ class World:
                 p.changeDynamics(rid, names[wheel], lateralFriction=cfg.wheel_friction,
                                  physicsClientId=c)
             if self.torque:
-                self._free_joints(rid)
+                torque_joints.free(c, rid, self.driven, self.motor)
                 if cfg.wheel_chain:
-                    self._chain_wheels(rid, names)
+                    torque_joints.chain_wheels(c, rid, names)
 
         sx, sy, sz = cfg.object_size
         box = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2),
@@ -144,25 +144,6 @@ class World:
         # an action never depends on the ones before it.
         self._state = p.saveState(physicsClientId=c)
         self.reset()
-
-    def _free_joints(self, rid: int) -> None:
-        """Under torque: the engine's default velocity motors give way to dry friction of the
-        configured strength (a zero-speed motor that can push no harder), plus damping."""
-        c, m = self.client, self.motor
-        for j, damping in zip(self.driven, m.damping, strict=True):
-            p.changeDynamics(rid, j, jointDamping=damping, physicsClientId=c)
-        p.setJointMotorControlArray(rid, self.driven, p.VELOCITY_CONTROL,
-                                    targetVelocities=[0.0] * len(self.driven),
-                                    forces=m.friction, physicsClientId=c)
-
-    def _chain_wheels(self, rid: int, names: dict[str, int]) -> None:
-        for front, back in (("wheel_front_left", "wheel_back_left"),
-                            ("wheel_front_right", "wheel_back_right")):
-            chain = p.createConstraint(rid, names[front], rid, names[back], p.JOINT_GEAR,
-                                       (0, 1, 0), (0, 0, 0), (0, 0, 0),
-                                       physicsClientId=self.client)
-            # pybullet's gear ratio -1 turns the two the same way
-            p.changeConstraint(chain, gearRatio=-1, maxForce=1000, physicsClientId=self.client)
 
     def body_model(self):
         """The robot's rigid-body model (sim/dynamics.py), made when first asked for."""
@@ -202,7 +183,8 @@ class World:
             if self._paused:
                 # A woken body's colliders stay asleep until the end of the next step, and a
                 # restore does not touch them; one throwaway step makes them active again,
-                # and the restore then puts everything back as it was.
+                # and the restore then puts everything back as it was.  (Skipping it for a
+                # body paused again at once keeps a servo run's data, but not a torque one's.)
                 for body in self._paused:
                     p.changeDynamics(body, -1, activationState=_AWAKE, physicsClientId=c)
                 p.stepSimulation(physicsClientId=c)
@@ -264,7 +246,7 @@ class World:
                                     targetPositions=state[kernels.REFERENCE].tolist(),
                                     targetVelocities=state[kernels.VELOCITY].tolist(),
                                     positionGains=state[kernels.GAINS].tolist(),
-                                    velocityGains=self._velocity_gains,
+                                    velocityGains=self.velocity_gains,
                                     forces=self.motor.forces, physicsClientId=self.client)
 
     def step(self) -> None:
@@ -282,7 +264,7 @@ class World:
             state[kernels.CURRENT]
         control, step, states = p.setJointMotorControlArray, p.stepSimulation, p.getJointStates
         pose = p.getBasePositionAndOrientation
-        velocity_gains = self._velocity_gains
+        velocity_gains = self.velocity_gains
         forces = getattr(self.motor, "forces", None)
         position, torque_mode = p.POSITION_CONTROL, p.TORQUE_CONTROL
         keep, torque_motor = base is not None, self.torque
@@ -307,6 +289,11 @@ class World:
                 extend_object(orientation)
 
         return once
+
+    def direct_io(self, role: int):
+        """Robot ``role``'s step I/O through pybullet's C API (sim/direct.py), or None where
+        it is not to be had: the loop then uses ``stepper``, which gives the same data."""
+        return direct.robot_io(self, role)
 
     def pause(self, role: int) -> None:
         """Put one robot and its object to sleep until the next reset.

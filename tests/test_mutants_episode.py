@@ -11,67 +11,28 @@ import math
 
 import numpy as np
 import pytest
+from episode_support import STEPS, TINY, config, ctx, session
 
 from grounding.core.names import PHASES, STAGES
 from grounding.learner import kernels
-from grounding.learner.action import ActionScore, TrialContext
+from grounding.learner.action import ActionScore
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import Trial
-from grounding.learner.episode import Session, TrainingError
-from grounding.learner.lexicon import Lexicon
+from grounding.learner.episode import TrainingError
 from grounding.learner.network import Network
-from grounding.learner.replication import new_network, open_world
+from grounding.learner.replication import open_world
 from grounding.sim import kernels as sim_kernels
 from grounding.sim import world as world_module
 from grounding.sim.perform import summarise
 
-TINY = Lexicon.load("tiny")
-STEPS = 20
 STAGE = {name: i for i, name in enumerate(STAGES)}
 PHASE = {name: i for i, name in enumerate(PHASES)}
-
-
-class Keep:
-    """A StepSink that keeps what it is given."""
-
-    def __init__(self):
-        self.blocks, self.times, self.trials, self.trial_times = [], [], [], []
-
-    def write_steps(self, steps, log_time_ns):
-        self.blocks.append(steps.copy())
-        self.times.append(np.array(log_time_ns))
-
-    def write_trial(self, trial, log_time_ns):
-        self.trials.append(trial.copy())
-        self.trial_times.append(log_time_ns)
-
-    def close(self):
-        pass
-
-    def steps(self):
-        return np.concatenate(self.blocks)
-
-
-def config(**sim):
-    return load_config(preset="learning", overrides={
-        "curriculum": {"steps_per_action": STEPS}, **({"sim": sim} if sim else {})})
 
 
 @pytest.fixture(scope="module")
 def world():
     with open_world(config()) as w:
         yield w
-
-
-def session(world, cfg=None, seed=0, **kwargs):
-    cfg = cfg or config()
-    net = new_network(cfg, np.random.default_rng(seed))
-    sink = Keep()
-    return Session(world, net, TINY, cfg, sink, **kwargs), sink
-
-
-def ctx(stage="BG", word="CLOSE_LEFT_ARM", epoch=2, trial=1):
-    return TrialContext(stage, epoch, trial, word)
 
 
 # ------------------------------------------------------------------ an imitation trial
@@ -327,18 +288,10 @@ def test_a_nan_from_the_physics_is_named_and_the_steps_before_it_are_logged(worl
 
 
 def test_a_nan_weight_is_named_and_the_steps_before_it_are_logged(world, monkeypatch):
-    step = kernels.control_step
     clean_s, clean_sink = session(world)
     clean_s.imitate(ctx(), 0.05)
     clean = clean_sink.steps()
-
-    def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
-        ok = step(t, w_in_t, b_h, w_out, b_o, *rest)
-        if t == 8:
-            b_o[0] = math.nan
-        return ok
-
-    monkeypatch.setattr(kernels, "control_step", poisoned)
+    _poison_at(monkeypatch, 8)
     s, sink = session(world)
     with pytest.raises(TrainingError, match="weight became NaN"):
         s.imitate(ctx(), 0.05)
@@ -354,6 +307,12 @@ def test_success_is_judged_per_joint_not_on_the_rms():
     assert not ActionScore(0.01, 0.01, [0.0] * 7 + [0.11]).success(0.1)
     assert ActionScore(0.0, 0.0, [0.1] * 8).success(0.1)
     assert ActionScore(0.0, 0.0, [-0.1] * 8).success(0.1)
+
+
+def python_loop(monkeypatch) -> None:
+    """The loop through pybullet's Python functions (``World.stepper``), where a patch
+    reaches every step; the compiled loop gives the same data (tests/test_direct_io.py)."""
+    monkeypatch.setattr(world_module.World, "direct_io", lambda self, role: None)
 
 
 def fail_at_physics_step(monkeypatch, n: int) -> None:
@@ -372,6 +331,7 @@ def fail_at_physics_step(monkeypatch, n: int) -> None:
         return step
 
     monkeypatch.setattr(world_module.World, "stepper", failing)
+    python_loop(monkeypatch)
 
 
 def test_an_action_whose_physics_fails_keeps_the_steps_before_it(world, monkeypatch):
@@ -478,6 +438,8 @@ def test_a_nan_weight_before_the_first_step_logs_nothing(world):
 
 
 def _poison_at(monkeypatch, step_index):
+    """A NaN output bias from step ``step_index`` on (a patch of the Python loop's step)."""
+    python_loop(monkeypatch)
     step = kernels.control_step
 
     def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
@@ -534,6 +496,7 @@ def _nan_physics_at(monkeypatch, calls_from, calls_to=10**9):
         return step
 
     monkeypatch.setattr(world_module.World, "stepper", unstable)
+    python_loop(monkeypatch)
 
 
 def test_the_physics_error_names_the_step_it_happened_at(world, monkeypatch):

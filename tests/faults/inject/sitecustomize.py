@@ -34,8 +34,18 @@ def _sigint() -> None:
     os.kill(os.getpid(), signal.SIGINT)
 
 
+def _python_loop() -> None:
+    """The imitator's loop through pybullet's Python functions, where a patch reaches every
+    step; the compiled loop (sim/direct.py) gives the same data (tests/test_direct_io.py)."""
+    from grounding.sim import world
+
+    world.World.direct_io = lambda self, role: None
+
+
 def _nan_weight(lr_text: str) -> None:
     from grounding.learner import kernels
+
+    _python_loop()
 
     rate = float(lr_text)
     step = kernels.control_step
@@ -53,6 +63,7 @@ def _nan_weight(lr_text: str) -> None:
 def _nan_physics(count: str) -> None:
     from grounding.sim import kernels, world
 
+    _python_loop()
     stepper = world.World.stepper
     calls = [0]
 

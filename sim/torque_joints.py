@@ -1,0 +1,28 @@
+"""The joints under the paper's force motor (``sim.motor = "torque"``, section 2.2): free of
+pybullet's default motors, and the two wheels of a side chained."""
+
+from __future__ import annotations
+
+import pybullet as p
+
+from .motor import TorqueMotor
+
+
+def free(client: int, rid: int, driven: list[int], motor: TorqueMotor) -> None:
+    """The engine's default velocity motors give way to dry friction of the configured
+    strength (a zero-speed motor that can push no harder), plus damping."""
+    for j, damping in zip(driven, motor.damping, strict=True):
+        p.changeDynamics(rid, j, jointDamping=damping, physicsClientId=client)
+    p.setJointMotorControlArray(rid, driven, p.VELOCITY_CONTROL,
+                                targetVelocities=[0.0] * len(driven),
+                                forces=motor.friction, physicsClientId=client)
+
+
+def chain_wheels(client: int, rid: int, names: dict[str, int]) -> None:
+    """A gear between the front and back wheel of each side (``sim.wheel_chain``)."""
+    for front, back in (("wheel_front_left", "wheel_back_left"),
+                        ("wheel_front_right", "wheel_back_right")):
+        chain = p.createConstraint(rid, names[front], rid, names[back], p.JOINT_GEAR,
+                                   (0, 1, 0), (0, 0, 0), (0, 0, 0), physicsClientId=client)
+        # pybullet's gear ratio -1 turns the two the same way
+        p.changeConstraint(chain, gearRatio=-1, maxForce=1000, physicsClientId=client)

@@ -1,0 +1,53 @@
+"""Helpers of the tests of one action in process (test_mutants_episode.py,
+test_direct_io.py): a short action of the tiny lexicon, and a sink that keeps what it is
+given."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grounding.learner.action import TrialContext
+from grounding.learner.config import load_config
+from grounding.learner.episode import Session
+from grounding.learner.lexicon import Lexicon
+from grounding.learner.replication import new_network
+
+TINY = Lexicon.load("tiny")
+STEPS = 20
+
+
+class Keep:
+    """A StepSink that keeps what it is given."""
+
+    def __init__(self):
+        self.blocks, self.times, self.trials, self.trial_times = [], [], [], []
+
+    def write_steps(self, steps, log_time_ns):
+        self.blocks.append(steps.copy())
+        self.times.append(np.array(log_time_ns))
+
+    def write_trial(self, trial, log_time_ns):
+        self.trials.append(trial.copy())
+        self.trial_times.append(log_time_ns)
+
+    def close(self):
+        pass
+
+    def steps(self):
+        return np.concatenate(self.blocks)
+
+
+def config(**sim):
+    return load_config(preset="learning", overrides={
+        "curriculum": {"steps_per_action": STEPS}, **({"sim": sim} if sim else {})})
+
+
+def session(world, cfg=None, seed=0, **kwargs):
+    cfg = cfg or config()
+    net = new_network(cfg, np.random.default_rng(seed))
+    sink = Keep()
+    return Session(world, net, TINY, cfg, sink, **kwargs), sink
+
+
+def ctx(stage="BG", word="CLOSE_LEFT_ARM", epoch=2, trial=1):
+    return TrialContext(stage, epoch, trial, word)
