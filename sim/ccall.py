@@ -9,6 +9,10 @@ int32 does, so a handle is passed as an int64 and an ``int`` as an int32.
 
 from __future__ import annotations
 
+import ctypes
+
+import numba
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
@@ -51,3 +55,27 @@ def load_f64(typingctx, address, index):
         return builder.load(builder.gep(pointer, [k]))
 
     return types.float64(address, index), codegen
+
+
+# ---------------------------------------------------------------- the same, uncompiled
+# With numba off (NUMBA_DISABLE_JIT: the mutation run, bench/mutation.py) the loop that uses
+# these runs as plain Python, and so do they, through ctypes: slower, the same calls.
+_C_TYPES = {np.int32: ctypes.c_int32, np.int64: ctypes.c_int64, int: ctypes.c_int64,
+            np.float64: ctypes.c_double, float: ctypes.c_double}
+
+
+def _python_caller(result):
+    def call(address, args):
+        kinds = [_C_TYPES[type(a)] for a in args]
+        function = ctypes.CFUNCTYPE(result, *kinds)(int(address))
+        return function(*(kind(a) for kind, a in zip(kinds, args, strict=True)))
+
+    return call
+
+
+if numba.config.DISABLE_JIT:
+    call_i64 = _python_caller(ctypes.c_int64)  # noqa: F811
+    call_i32 = _python_caller(ctypes.c_int32)  # noqa: F811
+
+    def load_f64(address, index):  # noqa: F811
+        return ctypes.c_double.from_address(int(address) + 8 * int(index)).value
