@@ -34,13 +34,21 @@ DERIVED = ("posture_rms", "max_joint_error")
 STEP_FIELDS = {f.name for f in schema.STEP_FIELDS}
 
 
+def lookup(code: str, table: dict[int, object], dtype: pl.DataType,
+           strict: bool = False) -> pl.Expr:
+    """``table[code]`` for each row: null for a code the table lacks, or (``strict``) an error
+    for one past its largest.  A gather from a short Series: ~5x cheaper than ``replace_strict``
+    (which hashes every row), the price of a derived column on a full scan."""
+    values = pl.Series([table.get(c) for c in range(max(table, default=-1) + 1)], dtype=dtype)
+    index = pl.col(code) if strict else pl.when(pl.col(code) < len(values)).then(pl.col(code))
+    return pl.lit(values).gather(index)
+
+
 def _word_columns(meta: RunMeta) -> list[pl.Expr]:
     names = pl.Enum([w.name for w in meta.words])
     return [
-        pl.col("word").replace_strict({w.unit: w.name for w in meta.words}, return_dtype=names,
-                                      default=None).alias("word_name"),
-        pl.col("word").replace_strict({w.unit: w.level for w in meta.words},
-                                      return_dtype=pl.Int8, default=None).alias("level"),
+        lookup("word", {w.unit: w.name for w in meta.words}, names).alias("word_name"),
+        lookup("word", {w.unit: w.level for w in meta.words}, pl.Int8).alias("level"),
     ]
 
 
@@ -49,8 +57,7 @@ def context_columns(meta: RunMeta, replication: int) -> list[pl.Expr]:
     ``scan``): replication, global_epoch, word_name, level."""
     return [
         pl.lit(replication, dtype=pl.Int16).alias("replication"),
-        (pl.col("epoch").cast(pl.Int32)
-         + pl.col("stage").replace_strict(meta.offsets, return_dtype=pl.Int32)
+        (pl.col("epoch").cast(pl.Int32) + lookup("stage", meta.offsets, pl.Int32, strict=True)
          ).alias("global_epoch"),
         *_word_columns(meta),
     ]

@@ -7,7 +7,7 @@ hands the source the columns, the predicate and the row limit of the query, and 
 reads only that:
 
 - projection: only the fields the query names (or its predicate, or a derived column, needs)
-  are copied out of the decompressed chunks (``logging.selective.gather``);
+  are copied out of the decompressed chunks (``logging.selective.batches``);
 - predicate: the conjuncts that refer only to ``replication``, ``stage``, ``stage_name``,
   ``epoch`` and ``global_epoch`` are evaluated on every (stage, epoch) a log can hold, for
   that log's replication.  A log with none of them wanted is not opened; in a training log,
@@ -19,6 +19,10 @@ reads only that:
 - ``n_rows`` stops reading once that many rows are decoded; batches are at most
   ``batch_size`` rows.
 
+Without a row limit the logs are decoded two at a time, in threads (the work is zstd, numba
+kernels and polars, which release the GIL), and handed to polars in replication order: a full
+scan of a paper run keeps both cores busy instead of one.
+
 Columns: ``replication`` (Int16), ``log_time_ns`` (Int64, sim time), every logged field under
 its schema name and type (``hidden`` is an ``Array(Float32, 8)``, codes stay integers), then
 ``stage_name`` and ``phase_name`` (Enums of the stage and phase names), ``word_name`` (an Enum
@@ -28,8 +32,10 @@ of the log's words in input-unit order), ``level`` (Int8: 0 basic, 1 HG1, 2 HG2)
 
 from __future__ import annotations
 
+import os
+import threading
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,11 +47,11 @@ from grounding.core.names import PHASES, STAGES
 from grounding.logging import selective
 from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.errors import IncompleteLogWarning
-from grounding.logging.selective import INF, KEY_BITS, Block, KeyFilter, LogScan, Stream
+from grounding.logging.selective import INF, KEY_BITS, KeyFilter, LogScan, Stream
 
-from .frames import context_columns
+from .frames import context_columns, lookup
 from .meta import RunMeta
-from .source import Run, open_run
+from .source import LogRef, Run, open_run
 
 __all__ = ["ScanStats", "scan_run", "scan_trials"]
 
@@ -53,6 +59,7 @@ KEY_COLUMNS = frozenset({"replication", "stage", "stage_name", "epoch", "global_
 # derived column -> the logged fields it is computed from
 DERIVED = {"replication": (), "stage_name": ("stage",), "phase_name": ("phase",),
            "word_name": ("word",), "level": ("word",), "global_epoch": ("stage", "epoch")}
+LOGS_AHEAD = min(2, os.cpu_count() or 1)  # logs decoded at once by a full scan
 _POLARS = {"u1": pl.UInt8, "u2": pl.UInt16, "u4": pl.UInt32, "f4": pl.Float32,
            "f8": pl.Float64}
 
@@ -65,10 +72,10 @@ def _dtype(stream: Stream, name: str) -> pl.DataType:
 
 def _derived(meta: RunMeta, replication: int) -> dict[str, pl.Expr]:
     exprs = {e.meta.output_name(): e for e in context_columns(meta, replication)}
-    exprs["stage_name"] = pl.col("stage").cast(pl.Int64).replace_strict(
-        dict(enumerate(STAGES)), return_dtype=pl.Enum(STAGES), default=None).alias("stage_name")
-    exprs["phase_name"] = pl.col("phase").cast(pl.Int64).replace_strict(
-        dict(enumerate(PHASES)), return_dtype=pl.Enum(PHASES), default=None).alias("phase_name")
+    exprs["stage_name"] = lookup("stage", dict(enumerate(STAGES)), pl.Enum(STAGES)
+                                 ).alias("stage_name")
+    exprs["phase_name"] = lookup("phase", dict(enumerate(PHASES)), pl.Enum(PHASES)
+                                 ).alias("phase_name")
     return exprs
 
 
@@ -115,26 +122,6 @@ def key_filter(expr: pl.Expr, meta: RunMeta, replication: int) -> KeyFilter:
     return KeyFilter(wanted, every)
 
 
-def _batches(blocks: Iterator[Block], size: int, limit: int | None) -> Iterator[list[Block]]:
-    """``blocks`` regrouped into lists of at most ``size`` rows, ``limit`` rows in all."""
-    batch: list[Block] = []
-    held = 0  # rows in ``batch``
-    left = np.inf if limit is None else limit
-    for block in blocks:
-        while len(block) and left > 0:
-            head, block = block.split(int(min(size - held, left)))
-            batch.append(head)
-            held += len(head)
-            left -= len(head)
-            if held == size:
-                yield batch
-                batch, held = [], 0
-        if left <= 0:
-            break
-    if batch:
-        yield batch
-
-
 @dataclass
 class _Source:
     """The IO source polars calls: one stream of every log of a run."""
@@ -164,40 +151,96 @@ class _Source:
                   or any(f in DERIVED.get(c, ()) for c in needed)]
         fields += ["log_time"] if "log_time_ns" in needed else []
         fields = fields or ["stage"]  # a frame's height needs one column, even for pl.len()
-        # n_rows counts rows before the predicate, so then no chunk may be skipped
-        keyed = _keyed(predicate) if n_rows is None else None
-        left = n_rows
+        query = _Query(columns, needed, fields, predicate, batch_size or 1 << 16)
+        if n_rows is not None:
+            yield from self._head(query, n_rows)
+            return
+        keyed = _keyed(predicate)
+        jobs = []
         for ref in self.run.logs:
-            if left is not None and left <= 0:
-                return
             filt = None if keyed is None else key_filter(keyed, self.run.meta, ref.replication)
             if filt is not None and not filt.wanted(0, INF):
                 self.stats.add(files_skipped=1)
                 continue
-            derived = _derived(self.run.meta, ref.replication)
-            for data in self._read(ref.path, filt, fields, batch_size or 1 << 16, left):
-                frame = pl.DataFrame(data).with_columns(derived[c] for c in DERIVED
-                                                        if c in needed)
-                if left is not None:
-                    left -= frame.height
-                if predicate is not None:
-                    frame = frame.filter(predicate)
-                yield frame.select(columns)
+            jobs.append((ref, filt))
+        # every log whole: the next ones are decoded in threads meanwhile, in order (the
+        # decoding is numba, zstd and polars, which release the GIL)
+        stop = threading.Event()
+
+        def decode(job: tuple[LogRef, KeyFilter | None]) -> tuple[list[str], list]:
+            notes: list[str] = []
+            frames = [frame for _, frame in self._frames(*job, query, None, notes.append, stop,
+                                                         read_ahead=len(jobs) < 2)]
+            return notes, frames
+
+        logs = selective.ahead(decode, jobs, LOGS_AHEAD, queued=LOGS_AHEAD)
+        try:
+            for notes, frames in logs:
+                for note in notes:
+                    _warn_unfinished(note)
+                yield from frames
+        finally:  # a consumer that stops early: the logs being decoded stop at their next batch
+            stop.set()
+            logs.close()
+
+    def _head(self, query: _Query, n_rows: int) -> Iterator[pl.DataFrame]:
+        """The frames up to ``n_rows`` rows (counted before the predicate, so that no chunk is
+        skipped), log by log, reading no chunk ahead."""
+        left = n_rows
+        for ref in self.run.logs:
+            if left <= 0:
+                return
+            for height, frame in self._frames(ref, None, query, left, _warn_unfinished):
+                left -= height
+                yield frame
+
+    def _frames(self, ref: LogRef, filt: KeyFilter | None, query: _Query, limit: int | None,
+                warn: Callable[[str], None], stop: threading.Event | None = None,
+                read_ahead: bool = True) -> Iterator[tuple[int, pl.DataFrame]]:
+        """One log's frames, each with its height before the predicate.  ``read_ahead``: its
+        chunks are read in threads of their own (not while other logs are decoded at once,
+        whose threads already keep the cores busy, nor under a row limit)."""
+        derived = _derived(self.run.meta, ref.replication)
+        for data in self._read(ref.path, filt, query.fields, query.batch_size, limit, warn,
+                               read_ahead and limit is None):
+            if stop is not None and stop.is_set():
+                return
+            frame = pl.DataFrame(data).with_columns(derived[c] for c in DERIVED
+                                                    if c in query.needed)
+            height = frame.height
+            if query.predicate is not None:
+                frame = frame.filter(query.predicate)
+            yield height, frame.select(query.columns)
 
     def _read(self, path: Path, filt: KeyFilter | None, fields: list[str], size: int,
-              limit: int | None) -> Iterator[dict[str, np.ndarray]]:
+              limit: int | None, warn: Callable[[str], None], read_ahead: bool
+              ) -> Iterator[dict[str, np.ndarray]]:
         with LogChunks(path, self.stats, verify_crc=self.verify_crc) as log:
             if not log.complete:
-                warnings.warn(f"{path}: log was never finished ({log.why}; a killed run?): "
-                              f"reading its {len(log.chunks)} complete chunks",
-                              IncompleteLogWarning, stacklevel=2)
+                warn(f"{path}: log was never finished ({log.why}; a killed run?): reading its "
+                     f"{len(log.chunks)} complete chunks")
             scan = LogScan(log, self.stream)
-            blocks = scan.blocks(scan.plan(filt), read_ahead=limit is None)
-            for batch in _batches(blocks, size, limit):
-                data = selective.gather(batch, fields, self.stats)
+            blocks = scan.blocks(scan.plan(filt), read_ahead=read_ahead)
+            for data in selective.batches(blocks, fields, size, limit, self.stats):
                 if "log_time" in data:
                     data["log_time_ns"] = data.pop("log_time").view(np.int64)
                 yield data
+
+
+@dataclass(frozen=True)
+class _Query:
+    """What one ``collect`` asks of the source: its columns, the names its columns and
+    predicate need, the logged fields to copy, the predicate, rows per batch."""
+
+    columns: list[str]
+    needed: set[str]
+    fields: list[str]
+    predicate: pl.Expr | None
+    batch_size: int
+
+
+def _warn_unfinished(note: str) -> None:
+    warnings.warn(note, IncompleteLogWarning, stacklevel=2)
 
 
 def _scan(path: str | Path | Run, stream: Stream, stats: ScanStats | None,

@@ -14,7 +14,9 @@ A killed run is not an error: a missing log, an unfinished log or a manifest tha
 
 from __future__ import annotations
 
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -133,7 +135,10 @@ def open_run(path: str | Path, *, verify: bool = True) -> Run:
         paths, manifest = [path], None
     else:
         raise AnalysisError(f"{path}: no such file or folder")
-    heads = [check_log(p, verify) for p in paths]
+    # each finished log's CRCs are checked over all its bytes, ~0.1 s a paper log: in threads
+    # (zlib releases the GIL), the first bad log in order raising as it would in a loop
+    with ThreadPoolExecutor(min(len(paths), os.cpu_count() or 1)) as pool:
+        heads = list(pool.map(check_log, paths, [verify] * len(paths)))
     logs = sorted((LogRef(_replication(h, p, i), p) for i, (p, h) in
                    enumerate(zip(paths, heads, strict=True))), key=lambda r: r.replication)
     if len({r.replication for r in logs}) != len(logs):

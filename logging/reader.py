@@ -2,9 +2,11 @@
 
 mcap's ``iter_messages`` makes a Python object per message (~100k msg/s here); analysis wants a
 million-step replication in a second.  So this walks the file's records itself: each chunk is
-decompressed once, and the /step Message records inside it — all the same length — are found in
-runs with vectorised header checks and decoded by viewing the bytes as one structured dtype.
-Python touches a chunk, a run of steps and a trial, never a step.
+decompressed once, the /step Message records inside it (all the same length) are found by a
+compiled walk, and their fields are copied by a compiled copy straight into the packed rows
+(logging/walk.py).  Python touches a chunk and a trial, never a step.  The Python walk below
+(``walk_records``, vectorised over runs of steps) is the kernel's reference, and reads any chunk
+the kernel leaves to it: one that holds other records, or is damaged.
 
 The walk is front to back over the data section and never needs the summary, which is why a file
 whose writer was SIGKILLed reads up to its last complete chunk (with an ``IncompleteLogWarning``).
@@ -30,9 +32,9 @@ import numpy as np
 import zstandard
 from mcap.opcode import Opcode
 
-from grounding.logging import cdr, schema
+from grounding.logging import cdr, schema, walk
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
-from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
+from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
 from grounding.logging.records import (
     Finish,
     Records,
@@ -69,24 +71,10 @@ class LogData:
     notes: list[str] = field(default_factory=list)
 
 
-def _embedded(layout: cdr.CdrLayout) -> np.dtype:
-    """A whole Message record whose payload is ``layout``: header fields + the CDR fields."""
-    rec = message_record_dtype(layout.size)
-    names = [n for n in rec.names if n != "payload"]
-    wire = layout.wire
-    return np.dtype(
-        {
-            "names": names + list(wire.names),
-            "formats": [rec.fields[n][0] for n in names] + [wire.fields[n][0] for n in wire.names],
-            "offsets": [rec.fields[n][1] for n in names]
-            + [MESSAGE_HEADER + wire.fields[n][1] for n in wire.names],
-            "itemsize": rec.itemsize,
-        }
-    )
-
-
-_STEP_RECORD = _embedded(cdr.STEP_LAYOUT)
-_STEP_RECORD_SIZE = _STEP_RECORD.itemsize
+# a /step Message record: its body's length, and the whole record's
+STEP_LENGTH = MESSAGE_HEADER - RECORD_PREFIX + cdr.STEP_LAYOUT.size
+_STEP_RECORD_SIZE = RECORD_PREFIX + STEP_LENGTH
+_LOG_TIME = MESSAGE_HEADER - 16  # a Message record's log time, from the record's start
 _RUN_HEAD = np.dtype(
     {
         "names": ["opcode", "record_length", "channel_id"],
@@ -95,6 +83,16 @@ _RUN_HEAD = np.dtype(
         "itemsize": RECORD_PREFIX + 2,
     }
 )
+
+
+def step_rows(u8: np.ndarray, starts: np.ndarray) -> walk.Block:
+    """The /step rows whose Message records start at ``starts`` of ``u8`` (plain numpy: the
+    reference walk's and a lone message's; ``walk.index`` finds the same in a kernel)."""
+    pos = starts + MESSAGE_HEADER
+    times = walk.copy_reference(u8, starts, _LOG_TIME, 8).view("<u8").reshape(len(starts))
+    header = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
+    ok = bool((walk.copy_reference(u8, pos, 0, cdr.HEADER_SIZE) == header).all())
+    return walk.Block(cdr.STEP_LAYOUT, u8, pos, times.astype(np.uint64), ok)
 
 
 class _Walk:
@@ -108,7 +106,7 @@ class _Walk:
         self.trial_channel = -1
         self.robot_channel = -1
         self.metadata: dict[str, dict[str, str]] = {}
-        self.step_blocks: list[np.ndarray] = []  # _STEP_RECORD views of runs of /step records
+        self.step_blocks: list[walk.Block] = []  # the /step rows of each chunk
         self.trial_payloads: list[bytes] = []
         self.trial_times: list[int] = []
         self.urdf: str | None = None
@@ -177,8 +175,8 @@ class _Walk:
         elif cid == self.step_channel:  # a lone step outside a chunk (not written by us)
             if end - pos + RECORD_PREFIX != _STEP_RECORD_SIZE:
                 raise self.fail("/step message of the wrong length (another schema version?)")
-            record = buf[pos - RECORD_PREFIX : end]
-            self.step_blocks.append(np.frombuffer(bytes(record), _STEP_RECORD))
+            record = np.frombuffer(bytes(buf[pos - RECORD_PREFIX : end]), np.uint8)
+            self.step_blocks.append(step_rows(record, np.zeros(1, np.int64)))
 
     def chunk(self, buf, pos: int, end: int) -> None:
         self.check_version()
@@ -203,13 +201,32 @@ class _Walk:
         if self.verify_chunks and crc and zlib.crc32(data) != crc:
             raise self.fail(f"damaged log: the chunk at offset {pos - RECORD_PREFIX} does not "
                             "match its CRC (read it unchecked with --no-verify)")
-        self.chunk_records(data)
+        self.step_blocks.append(self.chunk_records(data))
         self.chunks += 1
 
-    def chunk_records(self, data: bytes) -> None:
+    def index(self, data: bytes) -> walk.Indexed | None:
+        """The compiled walk over a decompressed chunk (it holds no state: a read-ahead
+        thread runs it, and ``chunk_records`` takes what it found)."""
+        return walk.index(np.frombuffer(data, np.uint8), self.step_channel, STEP_LENGTH)
+
+    def chunk_records(self, data: bytes, indexed: walk.Indexed | None = None) -> walk.Block:
+        """A decompressed chunk's /step rows; its other messages are taken in (``message``).
+        ``indexed``: ``index(data)`` if a thread ran it already."""
+        if indexed is None or indexed.channel != self.step_channel:
+            indexed = self.index(data)
+        if indexed is None:
+            return self.walk_records(data)
+        for body, end in indexed.others.tolist():
+            self.message(data, body, end)
+        return walk.Block(cdr.STEP_LAYOUT, np.frombuffer(data, np.uint8), indexed.pos,
+                          indexed.log_time, indexed.headers_ok)
+
+    def walk_records(self, data: bytes) -> walk.Block:
+        """``chunk_records`` in Python: the reference of ``walk.index``, and the walk of any
+        chunk it leaves alone, whose damage this names."""
         n = len(data)
         u8 = np.frombuffer(data, dtype=np.uint8)
-        runs: list[np.ndarray] = []
+        runs: list[np.ndarray] = [np.zeros(0, np.int64)]
         size, body = _STEP_RECORD_SIZE, _STEP_RECORD_SIZE - RECORD_PREFIX
         p = 0
         while p < n:
@@ -226,7 +243,7 @@ class _Walk:
                         f"{cdr.STEP_LAYOUT.size} (another schema version?)"
                     )
                 m = self._run_length(data, p)
-                runs.append(u8[p : p + m * size])
+                runs.append(np.arange(p, p + m * size, size, dtype=np.int64))
                 p += m * size
                 continue
             if op == Opcode.MESSAGE:
@@ -236,7 +253,7 @@ class _Walk:
             elif op == Opcode.CHANNEL:
                 self.channel(data, p + RECORD_PREFIX)
             p = end
-        self.step_blocks.extend(run.view(_STEP_RECORD) for run in runs)
+        return step_rows(u8, np.concatenate(runs))
 
     def _run_length(self, data: bytes, p: int) -> int:
         """How many /step records follow back to back from ``p`` (at least 1)."""
@@ -282,21 +299,27 @@ class _Walk:
         return records.complete, records.why
 
 
-def _gather_steps(walk: _Walk) -> tuple[np.ndarray, np.ndarray]:
-    """Copy the per-chunk record views into one packed STEP_DTYPE array (one copy per field)."""
-    blocks = walk.step_blocks
+def _gather_steps(walker: _Walk) -> tuple[np.ndarray, np.ndarray]:
+    """The /step rows of every chunk into one packed STEP_DTYPE array, copied by the kernel
+    run by run of fields (cdr's spans: the fields back to back in both layouts)."""
+    blocks = walker.step_blocks
     total = sum(len(b) for b in blocks)
     steps = np.empty(total, schema.STEP_DTYPE)
     times = np.empty(total, np.uint64)
-    header = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
+    if not all(block.headers_ok for block in blocks):
+        raise walker.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
+    layout = cdr.STEP_LAYOUT
+    if blocks and not layout.spans:  # a big-endian host: fields converted, not copied
+        for name, column in walk.gather(blocks, list(layout.names)).items():
+            steps[name] = column
+    rows = walk.byte_rows(steps)
+    copier = walk.Copier([layout.wire.fields[name][1] for name, _, _ in layout.spans],
+                         [rows[:, at : at + nbytes] for _, at, nbytes in layout.spans])
     a = 0
     for block in blocks:
-        b = a + len(block)
-        if not (block["_cdr_encapsulation"] == header).all():
-            raise walk.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
-        times[a:b] = block["log_time"]
-        cdr.copy_fields(steps[a:b], block, cdr.STEP_LAYOUT)
-        a = b
+        copier.copy(block.buf, block.pos, a)
+        times[a : a + len(block)] = block.log_time
+        a += len(block)
     return steps, times
 
 
@@ -318,20 +341,20 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         # mapped, not read: the chunks are decompressed straight from the page cache
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
-            walk = _Walk(path, verify_chunks=verify)
+            walker = _Walk(path, verify_chunks=verify)
             error = None
             try:
                 end = finish(view, path) if verify else None
                 checked = end is not None and end.data_crc != 0
-                walk.verify_chunks = verify and not checked
-                complete, why = walk.run(view, end if checked else None)
+                walker.verify_chunks = verify and not checked
+                complete, why = walker.run(view, end if checked else None)
             except Exception as exc:
                 # the failing frames hold slices of the map, which could then not be closed
                 traceback.clear_frames(exc.__traceback__)
                 if isinstance(exc, LogFormatError):
                     error = exc
                 elif isinstance(exc, _DAMAGE):
-                    error = walk.fail(f"damaged log ({type(exc).__name__}: {exc})")
+                    error = walker.fail(f"damaged log ({type(exc).__name__}: {exc})")
                 else:  # a bug of ours, not damage: raised as it is, below
                     error = exc
             finally:
@@ -339,19 +362,19 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     if error is not None:
         raise error
 
-    steps, step_times = _gather_steps(walk)
-    if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walk.trial_payloads):
-        raise walk.fail("a /trial message has the wrong length (another schema version?)")
-    trials = cdr.decode(b"".join(walk.trial_payloads), cdr.TRIAL_LAYOUT)
-    trial_times = np.asarray(walk.trial_times, dtype=np.uint64)
+    steps, step_times = _gather_steps(walker)
+    if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walker.trial_payloads):
+        raise walker.fail("a /trial message has the wrong length (another schema version?)")
+    trials = cdr.decode(b"".join(walker.trial_payloads), cdr.TRIAL_LAYOUT)
+    trial_times = np.asarray(walker.trial_times, dtype=np.uint64)
 
-    record = walk.metadata[SCHEMA_RECORD]
+    record = walker.metadata[SCHEMA_RECORD]
     words = [record.get(f"word.{i}", "") for i in range(int(record.get("n_words", 0)))]
     notes = []
     if not complete:
         note = (
             f"{path}: log was never finished ({why}; a killed run?): read {len(steps)} steps "
-            f"and {len(trials)} trials from {walk.chunks} complete chunks (an unfinished log "
+            f"and {len(trials)} trials from {walker.chunks} complete chunks (an unfinished log "
             "has no data section CRC: its metadata is unchecked)"
         )
         notes.append(note)
@@ -362,10 +385,10 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         step_log_time_ns=step_times,
         trials=trials,
         trial_log_time_ns=trial_times,
-        metadata=walk.metadata,
-        urdf=walk.urdf or "",
+        metadata=walker.metadata,
+        urdf=walker.urdf or "",
         words=words,
         complete=complete,
-        chunks=walk.chunks,
+        chunks=walker.chunks,
         notes=notes,
     )

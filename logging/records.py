@@ -165,7 +165,8 @@ def head_metadata(path: str | Path, *, verify: bool = True) -> dict[str, dict[st
             with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
                 end = finish(mapped, path) if verify else None
                 if end is not None:
-                    verify_finished(mapped, path, end)
+                    with memoryview(mapped) as view:  # a slice of the map itself is a copy
+                        verify_finished(view, path, end)
                 records = Records(mapped)
                 for op, body, stop in records:
                     if op in (Opcode.MESSAGE, Opcode.CHUNK) or stop > HEAD_LIMIT:

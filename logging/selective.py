@@ -11,33 +11,40 @@ session, which goes back and forth between TEST and teaching) is never bisected,
 chunk whose rows break the order is an error rather than a silent gap.
 
 The key of a row is ``stage << 16 | epoch`` (epoch is a uint16); the caller says which keys it
-wants, knowing nothing of chunks.  ``blocks`` yields each read chunk's rows as structured views
-of the decompressed bytes, ``gather`` copies out only the fields asked for: projection costs
-one copy of the fields a query names, never a decode of the whole row.
+wants, knowing nothing of chunks.  ``blocks`` yields each read chunk's rows (where they lie in
+the decompressed bytes: ``walk.Block``), ``batches`` copies out only the fields asked for:
+projection costs one copy of the fields a query names, never a decode of the whole row.  The
+chunks are read, decompressed and walked (the compiled ``walk.index``) in threads ahead of the
+caller, and the copy is compiled too: none of them holds the GIL.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import struct
+import threading
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.logging import cdr
+from grounding.logging import cdr, walk
 from grounding.logging.chunks import ChunkRef, LogChunks
 from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
+from grounding.logging.walk import Block
 from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 KEY_BITS = 16  # epoch is a uint16
 INF = math.inf  # the upper bound of the last chunk's keys: unknown without reading it
 
 READ_AHEAD = min(2, os.cpu_count() or 1)  # threads reading chunks ahead of the decoding
+QUEUED = 16  # chunks read ahead at most (~9 MB): slack while the caller builds a batch
+_POOLS = itertools.count()  # names the read-ahead pools' threads
 # ``wanted(lo, hi)`` says whether a key in [lo, hi] is wanted, ``every(lo, hi)`` whether all are
 Wanted = Callable[[int, float], bool]
 
@@ -69,23 +76,8 @@ class Planned:
     hi: float = INF
 
 
-@dataclass
-class Block:
-    """Rows of one stream from one chunk: ``rows`` a structured view with the layout's field
-    names, ``log_time`` their log times in ns."""
-
-    rows: np.ndarray
-    log_time: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.rows)
-
-    def split(self, n: int) -> tuple[Block, Block]:
-        return (Block(self.rows[:n], self.log_time[:n]),
-                Block(self.rows[n:], self.log_time[n:]))
-
-
-def keys(rows: np.ndarray) -> np.ndarray:
+def keys(rows) -> np.ndarray:
+    """The keys of rows (anything with ``stage`` and ``epoch`` columns)."""
     return (rows["stage"].astype(np.int64) << KEY_BITS) | rows["epoch"]
 
 
@@ -149,80 +141,104 @@ class LogScan:
         return self._heads[i]
 
     def blocks(self, plan: list[Planned], read_ahead: bool = True) -> Iterator[Block]:
-        """Each planned chunk's rows of this stream, as views of the decompressed chunk.
-        ``read_ahead``: the next chunks are read in threads meanwhile (not for a reader that
-        may stop early: it would read chunks it never uses)."""
-        walk = self.log.walk
-        chunks = _ahead(lambda planned: (planned, self.log.read(planned.ref)), plan,
-                        READ_AHEAD if read_ahead else 0)
-        for planned, data in chunks:
-            walk.step_blocks, walk.trial_payloads, walk.trial_times = [], [], []
+        """Each planned chunk's rows of this stream, found in the decompressed chunk.
+        ``read_ahead``: the next chunks are read and walked in threads meanwhile (not for a
+        reader that may stop early: it would read chunks it never uses)."""
+        walker = self.log.walk
+
+        def read(planned: Planned) -> tuple:
+            data = self.log.read(planned.ref)
+            return planned, data, walker.index(data)
+
+        chunks = ahead(read, plan, READ_AHEAD if read_ahead else 0)
+        for planned, data, indexed in chunks:
+            walker.trial_payloads, walker.trial_times = [], []
             try:
-                walk.chunk_records(data)
+                steps = walker.chunk_records(data, indexed)
             except (ValueError, IndexError, struct.error) as e:
                 raise LogFormatError(f"{self.log.path}: damaged chunk at offset "
                                      f"{planned.ref.offset} ({e})") from None
-            for block in self._chunk_blocks(walk):
+            for block in self._chunk_blocks(walker, steps):
                 if planned.lo > 0 or planned.hi < INF:
                     self._check_order(block, planned)
                 yield block
 
-    def _chunk_blocks(self, walk) -> list[Block]:
+    def _chunk_blocks(self, walker, steps: Block) -> list[Block]:
         if self.stream is TRIALS:
-            if not walk.trial_payloads:
+            if not walker.trial_payloads:
                 return []
-            if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walk.trial_payloads):
-                raise walk.fail("a /trial message has the wrong length (another schema version?)")
-            rows = cdr.wire_view(b"".join(walk.trial_payloads), cdr.TRIAL_LAYOUT)
-            return [Block(rows, np.asarray(walk.trial_times, dtype=np.uint64))]
-        header = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
-        out = []
-        for view in walk.step_blocks:
-            if not (view["_cdr_encapsulation"] == header).all():
-                raise walk.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
-            out.append(Block(view, view["log_time"]))
-        return out
+            if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walker.trial_payloads):
+                raise walker.fail("a /trial message has the wrong length (another schema "
+                                  "version?)")
+            payloads = b"".join(walker.trial_payloads)
+            cdr.wire_view(payloads, cdr.TRIAL_LAYOUT)  # checks each payload's CDR header
+            n, size = len(walker.trial_payloads), cdr.TRIAL_LAYOUT.size
+            return [Block(cdr.TRIAL_LAYOUT, np.frombuffer(payloads, np.uint8),
+                          np.arange(n, dtype=np.int64) * size,
+                          np.asarray(walker.trial_times, dtype=np.uint64))]
+        if not steps.headers_ok:
+            raise walker.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
+        return [steps] if len(steps) else []
 
     def _check_order(self, block: Block, planned: Planned) -> None:
-        k = keys(block.rows)
-        if len(k) and (k[0] < planned.lo or k[-1] > planned.hi or (np.diff(k) < 0).any()):
+        k = keys(walk.gather([block], ["stage", "epoch"]))
+        if len(k) and (k.min() < planned.lo or k.max() > planned.hi or (np.diff(k) < 0).any()):
             raise LogFormatError(f"{self.log.path}: its {self.stream.topic} rows are not in "
                                  "curriculum order, so chunks cannot be skipped by stage or "
                                  "epoch; filter after collecting instead")
 
 
-def _ahead(read: Callable, items: list, workers: int) -> Iterator:
-    """``map(read, items)``, with the next few reads running in threads meanwhile (reading and
-    decompressing a chunk releases the GIL; decoding its records does not)."""
+def ahead(read: Callable, items: list, workers: int, queued: int = QUEUED) -> Iterator:
+    """``map(read, items)``, with up to ``queued`` next reads running in ``workers`` threads
+    meanwhile (reading and decompressing a chunk, walking and copying it release the GIL)."""
     if len(items) < 2 or workers < 1:
         yield from map(read, items)
         return
-    pool = ThreadPoolExecutor(max_workers=workers)
+    name = f"read-ahead-{next(_POOLS)}"
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name)
     try:
         pending: deque = deque()
         for item in items:
             pending.append(pool.submit(read, item))
-            if len(pending) > 2 * workers:
+            if len(pending) > queued:
                 yield pending.popleft().result()
         while pending:
             yield pending.popleft().result()
-    finally:  # a consumer that stops early leaves the reads not yet started unread
-        pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        # a consumer that stops early leaves the reads not yet started unread, and waits for
+        # those under way; unless this runs in one of the pool's own threads (a generator is
+        # closed where its last reference goes: polars may drop it in any thread)
+        inside = threading.current_thread().name.startswith(name + "_")
+        pool.shutdown(wait=not inside, cancel_futures=True)
 
 
-def gather(blocks: list[Block], fields: list[str], stats=None) -> dict[str, np.ndarray]:
-    """The named fields (and ``log_time``) of ``blocks`` as contiguous arrays: one copy each,
-    of the field's bytes as an opaque block."""
-    out: dict[str, np.ndarray] = {}
-    layout = blocks[0].rows.dtype
-    for name in fields:
-        if name == "log_time":
-            out[name] = np.concatenate([b.log_time for b in blocks])
-            continue
-        dtype, offset = layout.fields[name][:2]
-        raw = np.concatenate([cdr.field_bytes(b.rows, offset, dtype.itemsize) for b in blocks])
-        out[name] = raw.view(dtype.base).reshape(len(raw), *dtype.shape)
+def batches(blocks: Iterable[Block], fields: list[str], size: int, limit: int | None = None,
+            stats=None) -> Iterator[dict[str, np.ndarray]]:
+    """The named fields (and ``log_time``) of the rows of ``blocks`` as contiguous arrays of
+    their wire types, in batches of at most ``size`` rows and ``limit`` rows in all.  Each block
+    is copied into its batch's arrays as it comes (one copy a field, by the kernel), so that
+    the decompressed chunk it lies in is let go before the next is read."""
+    left = math.inf if limit is None else limit
+    out = None
+    for block in blocks:
+        while len(block) and left > 0:
+            if out is None:
+                room = int(min(size, left))
+                out = walk.Columns(block.layout, fields, room)
+            head, block = block.split(room - out.rows)
+            out.add(head)
+            left -= len(head)
+            if out.rows == room or left <= 0:
+                yield _batch(out, fields, stats)
+                out = None
+        if left <= 0:
+            return
+    if out is not None:
+        yield _batch(out, fields, stats)
+
+
+def _batch(out: walk.Columns, fields: list[str], stats) -> dict[str, np.ndarray]:
     if stats is not None:
         stats.fields.update(fields)
-        stats.add(rows=sum(len(b) for b in blocks))
-    return out
+        stats.add(rows=out.rows)
+    return out.filled()

@@ -11,13 +11,15 @@ from scan_support import rechunk, rechunk_run
 
 from grounding.analysis import ScanStats, frames, scan_run, scan_trials
 from grounding.analysis.errors import AnalysisError
-from grounding.analysis.scan import _batches, conjuncts
+from grounding.analysis.frames import lookup
+from grounding.analysis.scan import conjuncts
 from grounding.analysis.source import open_run
 from grounding.core.names import PHASES, STAGES
-from grounding.logging import schema
+from grounding.logging import cdr, schema
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.reader import read_log
 from grounding.logging.selective import Block
+from grounding.logging.selective import batches as batches_of
 
 FIELDS = [f.name for f in schema.STEP_FIELDS]
 TEST = schema.STAGE_CODE["TEST"]
@@ -155,14 +157,20 @@ def test_n_rows_stops_early(chunked):
 
 
 def test_batches_are_at_most_batch_size():
-    rows = np.arange(1000)
-    blocks = [Block(rows[a:b], rows[a:b]) for a, b in ((0, 7), (7, 400), (400, 401),
-                                                        (401, 1000))]
+    rows = schema.empty_trials(1000)
+    rows["first_step"] = np.arange(1000)
+    buf = cdr.encode(rows, cdr.TRIAL_LAYOUT).reshape(-1)
+    pos = np.arange(1000) * cdr.TRIAL_LAYOUT.size
+    blocks = [Block(cdr.TRIAL_LAYOUT, buf, pos[a:b], np.arange(a, b, dtype=np.uint64))
+              for a, b in ((0, 7), (7, 400), (400, 401), (401, 1000))]
     for size, limit in ((64, None), (1000, None), (1, 5), (300, 650)):
-        batches = list(_batches(iter(blocks), size, limit))
-        assert all(0 < sum(map(len, b)) <= size for b in batches)
-        got = np.concatenate([x.rows for b in batches for x in b])
-        assert got.tolist() == rows[:limit].tolist()
+        stats = ScanStats()
+        batches = list(batches_of(iter(blocks), ["first_step", "log_time"], size, limit, stats))
+        assert all(0 < len(b["first_step"]) <= size for b in batches)
+        for name in ("first_step", "log_time"):
+            got = np.concatenate([b[name] for b in batches])
+            assert got.tolist() == list(range(1000))[:limit]
+        assert stats.rows == len(range(1000)[:limit])
 
 
 def test_conjuncts_split_only_a_top_level_and():
@@ -221,3 +229,16 @@ def test_damage_is_one_line_naming_the_file(chunked, tmp_path):
 def test_a_bad_path_fails_when_the_scan_is_made(tmp_path):
     with pytest.raises(AnalysisError, match="no such file"):
         scan_run(tmp_path / "nothing")
+
+
+def test_a_lookup_is_what_replace_strict_gave():
+    """The derived columns are gathers from short tables (frames.lookup), not replace_strict:
+    the same values, null for a code the table lacks."""
+    codes = pl.DataFrame({"c": np.random.default_rng(0).integers(0, 256, 5000).astype(np.uint8)})
+    for table, dtype in ((dict(enumerate(STAGES)), pl.Enum(STAGES)),
+                         ({1: 5, 3: -2, 200: 7}, pl.Int8), ({}, pl.Int32)):
+        old = pl.col("c").replace_strict(table, return_dtype=dtype, default=None)
+        assert codes.select(old.alias("x")).equals(codes.select(lookup("c", table, dtype)
+                                                                .alias("x")))
+    with pytest.raises(pl.exceptions.PolarsError):
+        codes.select(lookup("c", {0: 0, 1: 50}, pl.Int32, strict=True))

@@ -1,6 +1,8 @@
 """Reading single chunks of a log: found from the summary (or, unfinished, from the records),
 probed for their first record under every compression, bisected by key, bytes counted."""
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -8,18 +10,22 @@ from grounding.logging import schema
 from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
-from grounding.logging.selective import INF, STEPS, TRIALS, KeyFilter, LogScan, gather, keys
+from grounding.logging.selective import INF, STEPS, TRIALS, KeyFilter, LogScan, ahead, keys
 from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, trial_row, write_fake_log
+from grounding.logging.walk import gather
 from grounding.logging.writer import McapLogWriter
 
 
-def _first_rows(log: LogChunks, stream) -> list[bytes]:
-    """The first row of ``stream`` in each chunk, from a whole read of it."""
+def _first_rows(log: LogChunks, stream) -> list[tuple[bytes, int] | None]:
+    """The first row of ``stream`` in each chunk (its payload and log time), from a whole
+    read of it."""
     scan = LogScan(log, stream)
     out = []
     for planned in scan.plan(None):
         block = next(scan.blocks([planned]), None)
-        out.append(None if block is None else block.rows[:1].tobytes())
+        at = None if block is None else int(block.pos[0])
+        out.append(None if block is None else
+                   (block.buf[at:at + stream.layout.size].tobytes(), int(block.log_time[0])))
     return out
 
 
@@ -34,8 +40,8 @@ def test_a_probe_finds_the_first_record_of_a_chunk(tmp_path, compression):
             whole = _first_rows(log, stream)
             for ref, expected in zip(scan.chunks, whole, strict=True):
                 record = log.first_record(ref, scan.channel)
-                # a step row is viewed with its record header, a trial row is its payload
-                assert expected == (record if stream is STEPS else record[MESSAGE_HEADER:])
+                time = int.from_bytes(record[MESSAGE_HEADER - 16:MESSAGE_HEADER - 8], "little")
+                assert expected == (record[MESSAGE_HEADER:], time)
 
 
 def test_a_probe_reads_only_the_start_of_a_big_chunk(tmp_path):
@@ -144,3 +150,33 @@ def test_keys_order_stage_then_epoch():
     k = keys(rows)
     assert (np.diff(k) > 0).all() and k[-1] == 1 << 16
     assert INF > k[-1]
+
+
+def test_read_ahead_stops_reading_when_its_consumer_stops():
+    calls = []
+    reads = ahead(lambda i: calls.append(i) or i, list(range(50)), workers=2, queued=2)
+    assert next(reads) == 0
+    reads.close()
+    assert len(calls) <= 3  # what was queued when the first came back; the rest never read
+
+
+def test_read_ahead_can_be_closed_from_one_of_its_own_threads():
+    """polars may drop a scan's generator in any thread, one of the read-ahead pool's too:
+    closing it there must not wait for that very thread."""
+    ready, done, errors = threading.Event(), threading.Event(), []
+
+    def read(i):
+        if i == 1:
+            ready.wait()
+            try:
+                reads.close()
+            except Exception as e:  # the failure under test
+                errors.append(e)
+            done.set()
+        return i
+
+    reads = ahead(read, list(range(5)), workers=2, queued=2)
+    assert next(reads) == 0
+    ready.set()
+    assert done.wait(60)
+    assert errors == []
