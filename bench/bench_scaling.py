@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -43,6 +45,19 @@ def timed(engine, items, width) -> tuple[float, dict[int, dict]]:
     (run_ray if engine == "ray" else run_local)(items, width if engine != "ray" else 0, keep,
                                                  run_task)
     return time.perf_counter() - t, results
+
+
+def start_up() -> float:
+    """A worker's one-time cost, as a spawned process pays it: the interpreter, the imports
+    of a replication and a world built (best of 3)."""
+    code = ("from grounding.experiment.runner import replicate\n"
+            "from grounding.sim.world import World\nWorld().close()")
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+        best = min(best, time.perf_counter() - t)
+    return best
 
 
 def main() -> None:
@@ -96,6 +111,11 @@ def main() -> None:
             continue
         print(f"{name:22s} {width:7d} {wall:8.2f} {60 * n / wall:9.1f} {base / wall:8.2f}x"
               f"  {note}")
+    once = start_up()
+    task = (base - once) / n
+    print(f"a worker's start-up (interpreter, imports, a world): {once:.2f} s, paid once per "
+          f"worker; with {n} tasks of ~{task:.1f} s it alone bounds 2 workers at "
+          f"{(once + n * task) / (once + n * task / 2):.2f}x")
     ref = results[("local", 1)]
     same = all(json.dumps(r, sort_keys=True) == json.dumps(ref, sort_keys=True)
                for r in results.values())
