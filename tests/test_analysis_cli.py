@@ -20,7 +20,8 @@ def _one_line_error(done, *needles):
 
 def test_analyze_writes_the_report(cli, tmp_path):
     run = write_fake_run(tmp_path / "run", SMALL)
-    done = cli("analyze", str(run), "--out", str(tmp_path / "rep"), "--jobs", "1")
+    # the report's figures built but not drawn (tests/report_support.py): not looked at here
+    done = cli("analyze", str(run), "--out", str(tmp_path / "rep"), "--jobs", "1", figures=False)
     assert done.returncode == 0, done.stderr
     assert str(tmp_path / "rep" / "report.html") in done.stdout
     assert (tmp_path / "rep" / "report.md").exists()

@@ -1,5 +1,7 @@
-"""The report of a real (smoke) run: every section, the same content in Markdown and HTML, the
-table equal to summary.json; and reports of killed runs, with notes."""
+"""The report of a real (smoke) run: every section and figure, the same content in Markdown and
+HTML, the table equal to summary.json (conftest's ``smoke_report``, the suite's one report with
+its figures drawn); and reports of killed runs, with notes (their figures built, not drawn:
+``undrawn_figures``, tests/report_support.py)."""
 
 import json
 import re
@@ -27,17 +29,6 @@ def _grounding_run(out, *extra):
     return out
 
 
-@pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    """A real two-replication smoke run (seconds), made once for this module."""
-    return _grounding_run(tmp_path_factory.mktemp("smoke") / "run", "--replications", "2")
-
-
-@pytest.fixture(scope="module")
-def smoke_report(smoke):
-    return write_report(smoke, workers=1)
-
-
 def _headings(md: str, html: str):
     from_md = [re.sub(r"[`*]", "", line.lstrip("#").strip()) for line in md.splitlines()
                if line.startswith("#")]
@@ -46,7 +37,7 @@ def _headings(md: str, html: str):
 
 
 def test_report_has_every_section_figure_and_table(smoke_report):
-    out = smoke_report
+    out = smoke_report.folder
     assert out.name == "report"
     for name in FIGURES:
         assert (out / f"{name}.png").stat().st_size > 10_000, name
@@ -64,35 +55,35 @@ def test_report_has_every_section_figure_and_table(smoke_report):
     assert "resolved configuration" in md and "steps_per_action = 20" in md
 
 
-def test_report_table_matches_summary_json(smoke, smoke_report):
-    summary = json.loads((smoke / "summary.json").read_text())
-    table = pl.read_parquet(smoke_report / "fig4_levels.parquet")
+def test_report_table_matches_summary_json(logged_smoke, smoke_report):
+    summary = json.loads((logged_smoke / "summary.json").read_text())
+    table = pl.read_parquet(smoke_report.folder / "fig4_levels.parquet")
     assert table["level_name"].to_list() == list(summary["levels"])
     for row in table.iter_rows(named=True):
         s = summary["levels"][row["level_name"]]
         for key in ("final", "average"):
             assert row[f"{key}_mean"] == pytest.approx(s[f"{key}_rms"]["mean"], abs=1e-6)
             assert row[f"{key}_sd"] == pytest.approx(s[f"{key}_rms"]["sd"], abs=1e-6)
-    words = pl.read_parquet(smoke_report / "test_words.parquet")
+    words = pl.read_parquet(smoke_report.folder / "test_words.parquet")
     for row in words.iter_rows(named=True):
         s = summary["words"][row["word_name"]]
         assert row["final_mean"] == pytest.approx(s["final_rms"], abs=1e-6)
         assert row["success_mean"] == pytest.approx(s["success_rate"])
-    md = (smoke_report / "report.md").read_text()
+    md = (smoke_report.folder / "report.md").read_text()
     assert "agree with the runner's `summary.json`" in md
     assert "agree to within" in md  # the /trial check
 
 
-def test_sentences_are_computed_from_the_data(smoke, smoke_report):
-    md = (smoke_report / "report.md").read_text()
-    summary = json.loads((smoke / "summary.json").read_text())
+def test_sentences_are_computed_from_the_data(logged_smoke, smoke_report):
+    md = (smoke_report.folder / "report.md").read_text()
+    summary = json.loads((logged_smoke / "summary.json").read_text())
     bg = summary["levels"]["BG"]["final_rms"]["mean"]
     assert f"BG {bg:.3f}" in md  # the Fig. 4 sentence quotes this run's numbers
 
 
-def test_report_of_a_killed_real_run(smoke, tmp_path):
+def test_report_of_a_killed_real_run(logged_smoke, tmp_path, undrawn_figures):
     """rep-001 cut as a SIGKILLed writer leaves it; the manifest says interrupted."""
-    run = shutil.copytree(smoke, tmp_path / "killed", ignore=shutil.ignore_patterns("report"))
+    run = shutil.copytree(logged_smoke, tmp_path / "killed")
     log = run / "rep-001.mcap"
     data = log.read_bytes()
     log.write_bytes(data[: len(data) * 6 // 10])
@@ -106,7 +97,7 @@ def test_report_of_a_killed_real_run(smoke, tmp_path):
     assert (out / "curves_levels.png").exists() and (out / "fig4.png").exists()
 
 
-def test_report_of_a_log_that_never_reached_the_test(tmp_path):
+def test_report_of_a_log_that_never_reached_the_test(tmp_path, undrawn_figures):
     fake = FakeRun(steps_per_action=100, replications=1)  # ~6 chunks: half of them survive
     run = write_fake_run(tmp_path / "run", fake, kill_at=0.5)
     out = write_report(run / "rep-000.mcap", workers=1)
@@ -129,11 +120,12 @@ def test_report_of_a_trials_only_log(tmp_path):
 
 
 @pytest.mark.slow
-def test_parallel_and_serial_reports_agree(smoke, smoke_report, tmp_path):
-    out = write_report(smoke, tmp_path / "parallel", workers=2)
+def test_parallel_and_serial_reports_agree(logged_smoke, smoke_report, tmp_path):
+    out = write_report(logged_smoke, tmp_path / "parallel", workers=2)
     for name in ("fig4_levels", "curves_levels", "signature_words", "categorical_epochs"):
         assert_frame_equal(pl.read_parquet(out / f"{name}.parquet"),
-                           pl.read_parquet(smoke_report / f"{name}.parquet"), rel_tol=1e-9)
+                           pl.read_parquet(smoke_report.folder / f"{name}.parquet"),
+                           rel_tol=1e-9)
 
 
 @pytest.mark.slow

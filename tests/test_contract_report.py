@@ -7,8 +7,9 @@ Section 3 of Cangelosi & Riga (2006) gives the final RMS posture errors at test 
 These are the numbers a reader compares a run with, so a swap (HG1 and HG2 are close, and the
 order BG, HG1, HG2 is not the order of the values) would mislead silently: the owner
 (core/names.py) is checked against the quote, and then every place that renders them, on the
-report of a real run: the Fig. 4 table's data (fig4_levels.parquet), report.md, report.html,
-the sentence comparing ours with the paper's, the figure's paper bars, the run's printed
+report of a real run (conftest's ``smoke_report``, the two-replication smoke run's, drawn as the
+product draws it): the Fig. 4 table's data (fig4_levels.parquet), report.md, report.html, the
+sentence comparing ours with the paper's, the figure's paper bars; then the run's printed
 table, and a sweep's report.
 """
 
@@ -19,10 +20,7 @@ import re
 from html import unescape
 
 import polars as pl
-import pytest
 
-from grounding.analysis import plots
-from grounding.analysis.report import write_report
 from grounding.analysis.sweep_table import sweep_report
 from grounding.core.names import PAPER_FINAL_RMS
 from grounding.experiment.runner import levels_table
@@ -32,33 +30,12 @@ PAPER = {"BG": 0.08, "HG1": 0.05, "HG2": 0.09}
 HEADING = "Against the paper: errors after training (Fig. 4)"
 
 
-@pytest.fixture(scope="module")
-def report(logged_run, tmp_path_factory):
-    """The report of conftest's smoke run, written here (the run stays as it is), with every
-    figure the report saves kept open for a look at what it drew."""
-    figures = {}
-    real_save = plots.save
-
-    def keep(fig, path):
-        figures[path.name] = fig
-        fig.savefig(path)
-        return path
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", keep)
-        out = write_report(logged_run, tmp_path_factory.mktemp("report") / "report", workers=1)
-    yield out, figures
-    for fig in figures.values():
-        plots.plt.close(fig)
-    assert real_save is plots.save
-
-
 def test_the_papers_values_are_section_3s():
     assert PAPER_FINAL_RMS == PAPER
 
 
-def test_the_fig4_table_data_holds_each_levels_paper_value(report):
-    out, _ = report
+def test_the_fig4_table_data_holds_each_levels_paper_value(smoke_report):
+    out, _ = smoke_report
     table = pl.read_parquet(out / "fig4_levels.parquet")
     assert table["level_name"].to_list() == ["BG", "HG1", "HG2"]
     assert table["level"].to_list() == [0, 1, 2]
@@ -78,8 +55,8 @@ def _md_table_after(md: str, heading: str) -> tuple[list[str], list[list[str]]]:
     return rows[0], [r for r in rows[2:]]
 
 
-def test_report_md_puts_each_paper_value_in_its_levels_row(report):
-    out, _ = report
+def test_report_md_puts_each_paper_value_in_its_levels_row(smoke_report):
+    out, _ = smoke_report
     md = (out / "report.md").read_text()
     header, rows = _md_table_after(md, "## " + HEADING)
     column = header.index("final, paper")
@@ -89,8 +66,8 @@ def test_report_md_puts_each_paper_value_in_its_levels_row(report):
         r[header.index("average, paper")] == "not reported" for r in rows)
 
 
-def test_report_html_puts_each_paper_value_in_its_levels_row(report):
-    out, _ = report
+def test_report_html_puts_each_paper_value_in_its_levels_row(smoke_report):
+    out, _ = smoke_report
     html = (out / "report.html").read_text()
     section = html[html.index(HEADING):]
     table = re.search(r"<table>(.*?)</table>", section, re.S).group(1)
@@ -100,10 +77,10 @@ def test_report_html_puts_each_paper_value_in_its_levels_row(report):
     assert {r[0]: r[column] for r in rows[1:]} == {k: f"{v:.2f}" for k, v in PAPER.items()}
 
 
-def test_the_comparison_sentence_subtracts_each_levels_own_paper_value(report):
+def test_the_comparison_sentence_subtracts_each_levels_own_paper_value(smoke_report):
     """"ours minus the paper's: BG ..., HG1 ... and HG2 ..." and the paper's order of the
     levels, HG1 < BG < HG2, computed from the table's own means and the quoted values."""
-    out, _ = report
+    out, _ = smoke_report
     md = (out / "report.md").read_text()
     table = pl.read_parquet(out / "fig4_levels.parquet")
     ours = dict(zip(table["level_name"], table["final_mean"], strict=True))
@@ -112,8 +89,8 @@ def test_the_comparison_sentence_subtracts_each_levels_own_paper_value(report):
     assert "the paper (HG1 < BG < HG2)" in md
 
 
-def test_the_figures_paper_bars_stand_at_their_levels(report):
-    _, figures = report
+def test_the_figures_paper_bars_stand_at_their_levels(smoke_report):
+    _, figures = smoke_report
     fig = figures["fig4.png"]
     final = next(ax for ax in fig.axes if ax.get_title().startswith("Final"))
     bars = next(c for c in final.containers if c.get_label() == "paper (section 3)")

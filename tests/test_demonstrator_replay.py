@@ -2,6 +2,8 @@
 (``sim.demonstrator_replay``): the recording is what the world gives, every trial sees the
 same one, and a robot put to sleep for an action wakes up exactly as it was."""
 
+import tomllib
+
 import numpy as np
 import pytest
 
@@ -64,14 +66,17 @@ def test_the_imitator_moves_the_same_beside_a_sleeping_demonstrator():
 
 
 @pytest.fixture(scope="module")
-def smoke_logs(cli, tmp_path_factory):
-    logs = {}
-    for replay in ("true", "false"):
-        out = tmp_path_factory.mktemp("replay") / replay
-        r = cli("run", "--preset", "smoke", "--no-report", "--no-replay", "--quiet",
-                "--out", str(out), "--set", f"sim.demonstrator_replay={replay}")
-        assert r.returncode == 0, r.stderr
-        logs[replay] = read_log(out / "rep-000.mcap")
+def smoke_logs(cli, logged_run, tmp_path_factory):
+    """A smoke run's log with the demonstrator's recordings replayed (the default: conftest's
+    ``logged_run``) and one of the same run with the demonstrator performing live."""
+    out = tmp_path_factory.mktemp("replay") / "false"
+    r = cli("run", "--preset", "smoke", "--no-report", "--no-replay", "--quiet",
+            "--out", str(out), "--set", "sim.demonstrator_replay=false")
+    assert r.returncode == 0, r.stderr
+    logs = {"true": read_log(logged_run / "rep-000.mcap"), "false": read_log(out / "rep-000.mcap")}
+    for replay, log in logs.items():
+        sim = tomllib.loads(log.metadata["config"]["toml"])["sim"]
+        assert str(sim["demonstrator_replay"]).lower() == replay
     return logs
 
 

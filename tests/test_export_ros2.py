@@ -6,8 +6,7 @@ finds a transform for every frame its URDF geometry hangs in; the training log i
 from __future__ import annotations
 
 import hashlib
-import subprocess
-import sys
+import shutil
 import zlib
 from collections import defaultdict
 
@@ -26,13 +25,9 @@ DOF = 12  # the paper's body: 8 driven joints, 2 wheels more, neck and head
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("smoke") / "run"
-    cmd = [sys.executable, "-m", "grounding.cli.main", "run", "--preset", "smoke", "--out",
-           str(out), "--no-report", "--no-replay", "--quiet", "--jobs", "1"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return out
+def run(logged_run, tmp_path_factory):
+    """conftest's smoke run, copied: the CLI's default export lands in the run folder."""
+    return shutil.copytree(logged_run, tmp_path_factory.mktemp("smoke") / "run")
 
 
 @pytest.fixture(scope="module")

@@ -40,14 +40,14 @@ def test_smoke_run_leaves_a_complete_run_folder(cli, tmp_path):
     assert np.array_equal(log.steps["step"], np.arange(len(log.steps)))
 
 
-def test_same_seed_and_config_give_identical_step_data(cli, tmp_path):
-    runs = []
-    for name in ("a", "b"):
-        r = cli("run", *QUICK, "--out", str(tmp_path / name), "--jobs", "1",
-                "--replications", "2")
-        assert r.returncode == 0, r.stderr
-        runs.append([read_log(tmp_path / name / f"rep-00{i}.mcap").steps.tobytes()
-                     for i in range(2)])
+def test_same_seed_and_config_give_identical_step_data(cli, logged_smoke, tmp_path):
+    """The smoke preset's two replications run again, with --jobs 1 (one worker process, one
+    replication after the other), log the bytes conftest's ``logged_smoke`` logged (the same
+    command on the default --jobs: both at once, on two cores or more)."""
+    r = cli("run", *QUICK, "--out", str(tmp_path / "b"), "--jobs", "1", "--replications", "2")
+    assert r.returncode == 0, r.stderr
+    runs = [[read_log(folder / f"rep-00{i}.mcap").steps.tobytes() for i in range(2)]
+            for folder in (logged_smoke, tmp_path / "b")]
     assert runs[0] == runs[1]
     assert runs[0][0] != runs[0][1]  # replications differ
 
@@ -136,9 +136,10 @@ def test_a_killed_run_leaves_a_readable_log(tmp_path):
     assert np.array_equal(log.steps["step"], np.arange(len(log.steps)))
 
 
-def test_a_python_caller_gets_what_the_command_gives(tmp_path):
+def test_a_python_caller_gets_what_the_command_gives(tmp_path, undrawn_figures):
     """grounding.experiment.run writes the run folder, its report and its replay, and every
-    log carries the resolved config ([run] included) and the output map."""
+    log carries the resolved config ([run] included) and the output map.  (The report's
+    figures are built, not drawn: conftest's ``undrawn_figures``.)"""
     import tomllib
 
     from grounding.core.body import OUTPUT_JOINTS, OutputMap

@@ -2,6 +2,7 @@
 identical results: every task's result json, the combination summaries, the table, and the
 /step payload bytes of every log.  (About 12 s, most of it Ray starting and stopping.)"""
 
+import importlib.util
 import json
 
 import polars as pl
@@ -10,7 +11,10 @@ from sweep_support import TINY_TOML
 
 from grounding.logging.reader import read_log
 
-pytest.importorskip("ray", reason="Ray is the optional extra grounding-transfer[ray]")
+# (not importorskip: importing Ray here would cost every worker's collection ~0.5 s, and the
+# test runs Ray in `grounding`'s own process)
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
+                                reason="Ray is the optional extra grounding-transfer[ray]")
 
 GRID = ["--grid", "network.architecture=modular,full", "--grid", "imitation.alpha=0.4,0.5"]
 SEEDS = 2

@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import talk_support
+from conftest import trained
 
 from grounding.learner.config import ExperimentConfig, load_config
 from grounding.learner.curriculum import Trial, load_lexicon
@@ -30,9 +31,9 @@ SHARED = ("b_hidden", "w_out", "b_out")
 PAPER = {"transfer_learns": "all", "new_word_start": "random"}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def learning_run(tmp_path_factory):
-    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "learning")
+    return trained(tmp_path_factory, "learning")
 
 
 def _teach(run, tmp_path, talk=None):

@@ -11,6 +11,7 @@ posture read back from the session's MCAP log.
 import numpy as np
 import pytest
 import talk_support
+from conftest import trained
 from talk_support import Terminal
 
 from grounding.learner.config import config_from_toml
@@ -30,7 +31,7 @@ DESCRIPTION = "WAVE is LIFT_LEFT_ARM and OPEN_RIGHT_ARM"
 
 @pytest.fixture(scope="session")
 def bg_run(tmp_path_factory):
-    return talk_support.trained_run(tmp_path_factory.getbasetemp(), "bg")
+    return trained(tmp_path_factory, "bg")
 
 
 def _demonstrator_alone(config_toml: str, lexicon_toml: str, word: str) -> dict[str, float]:

@@ -32,11 +32,24 @@ class Call:
 @dataclass
 class Ctx:
     tmp: Path
-    run: Path  # a logged smoke run (steps, checkpoints), shared: never to be changed
-    sweep: Path  # a finished sweep (trials only), shared
-    talk_source: Path  # a trained smoke run's checkpoints (conftest's smoke_run)
+    fixture: Callable[[str], Path]  # pytest's getfixturevalue: the shared runs, on first use
     mount: bool  # a tmpfs can be mounted here
     disks: list = field(default_factory=list)  # open small disks, closed after the case
+
+    @property
+    def run(self) -> Path:
+        """A logged smoke run (steps, checkpoints), shared: never to be changed."""
+        return self.fixture("logged_run")
+
+    @property
+    def sweep(self) -> Path:
+        """A finished sweep (trials only), shared."""
+        return self.fixture("fault_sweep")
+
+    @property
+    def talk_source(self) -> Path:
+        """A trained smoke run's checkpoints (conftest's smoke_run)."""
+        return self.fixture("smoke_run")
 
     def copy_run(self, name: str = "run") -> Path:
         target = self.tmp / name

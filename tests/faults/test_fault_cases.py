@@ -19,6 +19,7 @@ from pathlib import Path
 import fault_cases_files  # noqa: F401  (registers its cases)
 import fault_cases_runs  # noqa: F401  (registers its cases)
 import pytest
+from conftest import shared
 from fault_registry import CASES, Ctx
 from fault_support import (
     can_mount,
@@ -38,17 +39,18 @@ def mountable():
 
 @pytest.fixture(scope="session")
 def fault_sweep(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("fault-sweep") / "sweep"
-    r = grounding("sweep", "--preset", "smoke", "--grid", "imitation.alpha=0.5", "--seeds", "1",
-                  "--log", "trials", "--quiet", "--out", str(out))
-    assert r.code == 0, r.stderr
-    return out
+    def make(out: Path) -> None:
+        r = grounding("sweep", "--preset", "smoke", "--grid", "imitation.alpha=0.5", "--seeds",
+                      "1", "--log", "trials", "--quiet", "--out", str(out))
+        assert r.code == 0, r.stderr
+
+    return shared(tmp_path_factory, "fault-sweep/sweep", make)
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_fault(name, tmp_path, logged_run, fault_sweep, smoke_run, mountable):
+def test_fault(name, tmp_path, request, mountable):
     make, code, first = CASES[name]
-    ctx = Ctx(tmp_path, logged_run, fault_sweep, smoke_run, mountable)
+    ctx = Ctx(tmp_path, request.getfixturevalue, mountable)
     try:
         call = make(ctx)
         before = snapshot(*call.watch)
