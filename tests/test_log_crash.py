@@ -103,7 +103,7 @@ def test_sigkilled_writer_leaves_every_flushed_step(tmp_path):
     # being compressed on the background thread; the trial rows lag one chunk
     proc = _child(path, 25, 20_000)
     proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=10)
+    proc.wait(timeout=60)  # a guard against a hang, not a time limit: a loaded machine is slow
     assert proc.returncode == -signal.SIGKILL
     with pytest.warns(IncompleteLogWarning):
         log = read_log(path)
@@ -122,7 +122,7 @@ def test_sigkill_loses_at_most_a_mebibyte_of_steps(tmp_path):
     path = tmp_path / "killed.mcap"
     proc = _child(path, 60, chunk)  # 6000 steps written: several full chunks + an open one
     proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=10)
+    proc.wait(timeout=60)  # a guard against a hang, not a time limit: a loaded machine is slow
     with pytest.warns(IncompleteLogWarning):
         log = read_log(path)
     per_chunk = chunk // 361 + 100
@@ -135,7 +135,7 @@ def test_ctrl_c_finishes_the_file(tmp_path):
     path = tmp_path / "interrupted.mcap"
     proc = _child(path, 5, 1 << 20)
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=10)
+    proc.wait(timeout=60)  # a guard against a hang, not a time limit: a loaded machine is slow
     assert proc.returncode != 0
     log = read_log(path)  # no warning: a complete file
     assert log.complete and len(log.steps) >= 500
