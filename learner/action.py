@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps
+from grounding.logging.schema import N_HIDDEN, PHASE_CODE, POSE, STAGE_CODE, empty_steps
 
 from . import kernels
 
@@ -35,6 +36,47 @@ class TrialContext:
     epoch: int
     trial: int
     word: str
+
+
+# A compiled fill, not nogil: it takes a few µs, and a thread that lets go of the GIL waits to
+# get it back while the log's chunk thread runs Python.
+_jit = numba.njit(cache=True)
+_NO_POSES = np.zeros((0, POSE))
+
+
+@_jit
+def _fill(b, a, first_step, stage, epoch, trial, phase, unit, cycle, lr, n_hidden, poses,
+          demonstrator_base, imitator_base, demonstrator_object, imitator_object) -> None:
+    """Row ``i`` of ``b`` (STEP_DTYPE) from row ``i + 1`` of the action's array ``a``: one pass
+    where numpy took two dozen whole-column assignments (~65 µs a 100-step block, most of
+    the record's cost; issue 16).  Each value is rounded to float32 once, as numpy's
+    assignment does, and the error is ``target - output`` in float64 first."""
+    for i in range(b.shape[0]):
+        r, row = b[i], a[i + 1]
+        r["step"] = (first_step + i) & 0xFFFFFFFF  # uint32, wrapping as numpy's cast did
+        r["stage"] = stage
+        r["epoch"] = epoch
+        r["trial"] = trial
+        r["trial_step"] = i
+        r["phase"] = phase
+        r["word"] = unit
+        r["cycle"] = cycle
+        for j in range(8):
+            r["demonstrator_angles"][j] = row[kernels.COL_X + j]
+            r["imitator_angles"][j] = row[kernels.COL_Y + j]
+            r["output"][j] = row[kernels.COL_OUT + j]
+            r["target"][j] = row[kernels.COL_TARGET + j]
+            r["error"][j] = row[kernels.COL_TARGET + j] - row[kernels.COL_OUT + j]
+        for j in range(n_hidden):
+            r["hidden"][j] = row[kernels.COL_HIDDEN + j]
+        r["posture_error"] = row[kernels.COL_PE]
+        r["learning_rate"] = lr
+        if poses:
+            for k in range(7):
+                r["demonstrator_base_pose"][k] = demonstrator_base[i, k]
+                r["imitator_base_pose"][k] = imitator_base[i, k]
+                r["demonstrator_object_pose"][k] = demonstrator_object[i, k]
+                r["imitator_object_pose"][k] = imitator_object[i, k]
 
 
 class ActionBuffer:
@@ -67,30 +109,20 @@ class ActionBuffer:
               ) -> np.ndarray:
         """The first ``rows`` steps' records; ``demonstrator_poses``: its base and object
         poses per step (rows x 7 each)."""
+        if self.n_hidden != N_HIDDEN:
+            raise ValueError(f"a step record holds {N_HIDDEN} hidden units, not {self.n_hidden}")
         b = empty_steps(rows)
-        b["step"] = np.arange(first_step, first_step + rows)
-        b["stage"] = STAGE_CODE[ctx.stage]
-        b["epoch"] = ctx.epoch
-        b["trial"] = ctx.trial
-        b["trial_step"] = np.arange(rows)
-        b["phase"] = PHASE_CODE[phase]
-        b["word"] = unit
-        b["cycle"] = cycle
-        b["demonstrator_angles"] = self.column(kernels.COL_X, rows)
-        b["imitator_angles"] = self.column(kernels.COL_Y, rows)
-        out, target = self.column(kernels.COL_OUT, rows), self.column(kernels.COL_TARGET, rows)
-        b["output"] = out
-        b["target"] = target
-        b["hidden"] = self.column(kernels.COL_HIDDEN, rows, self.n_hidden)
-        b["error"] = target - out
-        b["posture_error"] = self.a[1:rows + 1, kernels.COL_PE]
-        b["learning_rate"] = lr
         if self.poses:
             base, obj = demonstrator_poses
-            b["demonstrator_base_pose"] = base[:rows]
-            b["imitator_base_pose"] = self.pose_rows(self.base, rows)
-            b["demonstrator_object_pose"] = obj[:rows]
-            b["imitator_object_pose"] = self.pose_rows(self.object, rows)
+            poses = (base, self.pose_rows(self.base, rows), obj,
+                     self.pose_rows(self.object, rows))
+            if any(np.ndim(p) != 2 or len(p) < rows or np.shape(p)[1] != POSE for p in poses):
+                raise ValueError(f"{rows} steps need poses of shape ({rows}, {POSE}), not "
+                                 f"{[np.shape(p) for p in poses]}")
+        else:
+            poses = (_NO_POSES,) * 4
+        _fill(b, self.a, first_step, STAGE_CODE[ctx.stage], ctx.epoch, ctx.trial,
+              PHASE_CODE[phase], unit, cycle, lr, self.n_hidden, self.poses, *poses)
         return b
 
     def score(self) -> ActionScore:

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from grounding.core.errors import GroundingError
-from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_trials
+from grounding.logging.schema import PHASE_CODE, STAGE_CODE, TRIAL_DTYPE
 from grounding.logging.sink import StepSink
 from grounding.sim import direct as sim_direct
 from grounding.sim import kernels as sim_kernels
@@ -65,7 +65,7 @@ class Session:
         self._replay = config.sim.demonstrator_replay
         self._recordings: dict[str, Recording] = {}
         self._replay_arrays: dict[str, tuple[np.ndarray, ...]] = {}
-        self._rest: tuple[np.ndarray, list] | None = None
+        self._rest: tuple[np.ndarray, list[np.ndarray]] | None = None
         # The recording the last action replayed (None: the demonstrator acted live), for
         # whoever reports what it did: the world itself holds it asleep at its start.
         self.last_demonstration: Recording | None = None
@@ -104,16 +104,12 @@ class Session:
 
     def _trial_record(self, ctx: TrialContext, phase: str, first_step: int,
                       score: ActionScore) -> None:
-        row = empty_trials(1)
-        row["stage"] = STAGE_CODE[ctx.stage]
-        row["epoch"] = ctx.epoch
-        row["trial"] = ctx.trial
-        row["word"] = self.lexicon.words[ctx.word].unit
-        row["phase"] = PHASE_CODE[phase]
-        row["first_step"] = first_step
-        row["n_steps"] = self.step - first_step
-        row["final_posture_error"] = score.final
-        row["average_posture_error"] = score.average
+        values = {"stage": STAGE_CODE[ctx.stage], "epoch": ctx.epoch, "trial": ctx.trial,
+                  "word": self.lexicon.words[ctx.word].unit, "phase": PHASE_CODE[phase],
+                  "first_step": first_step, "n_steps": self.step - first_step,
+                  "final_posture_error": score.final, "average_posture_error": score.average}
+        # one conversion of the whole row (a field assignment each costs a few µs)
+        row = np.array([tuple(values[name] for name in TRIAL_DTYPE.names)], dtype=TRIAL_DTYPE)
         self.sink.write_trial(row[0], self.step * self._dt_ns)
 
     @staticmethod
@@ -313,7 +309,7 @@ class Session:
         h, o = self.net.forward(unit)
         n = self.steps_per_action
         if self.log_steps:
-            row, poses = self._at_rest()
+            row, still = self._at_rest()
             action = ActionBuffer(n, self.net.n_hidden, poses=True)
             a = action.a
             a[:, :kernels.COL_OUT] = row
@@ -321,23 +317,24 @@ class Session:
             a[1:, kernels.COL_TARGET:kernels.COL_TARGET + 8] = math.nan
             a[1:, kernels.COL_PE] = math.nan
             a[1:, kernels.COL_HIDDEN:] = h
-            still = [np.broadcast_to(np.array(pose), (n, 7)) for pose in poses]
             action.base, action.object = still[1], still[3]
             self._emit(action, n, ctx, "recall", unit, cycle, 0.0, (still[0], still[2]))
         else:
             self.step += n
         return np.tile(np.array(o), (n, 1))
 
-    def _at_rest(self) -> tuple[np.ndarray, list[tuple[float, ...]]]:
-        """Both robots' 8 angles (demonstrator, imitator) and the four poses after a reset:
-        the same every time (the reset is exact), so read once."""
+    def _at_rest(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Both robots' 8 angles (demonstrator, imitator) and the four poses after a reset,
+        each pose as the (steps, 7) rows of an action that holds it: the same every time (the
+        reset is exact), so read once."""
         if self._rest is None:
             w = self.world
             w.reset()
             row = np.empty(kernels.COL_OUT)
             w.read(0, row[kernels.COL_X:kernels.COL_X + 8])
             w.read(1, row[kernels.COL_Y:kernels.COL_Y + 8])
-            self._rest = (row, w.poses())
+            self._rest = (row, [np.broadcast_to(np.array(pose), (self.steps_per_action, 7))
+                                for pose in w.poses()])
         return self._rest
 
     # ------------------------------------------------------------ trials

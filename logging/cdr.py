@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.logging.errors import LogFormatError
+from grounding.logging.message_records import Gather
 from grounding.logging.schema import (
     SCHEMA_NAME,
     STEP_DTYPE,
@@ -133,6 +134,17 @@ def copy_fields(dst: np.ndarray, src: np.ndarray, layout: CdrLayout) -> None:
         return
     for name in layout.names:
         dst[name] = src[name]
+
+
+def gather(layout: CdrLayout) -> Gather | None:
+    """How ``message_records`` writes this layout's payloads straight from packed rows (the
+    header, then the spans), or None where a byte copy would not be exact (``encode`` then)."""
+    if not layout.spans:
+        return None
+    spans = [(row_off, layout.wire.fields[name][1], nbytes)
+             for name, row_off, nbytes in layout.spans]
+    return Gather(layout.size, np.frombuffer(ENCAPSULATION, np.uint8).copy(),
+                  np.array(spans, dtype=np.int64))
 
 
 STEP_LAYOUT = build_layout(SCHEMA_NAME, STEP_FIELDS, STEP_DTYPE)

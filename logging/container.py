@@ -1,9 +1,11 @@
-"""A chunked, indexed MCAP file written block-wise with numpy instead of one call per message.
+"""A chunked, indexed MCAP file written block-wise instead of one call per message.
 
 ``mcap.Writer.add_message`` builds a Python record per message (~7 µs), which alone would use half
 of the logging budget of a ~110 µs step.  Our messages come in blocks of equal-length payloads,
-so a block's Message records are one numpy structured array (fixed 31-byte record header + the
-payload) and a chunk's Message Index records are two numpy columns.  The rarer records (header,
+so a block's Message records are one uint8 array built in one pass (message_records.py: the
+31-byte record header, then the payload, assembled straight from the caller's rows where it
+says how) and a chunk's Message Index records are two numpy columns, built on the chunk
+thread.  The rarer records (header,
 schemas, channels, metadata, chunk, summary, footer) are serialised by ``mcap.records`` so their
 layout is the library's, not ours.
 
@@ -50,14 +52,10 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from grounding.logging import message_records
 from grounding.logging.errors import LogExistsError, LogWriteError
-from grounding.logging.mcap_layout import (
-    MAGIC,
-    MESSAGE_HEADER,
-    RECORD_PREFIX,
-    Compressor,
-    message_record_dtype,
-)
+from grounding.logging.mcap_layout import MAGIC, Compressor
+from grounding.logging.message_records import Gather
 
 
 def _record(rec) -> bytes:
@@ -71,6 +69,7 @@ def _in_worker() -> bool:
 
 
 WORKER = "mcap-chunks"  # the background thread's name
+_MESSAGE = int(Opcode.MESSAGE)  # a plain int: numba types an IntEnum member slowly
 
 
 class McapContainer:
@@ -148,29 +147,28 @@ class McapContainer:
 
     # -- messages ---------------------------------------------------------------------------
 
-    def add_messages(self, channel_id: int, payloads: np.ndarray, log_time: np.ndarray) -> None:
-        """Equal-length payloads ``(n, size)`` uint8 with their log times, into the open chunk.
+    def add_messages(self, channel_id: int, payloads: np.ndarray, log_time: np.ndarray,
+                     gather: Gather | None = None) -> None:
+        """Equal-length payloads ``(n, size)`` uint8 with their log times (uint64), into the
+        open chunk; or, given ``gather``, rows of one fixed-size dtype that it assembles the
+        payloads from (logging/message_records.py).
 
         Times must not decrease within or across calls; the caller checks (it knows why).
         """
-        n, size = payloads.shape
+        n = len(payloads)
         if n == 0:
             return
-        recs = np.empty(n, dtype=message_record_dtype(size))
-        recs["opcode"] = Opcode.MESSAGE
-        recs["record_length"] = MESSAGE_HEADER - RECORD_PREFIX + size
-        recs["channel_id"] = channel_id
+        if gather is None:
+            gather = message_records.whole(payloads.shape[1])
+        log_time = np.asarray(log_time, np.uint64)  # a copy unless it is uint64 already
         first = self._channel_counts[channel_id]
-        recs["sequence"] = np.arange(first, first + n, dtype=np.uint64) & 0xFFFFFFFF
-        recs["log_time"] = log_time
-        recs["publish_time"] = log_time
-        recs["payload"] = np.ascontiguousarray(payloads).view(f"V{size}").reshape(n)
+        recs = message_records.records(gather, _MESSAGE, channel_id, first, log_time, payloads)
         self._channel_counts[channel_id] = first + n
-
-        offsets = self._pending_size + np.arange(n, dtype=np.uint64) * np.uint64(recs.itemsize)
+        # the Message Index is built when the chunk is written, on the background thread
+        self._index.setdefault(channel_id, []).append(
+            (log_time, self._pending_size, recs.shape[1]))
         self._pending.append(recs)
         self._pending_size += recs.nbytes
-        self._index.setdefault(channel_id, []).append((np.asarray(log_time, np.uint64), offsets))
         t0, t1 = int(log_time[0]), int(log_time[-1])
         if self._chunk_start is None:
             self._chunk_start = t0
@@ -224,8 +222,9 @@ class McapContainer:
         parts = [chunk]
         pos = index_offset
         for cid in sorted(index):
-            times = np.concatenate([t for t, _ in index[cid]])
-            locs = np.concatenate([o for _, o in index[cid]])
+            times = np.concatenate([t for t, _, _ in index[cid]])
+            locs = np.concatenate([first + np.arange(len(t), dtype=np.uint64) * np.uint64(size)
+                                   for t, first, size in index[cid]])
             pairs = np.empty((len(times), 2), dtype="<u8")
             pairs[:, 0] = times
             pairs[:, 1] = locs
@@ -328,7 +327,9 @@ class McapContainer:
     def _reset_chunk(self) -> None:
         self._pending: list[np.ndarray] = []
         self._pending_size = 0
-        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        # per channel, per block: its log times, its first record's offset in the chunk's
+        # records and the records' size
+        self._index: dict[int, list[tuple[np.ndarray, int, int]]] = {}
         self._chunk_start: int | None = None
         self._chunk_end = 0
 

@@ -18,7 +18,7 @@ from importlib.metadata import PackageNotFoundError, version
 import numpy as np
 
 from grounding.core.names import LOG_LEVELS
-from grounding.logging import cdr, schema
+from grounding.logging import cdr, message_records, schema
 from grounding.logging.container import McapContainer
 from grounding.logging.errors import LogWriteError
 from grounding.logging.sink import NullSink, StepSink
@@ -34,6 +34,7 @@ STRING_SCHEMA = "std_msgs/msg/String"
 # at most 1 MiB of steps (~2900 steps, a fraction of a second of a run).  Trials are rare, so a
 # smaller chunk keeps the loss of a trials-only log to a few hundred trials.
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
+_GATHER = {layout.name: cdr.gather(layout) for layout in (cdr.STEP_LAYOUT, cdr.TRIAL_LAYOUT)}
 
 
 def _package_version() -> str:
@@ -141,13 +142,13 @@ class McapLogWriter:
     def write_steps(self, steps: np.ndarray, log_time_ns: np.ndarray) -> None:
         times = self._times(log_time_ns, len(steps))
         if self._log_steps and len(steps):
-            self._file.add_messages(self._step_channel, cdr.encode(steps, cdr.STEP_LAYOUT), times)
+            self._add(self._step_channel, steps, times, cdr.STEP_LAYOUT)
 
     def write_trial(self, trial: np.ndarray, log_time_ns: int) -> None:
         if np.ndim(trial) > 1 or np.size(trial) != 1:
             raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {np.shape(trial)}")
         times = self._times(np.asarray([log_time_ns]), 1)
-        self._file.add_messages(self._trial_channel, cdr.encode(trial, cdr.TRIAL_LAYOUT), times)
+        self._add(self._trial_channel, np.asarray(trial).reshape(1), times, cdr.TRIAL_LAYOUT)
 
     def flush(self) -> None:
         """Close the open chunk now (e.g. at a stage's end) so a crash cannot lose it."""
@@ -173,6 +174,15 @@ class McapLogWriter:
 
     # -- internals --------------------------------------------------------------------------
 
+    def _add(self, channel: int, rows: np.ndarray, times: np.ndarray, layout) -> None:
+        """Rows as messages: their payloads written straight from the rows where the layout
+        allows (cdr.gather), else CDR-encoded first; the bytes are the same."""
+        gather = _GATHER[layout.name]
+        if gather is None or getattr(rows, "dtype", None) != layout.rows:
+            self._file.add_messages(channel, cdr.encode(rows, layout), times)  # its TypeError
+        else:
+            self._file.add_messages(channel, rows, times, gather)
+
     def _times(self, log_time_ns, n: int) -> np.ndarray:
         if self._file.closed:
             raise LogWriteError(f"log {self._file.path} is closed")
@@ -183,7 +193,10 @@ class McapLogWriter:
             return times.astype(np.uint64)
         if times.dtype.kind not in "iu":
             raise TypeError(f"log times must be integer ns, not {times.dtype}")
-        if int(times[0]) < self._last_time or (n > 1 and (np.diff(times) < 0).any()):
+        if times.dtype not in (np.int64, np.uint64):
+            times = times.astype(np.int64)
+        if self._last_time > np.iinfo(times.dtype).max or message_records.goes_back(
+                times, times.dtype.type(self._last_time)):
             raise ValueError(
                 f"log time went backwards (last {self._last_time} ns, block starts at "
                 f"{int(times[0])} ns): sim time must not decrease through the file"

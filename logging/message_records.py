@@ -1,0 +1,116 @@
+"""A block's MCAP Message records, built in one compiled pass over its rows.
+
+Built with numpy, a block's records take a structured array, a field assignment each for the
+record header's six fields, a CDR array with its own copies (cdr.encode) and the payload copy:
+about a dozen whole-array operations, each a few µs on the cold caches that a physics step
+leaves.  In a replication's 7,500 blocks (and its trial records, one each) that was most of
+what the step log cost (issue 16: 134 µs a 100-step block, 77 µs a trial record).  One pass
+over the rows writes the same bytes in a few µs: tests/test_message_records.py holds them
+against the numpy reference (``cdr.encode`` and ``mcap_layout.message_record_dtype``).
+
+A payload is ``prefix`` (the CDR encapsulation header) then byte runs of its source row,
+``spans`` (source offset, payload offset, bytes); whatever no run covers is zero (CDR's
+padding).  A source row that already is the payload is one run of its whole width.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from grounding.logging.mcap_layout import MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
+
+# Not nogil: the kernel takes a µs, and a thread that lets go of the GIL waits to get it back
+# while the chunk thread runs Python (measured: a trial record's wall time doubled).
+jit = numba.njit(cache=True)
+
+
+
+def _field(name: str) -> tuple[int, int]:
+    """Where mcap_layout puts a field of the record header, and its width."""
+    dtype, offset = message_record_dtype(0).fields[name][:2]
+    return offset, dtype.itemsize
+
+
+_LENGTH, _LENGTH_BYTES = _field("record_length")
+_CHANNEL, _CHANNEL_BYTES = _field("channel_id")
+_SEQUENCE, _SEQUENCE_BYTES = _field("sequence")
+_LOG_TIME, _TIME_BYTES = _field("log_time")
+_PUBLISH_TIME, _ = _field("publish_time")
+_U8 = np.uint64(8)
+_BYTE = np.uint64(0xFF)
+
+
+@jit
+def _put(record, offset, value, nbytes) -> None:
+    """``value`` little endian into ``nbytes`` bytes of ``record`` from ``offset``."""
+    v = np.uint64(value)
+    for k in range(nbytes):
+        record[offset + k] = np.uint8((v >> (_U8 * np.uint64(k))) & _BYTE)
+
+
+@jit
+def pack(out, opcode, channel_id, first_sequence, log_time, source, spans, prefix) -> None:
+    """Row ``i`` of ``out`` (zeroed, ``MESSAGE_HEADER`` + payload bytes wide) becomes the
+    Message record of ``source`` row ``i``, logged and published at ``log_time[i]``, with
+    sequence number ``first_sequence + i`` (mod 2**32, as MCAP's field is 32 bits).
+    Indices are unsigned so that numba need not handle negative ones: the byte loops then
+    compile to vector copies (ten times faster)."""
+    length = out.shape[1] - RECORD_PREFIX
+    for i in range(out.shape[0]):
+        record, row = out[i], source[i]
+        record[0] = opcode
+        _put(record, _LENGTH, length, _LENGTH_BYTES)
+        _put(record, _CHANNEL, channel_id, _CHANNEL_BYTES)
+        _put(record, _SEQUENCE, (first_sequence + i) & 0xFFFFFFFF, _SEQUENCE_BYTES)
+        _put(record, _LOG_TIME, log_time[i], _TIME_BYTES)
+        _put(record, _PUBLISH_TIME, log_time[i], _TIME_BYTES)
+        for k in range(prefix.size):
+            record[MESSAGE_HEADER + k] = prefix[k]
+        for s in range(spans.shape[0]):
+            src = np.uint64(spans[s, 0])
+            dst = np.uint64(MESSAGE_HEADER + spans[s, 1])
+            for k in range(np.uint64(spans[s, 2])):
+                record[dst + k] = row[src + k]
+
+
+@jit
+def goes_back(times, last) -> bool:
+    """Whether integer ``times`` start before ``last`` (of their dtype) or ever decrease: the
+    writer's check, in one pass rather than numpy's four operations."""
+    prev = last
+    for i in range(times.size):
+        if times[i] < prev:
+            return True
+        prev = times[i]
+    return False
+
+
+@dataclass(frozen=True)
+class Gather:
+    """How each payload of a block is assembled from its source row (see the module's text):
+    ``size`` bytes, ``prefix`` first, then ``spans`` rows of (source offset, payload offset,
+    bytes)."""
+
+    size: int
+    prefix: np.ndarray  # uint8
+    spans: np.ndarray  # (k, 3) int64
+
+
+@functools.lru_cache(maxsize=64)
+def whole(size: int) -> Gather:
+    """The source row is the payload."""
+    return Gather(size, np.zeros(0, np.uint8), np.array([[0, 0, size]], np.int64))
+
+
+def records(gather: Gather, opcode: int, channel_id: int, first_sequence: int,
+            log_time: np.ndarray, source: np.ndarray) -> np.ndarray:
+    """``(n, MESSAGE_HEADER + gather.size)`` uint8: the Message records of ``source``'s rows."""
+    rows = np.ascontiguousarray(source)
+    rows = rows.view(np.uint8).reshape(len(rows), -1)
+    out = np.zeros((len(rows), MESSAGE_HEADER + gather.size), np.uint8)
+    pack(out, opcode, channel_id, first_sequence, log_time, rows, gather.spans, gather.prefix)
+    return out
