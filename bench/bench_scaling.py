@@ -1,10 +1,11 @@
 """Scaling of independent replications: 1 process, 2 processes, Ray workers, in one run.
 
-    python bench/bench_scaling.py [--replications 4] [--bg-epochs 10] [--hg-epochs 4]
+    python bench/bench_scaling.py [--replications 4] [--bg-epochs 50] [--hg-epochs 25]
                                   [--steps-per-action 100] [--no-ray] [--quick]
 
-The same replications (the paper's config cut to a few epochs, every step logged, as a sweep
-runs them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
+The same replications (the paper's config with its BG stage whole and HG1 and HG2 cut to 25
+epochs: 188k steps, a quarter of a paper replication's; every step logged, as a sweep runs
+them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
 local Ray instance with num_cpus=2.  Each wall time counts everything a sweep pays per task
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
 Speed-ups are against the 1-process time of this same run, and the results of every engine are
@@ -63,8 +64,11 @@ def start_up() -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--replications", type=int, default=4)
-    ap.add_argument("--bg-epochs", type=int, default=10)
-    ap.add_argument("--hg-epochs", type=int, default=4, help="HG1 and HG2 epochs")
+    # Tasks a quarter of a paper replication: a worker's start-up (~1 s) then weighs in a task
+    # about twice as much as in a sweep of paper-sized replications (37 s each), not ten times
+    # (the 2.8 s tasks of before, when it alone bounded two workers at 1.86x).
+    ap.add_argument("--bg-epochs", type=int, default=50)
+    ap.add_argument("--hg-epochs", type=int, default=25, help="HG1 and HG2 epochs")
     ap.add_argument("--steps-per-action", type=int, default=100)
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray measurement")
     ap.add_argument("--quick", action="store_true", help="tiny sizes: checks that it runs")

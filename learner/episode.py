@@ -98,7 +98,8 @@ class Session:
         if self.log_steps and rows:
             block = action.block(rows, self.step, ctx, phase, unit, cycle, lr,
                                  demonstrator_poses)
-            times = (np.arange(self.step, self.step + rows, dtype=np.int64) + 1) * self._dt_ns
+            # uint64, the log's own type, so that no sink need convert them
+            times = np.arange(self.step + 1, self.step + rows + 1, dtype=np.uint64) * self._dt_ns
             self.sink.write_steps(block, times)
         self.step += rows
 
