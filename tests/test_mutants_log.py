@@ -7,6 +7,7 @@ statistics, a chunk's size threshold or the write order shows in milliseconds; a
 compressors' settings (level, zstd's frame checksum) that no round trip can see.
 """
 
+import errno
 import io
 import threading
 
@@ -18,6 +19,7 @@ from mcap.records import Header, Statistics
 from mcap.stream_reader import StreamReader
 
 from grounding.logging.container import McapContainer
+from grounding.logging.errors import LogWriteError
 from grounding.logging.mcap_layout import Compressor
 
 DT = 1_000_000  # 1 ms in ns
@@ -172,6 +174,56 @@ def test_an_interrupted_write_is_cut_back_before_the_next(tmp_path):
     assert data.count("Schema") == 1  # the torn one was cut back
     with open(path, "rb") as f:
         assert len(list(make_reader(f).iter_messages())) == 2
+
+
+class _Full:
+    """A file on a full disk: a write lands half its bytes, then fails with ENOSPC."""
+
+    def __init__(self, real):
+        self.real = real
+
+    def write(self, data):
+        self.real.write(bytes(data)[: len(data) // 2])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def __getattr__(self, name):
+        return getattr(self.real, name)
+
+
+def test_a_failed_write_on_the_callers_thread_ends_the_log(tmp_path):
+    """The write's own error, the half record cut back, the file closed: a later call refuses
+    instead of writing on, and what is left is the readable prefix before the failure."""
+    path = tmp_path / "a.mcap"
+    c = McapContainer(path, library="test", background=False)
+    sid = c.add_schema("s", "ros2msg", b"")
+    c._file = _Full(c._file)
+    with pytest.raises(LogWriteError, match="No space left on device"):
+        c.add_channel("/a", sid, "cdr")
+    assert c.closed
+    c._file = c._file.real  # the disk has room again: the log stays closed all the same
+    with pytest.raises(LogWriteError, match="already closed"):
+        c.add_channel("/b", sid, "cdr")
+    c.finish()  # a no-op on a closed log
+    assert [type(r).__name__ for r in _records_prefix(path)] == ["Header", "Schema"]
+
+
+def test_a_failed_background_write_is_raised_by_the_callers_next_call(tmp_path):
+    """The worker that fails to write a chunk leaves the file open: its error is raised, and
+    the file closed, by the caller's next call, finish included, never lost."""
+    path = tmp_path / "a.mcap"
+    c = McapContainer(path, library="test")
+    sid = c.add_schema("s", "ros2msg", b"")
+    ch = c.add_channel("/a", sid, "cdr")
+    c._file = _Full(c._file)
+    c.add_messages(ch, _payloads(3), np.array([1, 2, 3]) * DT)
+    c.flush_chunk()  # handed to the worker, whose write fails
+    assert c._inflight.exception() is not None  # waits for the worker, raises nothing here
+    assert not c.closed
+    with pytest.raises(LogWriteError, match="No space left on device"):
+        c.finish()
+    assert c.closed
+    kinds = [type(r).__name__ for r in _records_prefix(path)]
+    assert kinds == ["Header", "Schema", "Channel"]  # the half chunk cut back
 
 
 def test_the_compression_level_is_the_callers(tmp_path):
