@@ -40,11 +40,11 @@ class TrialContext:
 
 # A compiled fill, not nogil: it takes a few µs, and a thread that lets go of the GIL waits to
 # get it back while the log's chunk thread runs Python.
-_jit = numba.njit(cache=True)
+jit = numba.njit(cache=True)
 _NO_POSES = np.zeros((0, POSE))
 
 
-@_jit
+@jit
 def _fill(b, a, first_step, stage, epoch, trial, phase, unit, cycle, lr, n_hidden, poses,
           demonstrator_base, imitator_base, demonstrator_object, imitator_object) -> None:
     """Row ``i`` of ``b`` (STEP_DTYPE) from row ``i + 1`` of the action's array ``a``: one pass

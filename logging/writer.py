@@ -34,6 +34,7 @@ STRING_SCHEMA = "std_msgs/msg/String"
 # at most 1 MiB of steps (~2900 steps, a fraction of a second of a run).  Trials are rare, so a
 # smaller chunk keeps the loss of a trials-only log to a few hundred trials.
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
+_INT64_MAX = 2**63 - 1
 _GATHER = {layout.name: cdr.gather(layout) for layout in (cdr.STEP_LAYOUT, cdr.TRIAL_LAYOUT)}
 
 
@@ -193,10 +194,10 @@ class McapLogWriter:
             return times.astype(np.uint64)
         if times.dtype.kind not in "iu":
             raise TypeError(f"log times must be integer ns, not {times.dtype}")
-        if times.dtype not in (np.int64, np.uint64):
+        if times.dtype != np.uint64 and times.dtype != np.int64:
             times = times.astype(np.int64)
-        if self._last_time > np.iinfo(times.dtype).max or message_records.goes_back(
-                times, times.dtype.type(self._last_time)):
+        if (times.dtype == np.int64 and self._last_time > _INT64_MAX) or \
+                message_records.goes_back(times, times.dtype.type(self._last_time)):
             raise ValueError(
                 f"log time went backwards (last {self._last_time} ns, block starts at "
                 f"{int(times[0])} ns): sim time must not decrease through the file"
