@@ -108,7 +108,8 @@ def test_bad_input_at_the_prompt_is_one_message_and_the_session_goes_on(run, ter
     for _ in range(10):
         t.type("\x03")
         try:
-            t.expect(r"type :quit or Ctrl-D to leave", timeout=1)
+            # a wait per try, not a time limit: 1 s was too short on a machine loaded to 4
+            t.expect(r"type :quit or Ctrl-D to leave", timeout=3)
             break
         except AssertionError:
             continue
