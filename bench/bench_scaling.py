@@ -4,7 +4,7 @@
                                   [--steps-per-action 100] [--no-ray] [--quick]
 
 The same replications (the paper's config with its BG stage whole and HG1 and HG2 cut to 25
-epochs: 188k steps, a quarter of a paper replication's; every step logged, as a sweep runs
+epochs: 179k steps, a quarter of a paper replication's; every step logged, as a sweep runs
 them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
 local Ray instance with num_cpus=2.  Each wall time counts everything a sweep pays per task
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
