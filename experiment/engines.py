@@ -21,7 +21,6 @@ tasks there, 1 CPU each.  Ray is the optional extra ``[ray]``, imported only her
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import multiprocessing as mp
 import os
@@ -31,7 +30,7 @@ import socket
 import sys
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -74,24 +73,6 @@ def report_progress(key: Any, n: int) -> None:
 def stop_requested() -> bool:
     """From a task: the parent was interrupted; stop after the current trial."""
     return _stop is not None and _stop.is_set()
-
-
-@contextlib.contextmanager
-def sigint_deferred() -> Iterator[None]:
-    """A block that a Ctrl-C does not cut short (a run's last writes: its summary and its
-    manifest); the KeyboardInterrupt comes when the block is done."""
-    caught: list[int] = []
-    try:
-        previous = signal.signal(signal.SIGINT, lambda *_: caught.append(1))
-    except ValueError:  # not the main thread: no handler of ours
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if caught:
-        raise KeyboardInterrupt
 
 
 def failure(job, error: str, tb: str = "") -> dict:

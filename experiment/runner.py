@@ -27,6 +27,7 @@ from grounding.core.errors import GroundingError
 from grounding.core.files import WriteError
 from grounding.core.names import PAPER_FINAL_RMS, STAGES
 from grounding.core.runfolder import RunFolder
+from grounding.core.signals import sigint_deferred
 from grounding.learner.checkpoint import Checkpoint
 from grounding.learner.config import ExperimentConfig, to_toml
 from grounding.learner.curriculum import load_lexicon, total_steps
@@ -207,10 +208,10 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
     except KeyboardInterrupt:  # what finished is kept, and the folder says it was interrupted
         completed = False
     except BaseException:
-        with engines.sigint_deferred():
+        with sigint_deferred():
             finish(False)  # the manifest never stays at "running"
         raise
-    with engines.sigint_deferred():
+    with sigint_deferred():
         outcome = finish(completed)
     if opts.log == "steps" and outcome.summary["replications"]:
         _follow_ups(outcome, folder, config)

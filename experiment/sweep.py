@@ -56,6 +56,7 @@ from grounding.core.config import ConfigError, deep_update, nested
 from grounding.core.errors import GroundingError
 from grounding.core.names import ENGINES
 from grounding.core.runfolder import RunFolder
+from grounding.core.signals import sigint_deferred
 from grounding.learner.config import ExperimentConfig, load_config, to_toml
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.lexicon import Lexicon
@@ -287,7 +288,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
                 skipped=len(tasks) - len(todo),
                 failed=[{"combination": o.task.combination.name, "seed": o.task.seed,
                          "error": o.error} for o in results if o.status == "failed"])
-    with engines.sigint_deferred():  # the folders' last word is written whole
+    with sigint_deferred():  # the folders' last word is written whole
         _update_folders(plan, outcomes, command, final=True)
         runfolder.write_json(out / runfolder.SWEEP, meta, replace=True)
     return SweepOutcome(out, status, results, elapsed, errors)

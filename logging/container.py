@@ -52,6 +52,7 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
 from grounding.logging.errors import LogExistsError, LogWriteError
 from grounding.logging.mcap_layout import MAGIC, Compressor
@@ -185,23 +186,30 @@ class McapContainer:
         background thread, once the chunk before it is written (at most one in flight)."""
         if not self._pending:
             return
+        if self._executor is not None:
+            self.drain()  # first: a Ctrl-C that cuts this wait short leaves the chunk open
         job = (self._pending, self._index, self._chunk_start or 0, self._chunk_end)
         self._reset_chunk()
         if self._executor is None:
             self._write_chunk(*job)
             return
-        self.drain()
-        self._inflight = self._executor.submit(self._write_chunk, *job)
+        with sigint_deferred():  # the chunk is either handed over and in flight, or still open
+            self._inflight = self._executor.submit(self._write_chunk, *job)
 
     def drain(self) -> None:
-        """Wait until the chunk in flight is written; its write's error is raised here."""
-        inflight, self._inflight = self._inflight, None
-        if inflight is not None:
-            try:
-                inflight.result()
-            except BaseException:
+        """Wait until the chunk in flight is written; its write's error is raised here.  A
+        Ctrl-C during the wait is raised too, with the chunk still in flight, for finish()."""
+        inflight = self._inflight
+        if inflight is None:
+            return
+        try:
+            inflight.result()
+        except BaseException as exc:
+            if inflight.done() and inflight.exception() is exc:  # the write's own error
+                self._inflight = None
                 self.abandon()  # as a failed write in this thread would
-                raise
+            raise
+        self._inflight = None
 
     def _write_chunk(self, pending: list[np.ndarray], index: dict, start: int, end: int) -> None:
         data = b"".join(pending)
@@ -255,11 +263,12 @@ class McapContainer:
         if self._closed:
             return
         try:
-            self.flush_chunk()
-            self.drain()
-            self._append(_record(DataEnd(data_section_crc=self._crc)))
-            self._append(self._summary())
-            os.fsync(self._file.fileno())
+            with sigint_deferred():  # a Ctrl-C while the file ends comes once it has ended
+                self.flush_chunk()
+                self.drain()
+                self._append(_record(DataEnd(data_section_crc=self._crc)))
+                self._append(self._summary())
+                os.fsync(self._file.fileno())
         finally:
             self.abandon()
 

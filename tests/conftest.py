@@ -1,6 +1,7 @@
 import fcntl
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -10,6 +11,16 @@ from typing import NamedTuple
 import pytest
 import talk_support
 from report_support import UNDRAWN_MAIN, undrawn_save
+
+
+def pytest_configure(config):
+    """Ctrl-C reaches the programs the tests start, as it reaches a user's.  A suite started
+    where SIGINT is ignored (a non-interactive shell's background job, `nohup`) would pass
+    that on through exec, and every test that interrupts a child would wait for nothing; a
+    Python handler here is reset to the default in each child instead."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 FAULTS = Path(__file__).parent / "faults" / "inject"  # sitecustomize.py: see its docstring
 NAN_LR = 0.0123  # the learning rate at which fault nan-weight@NAN_LR poisons a weight

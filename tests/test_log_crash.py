@@ -142,6 +142,49 @@ def test_ctrl_c_finishes_the_file(tmp_path):
     assert (log.steps["step"] == np.arange(len(log.steps))).all()
 
 
+# The chunk thread holds a chunk in flight and sends the Ctrl-C itself, so it lands while the
+# main thread waits for that chunk (McapContainer.drain) before handing over the next.
+WAIT_INTERRUPTED = textwrap.dedent(
+    """
+    import os, signal, sys, threading, time
+    from grounding.logging import container
+    from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
+    from grounding.logging.writer import McapLogWriter
+    real, armed = container.McapContainer._write_chunk, threading.Event()
+
+    def slow(self, *job):
+        if armed.is_set():
+            armed.clear()
+            time.sleep(0.2)
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+        real(self, *job)
+
+    container.McapContainer._write_chunk = slow
+    with McapLogWriter(sys.argv[1], urdf=FAKE_URDF, words=FAKE_WORDS, metadata={}) as w:
+        for i, (block, times, row, t) in enumerate(run_blocks(20)):
+            w.write_steps(block, times)
+            w.write_trial(row, t)
+            if i in (9, 10):
+                armed.set() if i == 9 else None
+                w.flush()
+                print("flushed", i, flush=True)
+    """
+)
+
+
+def test_ctrl_c_while_a_chunk_is_in_flight_loses_nothing(tmp_path):
+    path = tmp_path / "interrupted.mcap"
+    proc = subprocess.run([sys.executable, "-c", WAIT_INTERRUPTED, str(path)],
+                          capture_output=True, text=True, timeout=60)
+    assert "KeyboardInterrupt" in proc.stderr and proc.returncode != 0
+    assert proc.stdout.split() == ["flushed", "9"]  # the Ctrl-C cut the second flush short
+    log = read_log(path)  # no warning: finished, with every step written before the Ctrl-C
+    assert log.complete
+    assert (log.steps["step"] == np.arange(1100)).all()
+    assert len(log.trials) == 11
+
+
 FULL_DISK = textwrap.dedent(
     """
     import resource, signal, sys
