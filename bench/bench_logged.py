@@ -6,19 +6,28 @@
 Both run the same replication (by default a paper-sized one: 50, 100 and 150 epochs) in this
 process, alternating, best of R.  "Logged" is everything ``--log steps`` does: the pose readout,
 the step blocks (recall rows included), CDR packing and the MCAP file; "off" skips all of it.
-Prints steps/s, the ratio (budget: >= 0.95) and the bytes per step on disk.
+Prints steps/s, the ratio (budget: >= 0.95) and the bytes per step on disk; then what the
+chunk thread's compression costs at each setting, measured on the chunks of the log just
+written (CPU µs per step of compressing them again, and the bytes per step on disk it gives).
 """
 
 from __future__ import annotations
 
 import argparse
+import random
 import tempfile
 import time
 from pathlib import Path
 
+import lz4.frame
+import zstandard
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
+
 from grounding.learner.config import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
+from grounding.logging.mcap_layout import ZSTD_LEVEL
 from grounding.logging.sink import NullSink
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
@@ -35,8 +44,39 @@ def one(config, lexicon, folder: Path | None, **writer) -> tuple[float, int, int
                            metadata={"config": {"toml": to_toml(config)}}, **writer) as sink:
             result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
         size = path.stat().st_size
-        path.unlink()
+        (folder / "last.mcap").unlink(missing_ok=True)
+        path.rename(folder / "last.mcap")  # for compression_costs
     return result.steps / (time.perf_counter() - t), result.steps, size
+
+
+def compression_costs(path: Path, steps: int, size: int, sample: int = 100) -> list[str]:
+    """Each compression setting on (a sample of) the log's own chunks: CPU µs per step to
+    compress them (best of 3) and the file's bytes per step with it, the chunks' share
+    scaled and the rest of the file as it is."""
+    chunks, packed = [], 0
+    with open(path, "rb") as f:
+        for record in StreamReader(f, skip_magic=False, emit_chunks=True).records:
+            if isinstance(record, Chunk):
+                packed += len(record.data)
+                chunks.append(zstandard.ZstdDecompressor().decompress(
+                    record.data, max_output_size=record.uncompressed_size))
+    share = random.Random(0).sample(chunks, min(sample, len(chunks)))
+    fraction = sum(map(len, share)) / sum(map(len, chunks))
+    settings = [(f"zstd {lv}", zstandard.ZstdCompressor(level=lv, write_checksum=True).compress)
+                for lv in (3, 2, 1, -1)]
+    settings.append(("lz4 0", lambda d: lz4.frame.compress(d, compression_level=0)))
+    lines = []
+    for name, compress in settings:
+        best, out = float("inf"), 0
+        for _ in range(3):
+            t = time.thread_time()
+            out = sum(len(compress(d)) for d in share)
+            best = min(best, time.thread_time() - t)
+        on_disk = size - packed + out / fraction
+        mark = "  (the default)" if name == f"zstd {ZSTD_LEVEL}" else ""
+        lines.append(f"  {name:7s}: {best / fraction / steps * 1e6:5.2f} CPU µs/step, "
+                     f"{on_disk / steps:6.1f} bytes/step on disk{mark}")
+    return lines
 
 
 def main() -> None:
@@ -44,7 +84,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--epochs", type=int, nargs=3, default=[50, 100, 150],
                     metavar=("BG", "HG1", "HG2"))
-    # what the chunk thread's compression costs (issue 16): the default is zstd at level 3
+    # what the chunk thread's compression costs (issue 16): the default is zstd at ZSTD_LEVEL
     ap.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
     ap.add_argument("--level", type=int, default=None, help="compression level")
     args = ap.parse_args()
@@ -60,6 +100,7 @@ def main() -> None:
             off.append(one(config, lexicon, None)[0])
             rate, steps, size = one(config, lexicon, Path(tmp), **writer)
             logged.append(rate)
+        costs = compression_costs(Path(tmp) / "last.mcap", steps, size)
     best_off, best_logged = max(off), max(logged)
     print(f"steps per replication: {steps}; compression {args.compression}, level "
           f"{'default' if args.level is None else args.level}")
@@ -67,7 +108,9 @@ def main() -> None:
     print(f"--log steps : {best_logged:9.0f} steps/s   ratio {best_logged / best_off:.3f} "
           f"(budget >= 0.95)")
     print(f"on disk     : {size / steps:9.1f} bytes/step")
-
+    print("the chunk thread's compression, on this log's chunks (best of 3):")
+    for line in costs:
+        print(line)
 
 if __name__ == "__main__":
     main()

@@ -10,6 +10,12 @@ MAGIC = b"\x89MCAP0\r\n"
 RECORD_PREFIX = 9  # opcode u8 + record length u64
 MESSAGE_HEADER = RECORD_PREFIX + 2 + 4 + 8 + 8  # + channel id, sequence, log time, publish time
 COMPRESSIONS = ("zstd", "lz4", "")
+# zstd's level for a chunk that names none.  A step log's chunk thread spends nearly all its
+# time compressing, and in a sweep that fills every core (issue 16) that time is the run's:
+# on a paper replication's chunks, level 1 takes 0.87 CPU µs a step against level 3's 1.44
+# (about 2 % of a 54 µs logged step) for 152 bytes a step on disk against 146 (+4 %).
+# bench/bench_logged.py prints both from one run.
+ZSTD_LEVEL = 1
 
 
 def message_record_dtype(payload_size: int) -> np.dtype:
@@ -44,7 +50,7 @@ class Compressor:
 
             # the frame checksum (xxhash, ~free) makes a damaged chunk fail to decompress
             self._zstd = zstandard.ZstdCompressor(
-                level=3 if level is None else level, write_checksum=True
+                level=ZSTD_LEVEL if level is None else level, write_checksum=True
             )
         elif name == "lz4":
             import lz4.frame

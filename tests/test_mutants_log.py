@@ -242,9 +242,10 @@ def test_the_compression_level_is_the_callers(tmp_path):
 DATA = np.random.default_rng(2).integers(0, 16, 100_000, dtype=np.uint8).tobytes()
 
 
-def test_zstd_defaults_to_level_3_with_a_frame_checksum():
+def test_zstd_defaults_to_level_1_with_a_frame_checksum():
     out = Compressor("zstd", None)(DATA)
-    assert out == zstandard.ZstdCompressor(level=3, write_checksum=True).compress(DATA)
+    assert out == zstandard.ZstdCompressor(level=1, write_checksum=True).compress(DATA)
+    assert out != zstandard.ZstdCompressor(level=3, write_checksum=True).compress(DATA)
     assert zstandard.get_frame_parameters(out).has_checksum
     assert zstandard.ZstdDecompressor().decompress(out) == DATA
 
