@@ -6,10 +6,12 @@
 The same replications (the paper's config with its BG stage whole and HG1 and HG2 cut to 25
 epochs: 179k steps, a quarter of a paper replication's; every step logged, as a sweep runs
 them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
-local Ray instance with num_cpus=2.  Each wall time counts everything a sweep pays per task
+local Ray instance with num_cpus=2; and, as the control that tells the log's share of a lost
+speed-up from the machine's (two physics loops sharing a memory system), the local pool again
+with ``--log off``.  Each wall time counts everything a sweep pays per task
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
-Speed-ups are against the 1-process time of this same run, and the results of every engine are
-checked to be identical (DESIGN.md: 2 cores give ~1.95x).
+Speed-ups are against the 1-process time of this same run (the control's against its own), and
+the results of every logged engine are checked to be identical (DESIGN.md: 2 cores give ~1.95x).
 """
 
 from __future__ import annotations
@@ -31,9 +33,9 @@ from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 
 
-def jobs_for(config, n: int, folder: Path) -> list[tuple[int, Job]]:
+def jobs_for(config, n: int, folder: Path, log: str = "steps") -> list[tuple[int, Job]]:
     lexicon = load_lexicon(config).to_toml()
-    return [(i, Job(config, lexicon, i, str(folder), "steps")) for i in range(n)]
+    return [(i, Job(config, lexicon, i, str(folder), log)) for i in range(n)]
 
 
 def timed(engine, items, width) -> tuple[float, dict[int, dict]]:
@@ -87,6 +89,11 @@ def main() -> None:
             wall, res = timed(engine, jobs_for(config, n, folder), width)
             rows.append((name, width, wall, ""))
             results[(engine, width)] = res
+        for width in (1, 2):  # the control: the same pool, nothing logged
+            folder = Path(tmp) / f"off-{width}"
+            folder.mkdir()
+            wall, _ = timed("local", jobs_for(config, n, folder, "off"), width)
+            rows.append(("local pool, --log off", width, wall, ""))
         if not args.no_ray:
             try:
                 t = time.perf_counter()
@@ -113,7 +120,8 @@ def main() -> None:
         if wall != wall:  # nan
             print(f"{name:22s} {width:7d} {'-':>8s} {'-':>9s} {'-':>9s}  {note}")
             continue
-        print(f"{name:22s} {width:7d} {wall:8.2f} {60 * n / wall:9.1f} {base / wall:8.2f}x"
+        ref = base if "off" not in name else next(r[2] for r in rows if r[0] == name)
+        print(f"{name:22s} {width:7d} {wall:8.2f} {60 * n / wall:9.1f} {ref / wall:8.2f}x"
               f"  {note}")
     once = start_up()
     task = (base - once) / n
