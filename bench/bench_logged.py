@@ -14,7 +14,6 @@ written (CPU µs per step of compressing them again, and the bytes per step on d
 from __future__ import annotations
 
 import argparse
-import random
 import tempfile
 import time
 from pathlib import Path
@@ -49,10 +48,9 @@ def one(config, lexicon, folder: Path | None, **writer) -> tuple[float, int, int
     return result.steps / (time.perf_counter() - t), result.steps, size
 
 
-def compression_costs(path: Path, steps: int, size: int, sample: int = 100) -> list[str]:
-    """Each compression setting on (a sample of) the log's own chunks: CPU µs per step to
-    compress them (best of 3) and the file's bytes per step with it, the chunks' share
-    scaled and the rest of the file as it is."""
+def compression_costs(path: Path, steps: int, size: int) -> list[str]:
+    """Each compression setting on the log's own chunks: CPU µs per step to compress them
+    all (best of 3) and the file's bytes per step with it (its other records as they are)."""
     chunks, packed = [], 0
     with open(path, "rb") as f:
         for record in StreamReader(f, skip_magic=False, emit_chunks=True).records:
@@ -60,8 +58,6 @@ def compression_costs(path: Path, steps: int, size: int, sample: int = 100) -> l
                 packed += len(record.data)
                 chunks.append(zstandard.ZstdDecompressor().decompress(
                     record.data, max_output_size=record.uncompressed_size))
-    share = random.Random(0).sample(chunks, min(sample, len(chunks)))
-    fraction = sum(map(len, share)) / sum(map(len, chunks))
     settings = [(f"zstd {lv}", zstandard.ZstdCompressor(level=lv, write_checksum=True).compress)
                 for lv in (3, 2, 1, -1)]
     settings.append(("lz4 0", lambda d: lz4.frame.compress(d, compression_level=0)))
@@ -70,14 +66,12 @@ def compression_costs(path: Path, steps: int, size: int, sample: int = 100) -> l
         best, out = float("inf"), 0
         for _ in range(3):
             t = time.thread_time()
-            out = sum(len(compress(d)) for d in share)
+            out = sum(len(compress(d)) for d in chunks)
             best = min(best, time.thread_time() - t)
-        on_disk = size - packed + out / fraction
         mark = "  (the default)" if name == f"zstd {ZSTD_LEVEL}" else ""
-        lines.append(f"  {name:7s}: {best / fraction / steps * 1e6:5.2f} CPU µs/step, "
-                     f"{on_disk / steps:6.1f} bytes/step on disk{mark}")
+        lines.append(f"  {name:7s}: {best / steps * 1e6:5.2f} CPU µs/step, "
+                     f"{(size - packed + out) / steps:6.1f} bytes/step on disk{mark}")
     return lines
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -1,7 +1,7 @@
 """Scaling of independent replications: 1 process, 2 processes, Ray workers, in one run.
 
     python bench/bench_scaling.py [--replications 4] [--bg-epochs 50] [--hg-epochs 25]
-                                  [--steps-per-action 100] [--no-ray] [--quick]
+                                  [--steps-per-action 100] [--repeat 2] [--no-ray] [--quick]
 
 The same replications (the paper's config with its BG stage whole and HG1 and HG2 cut to 25
 epochs: 179k steps, a quarter of a paper replication's; every step logged, as a sweep runs
@@ -10,8 +10,10 @@ local Ray instance with num_cpus=2; and, as the control that tells the log's sha
 speed-up from the machine's (two physics loops sharing a memory system), the local pool again
 with ``--log off``.  Each wall time counts everything a sweep pays per task
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
-Speed-ups are against the 1-process time of this same run (the control's against its own), and
-the results of every logged engine are checked to be identical (DESIGN.md: 2 cores give ~1.95x).
+Each figure is the best of ``--repeat`` rounds that alternate the settings.
+Speed-ups are against the 1-process time of this same run (the control's against its own),
+and the results of every logged engine are checked to be identical (DESIGN.md: 2 cores give
+~1.95x).
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ from grounding.experiment.runner import Job
 from grounding.experiment.runner import replicate as run_task
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
+
+# (row name, log level, workers), run in this order in every round
+LOCAL = (("local pool", "steps", 1), ("local pool", "steps", 2),
+         ("local pool, --log off", "off", 1), ("local pool, --log off", "off", 2))
 
 
 def jobs_for(config, n: int, folder: Path, log: str = "steps") -> list[tuple[int, Job]]:
@@ -72,28 +78,31 @@ def main() -> None:
     ap.add_argument("--bg-epochs", type=int, default=50)
     ap.add_argument("--hg-epochs", type=int, default=25, help="HG1 and HG2 epochs")
     ap.add_argument("--steps-per-action", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="rounds; each figure is its best round (the machine is shared)")
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray measurement")
     ap.add_argument("--quick", action="store_true", help="tiny sizes: checks that it runs")
     args = ap.parse_args()
     if args.quick:
         args.replications, args.bg_epochs, args.hg_epochs, args.steps_per_action = 2, 1, 1, 10
+        args.repeat = 1
     config = load_config(overrides={"curriculum": {
         "bg_epochs": args.bg_epochs, "hg1_epochs": args.hg_epochs, "hg2_epochs": args.hg_epochs,
         "steps_per_action": args.steps_per_action}})
     n = args.replications
     rows, results = [], {}
+    best: dict[tuple[str, int], float] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, engine, width in (("local pool", "local", 1), ("local pool", "local", 2)):
-            folder = Path(tmp) / f"{engine}-{width}"
-            folder.mkdir()
-            wall, res = timed(engine, jobs_for(config, n, folder), width)
-            rows.append((name, width, wall, ""))
-            results[(engine, width)] = res
-        for width in (1, 2):  # the control: the same pool, nothing logged
-            folder = Path(tmp) / f"off-{width}"
-            folder.mkdir()
-            wall, _ = timed("local", jobs_for(config, n, folder, "off"), width)
-            rows.append(("local pool, --log off", width, wall, ""))
+        # rounds alternate the settings, so a slow spell of the shared machine falls on all
+        for k in range(args.repeat):
+            for name, log, width in LOCAL:  # the --log off rows: the control, nothing logged
+                folder = Path(tmp) / f"{log}-{width}-{k}"
+                folder.mkdir()
+                wall, res = timed("local", jobs_for(config, n, folder, log), width)
+                best[(name, width)] = min(wall, best.get((name, width), float("inf")))
+                if log == "steps":
+                    results[("local", width)] = res
+        rows += [(name, width, best[(name, width)], "") for name, _, width in LOCAL]
         if not args.no_ray:
             try:
                 t = time.perf_counter()
@@ -103,17 +112,21 @@ def main() -> None:
                 rows.append(("Ray, local instance", 2, float("nan"), str(e)))
             else:
                 try:
-                    folder = Path(tmp) / "ray-2"
-                    folder.mkdir()
-                    wall, res = timed("ray", jobs_for(config, n, folder), 2)
-                    rows.append(("Ray, local instance", 2, wall,
+                    walls = []
+                    for k in range(args.repeat):
+                        folder = Path(tmp) / f"ray-2-{k}"
+                        folder.mkdir()
+                        wall, res = timed("ray", jobs_for(config, n, folder), 2)
+                        walls.append(wall)
+                    rows.append(("Ray, local instance", 2, min(walls),
                                  f"ray.init {init:.1f} s not counted"))
                     results[("ray", 2)] = res
                 finally:
                     ray_module().shutdown()
     steps = results[("local", 1)][0]["steps"]
     base = rows[0][2]
-    print(f"{n} replications of {steps} steps each (logged); cores: {os.cpu_count()}")
+    print(f"{n} replications of {steps} steps each (logged); cores: {os.cpu_count()}; "
+          f"best of {args.repeat}")
     print(f"{'engine':22s} {'workers':>7s} {'wall s':>8s} {'reps/min':>9s} {'speed-up':>9s}"
           f"  note")
     for name, width, wall, note in rows:
