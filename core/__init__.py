@@ -1,1 +1,1 @@
-"""What every part shares: names, the root error, the run-folder format."""
+"""What every part shares: names, the root error, the run-folder format, held Ctrl-C."""

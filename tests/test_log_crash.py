@@ -143,31 +143,37 @@ def test_ctrl_c_finishes_the_file(tmp_path):
 
 
 # The chunk thread holds a chunk in flight and sends the Ctrl-C itself, so it lands while the
-# main thread waits for that chunk (McapContainer.drain) before handing over the next.
+# main thread waits for that chunk (McapContainer.drain) before handing over the next; the
+# chunk is written once the Ctrl-C has reached the caller, and fails if the caller waited on.
 WAIT_INTERRUPTED = textwrap.dedent(
     """
     import os, signal, sys, threading, time
     from grounding.logging import container
     from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
     from grounding.logging.writer import McapLogWriter
-    real, armed = container.McapContainer._write_chunk, threading.Event()
+    real, armed, let_go = container.McapContainer._write_chunk, threading.Event(), threading.Event()
 
-    def slow(self, *job):
+    def held(self, *job):  # the chunk stays in flight until the caller has seen the Ctrl-C
         if armed.is_set():
             armed.clear()
             time.sleep(0.2)
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.2)
+            if not let_go.wait(30):
+                raise OSError("the caller kept waiting for the chunk after the Ctrl-C")
         real(self, *job)
 
-    container.McapContainer._write_chunk = slow
+    container.McapContainer._write_chunk = held
     with McapLogWriter(sys.argv[1], urdf=FAKE_URDF, words=FAKE_WORDS, metadata={}) as w:
         for i, (block, times, row, t) in enumerate(run_blocks(20)):
             w.write_steps(block, times)
             w.write_trial(row, t)
             if i in (9, 10):
                 armed.set() if i == 9 else None
-                w.flush()
+                try:
+                    w.flush()
+                except KeyboardInterrupt:
+                    let_go.set()
+                    raise
                 print("flushed", i, flush=True)
     """
 )

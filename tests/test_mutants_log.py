@@ -226,6 +226,25 @@ def test_a_failed_background_write_is_raised_by_the_callers_next_call(tmp_path):
     assert kinds == ["Header", "Schema", "Channel"]  # the half chunk cut back
 
 
+def test_a_failed_background_write_ends_the_log_at_any_next_call(tmp_path):
+    """Not only finish: the next call that waits for the chunk in flight raises its error
+    and closes the log, and every call after that refuses as on a closed log."""
+    path = tmp_path / "a.mcap"
+    c = McapContainer(path, library="test")
+    sid = c.add_schema("s", "ros2msg", b"")
+    ch = c.add_channel("/a", sid, "cdr")
+    c._file = _Full(c._file)
+    c.add_messages(ch, _payloads(3), np.array([1, 2, 3]) * DT)
+    c.flush_chunk()
+    with pytest.raises(LogWriteError, match="No space left on device"):
+        c.add_metadata("m", {"k": "v"})  # waits for the failed chunk first
+    assert c.closed
+    c._file = c._file.real
+    with pytest.raises(LogWriteError, match="already closed"):
+        c.add_metadata("m", {"k": "v"})
+    assert [type(r).__name__ for r in _records_prefix(path)] == ["Header", "Schema", "Channel"]
+
+
 def test_the_compression_level_is_the_callers(tmp_path):
     data = np.random.default_rng(1).integers(0, 8, 200_000, dtype=np.uint8).tobytes()
     sizes = {}
