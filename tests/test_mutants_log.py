@@ -207,16 +207,22 @@ def test_a_failed_write_on_the_callers_thread_ends_the_log(tmp_path):
     assert [type(r).__name__ for r in _records_prefix(path)] == ["Header", "Schema"]
 
 
-def test_a_failed_background_write_is_raised_by_the_callers_next_call(tmp_path):
-    """The worker that fails to write a chunk leaves the file open: its error is raised, and
-    the file closed, by the caller's next call, finish included, never lost."""
-    path = tmp_path / "a.mcap"
+def _failed_chunk_in_flight(path):
+    """A container whose one chunk is handed to the worker, on a disk that is full."""
     c = McapContainer(path, library="test")
     sid = c.add_schema("s", "ros2msg", b"")
     ch = c.add_channel("/a", sid, "cdr")
     c._file = _Full(c._file)
     c.add_messages(ch, _payloads(3), np.array([1, 2, 3]) * DT)
     c.flush_chunk()  # handed to the worker, whose write fails
+    return c
+
+
+def test_a_failed_background_write_is_raised_by_the_callers_next_call(tmp_path):
+    """The worker that fails to write a chunk leaves the file open: its error is raised, and
+    the file closed, by the caller's next call, finish included, never lost."""
+    path = tmp_path / "a.mcap"
+    c = _failed_chunk_in_flight(path)
     assert c._inflight.exception() is not None  # waits for the worker, raises nothing here
     assert not c.closed
     with pytest.raises(LogWriteError, match="No space left on device"):
@@ -230,12 +236,7 @@ def test_a_failed_background_write_ends_the_log_at_any_next_call(tmp_path):
     """Not only finish: the next call that waits for the chunk in flight raises its error
     and closes the log, and every call after that refuses as on a closed log."""
     path = tmp_path / "a.mcap"
-    c = McapContainer(path, library="test")
-    sid = c.add_schema("s", "ros2msg", b"")
-    ch = c.add_channel("/a", sid, "cdr")
-    c._file = _Full(c._file)
-    c.add_messages(ch, _payloads(3), np.array([1, 2, 3]) * DT)
-    c.flush_chunk()
+    c = _failed_chunk_in_flight(path)
     with pytest.raises(LogWriteError, match="No space left on device"):
         c.add_metadata("m", {"k": "v"})  # waits for the failed chunk first
     assert c.closed
