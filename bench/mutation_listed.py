@@ -14,6 +14,7 @@ kinds (bench/mutation.py).
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
@@ -150,7 +151,14 @@ def _matching(name: str, ids: set[str]) -> bool:
 
 
 def main() -> int:
-    picked = {int(a) for a in sys.argv[1:]}
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("numbers", nargs="*", type=int, metavar="NUMBER",
+                    help=f"only these of the list (1 to {len(LISTED)}); default: all")
+    args = ap.parse_args()
+    wrong = [n for n in args.numbers if not 1 <= n <= len(LISTED)]
+    if wrong:
+        ap.error(f"no mutation numbered {wrong[0]}: the list has 1 to {len(LISTED)}")
+    picked = set(args.numbers)
     bad = 0
     # each named test must fail under its mutation: all cases of a parametrized one run, and
     # one failing case counts
