@@ -12,9 +12,9 @@ MESSAGE_HEADER = RECORD_PREFIX + 2 + 4 + 8 + 8  # + channel id, sequence, log ti
 COMPRESSIONS = ("zstd", "lz4", "")
 # zstd's level for a chunk that names none.  A step log's chunk thread spends nearly all its
 # time compressing, and in a sweep that fills every core (issue 16) that time is the run's:
-# on a paper replication's chunks, level 1 takes 0.87 CPU µs a step against level 3's 1.44
-# (about 2 % of a 54 µs logged step) for 152 bytes a step on disk against 146 (+4 %).
-# bench/bench_logged.py prints both from one run.
+# on a paper replication's chunks, level 1 takes 0.80 CPU µs a step against level 3's 1.52
+# (about 1.3 % of a 54 µs logged step) for 168 bytes a step on disk against 162 (+4 %):
+# bench/bench_logged.py, which prints both from one run (bench/RESULTS.md).
 ZSTD_LEVEL = 1
 
 
