@@ -1,14 +1,18 @@
 """Scaling of independent replications: 1 process, 2 processes, Ray workers, in one run.
 
     python bench/bench_scaling.py [--replications 4] [--bg-epochs 50] [--hg-epochs 25]
-                                  [--steps-per-action 100] [--repeat 2] [--no-ray] [--quick]
+                                  [--steps-per-action 100] [--repeat 3] [--bare-steps N]
+                                  [--no-ray] [--quick]
 
 The same replications (the paper's config with its BG stage whole and HG1 and HG2 cut to 25
 epochs: 179k steps, a quarter of a paper replication's; every step logged, as a sweep runs
 them) go through the sweep's engines: the local spawn pool with 1 and with 2 workers, and a
 local Ray instance with num_cpus=2; and, as the control that tells the log's share of a lost
 speed-up from the machine's (two physics loops sharing a memory system), the local pool again
-with ``--log off``.  Each wall time counts everything a sweep pays per task
+with ``--log off``; and, as the machine's own ceiling, bare stepping of the world a training
+step steps (bench_experiment's floor) in one process and in two at once, timed inside each
+(no start-up): what two physics loops sharing these cores and this memory system give, before
+any of the project's code runs.  Each wall time counts everything a sweep pays per task
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
 Each figure is the best of ``--repeat`` rounds that alternate the settings.
 Speed-ups are against the 1-process time of this same run (the control's against its own),
@@ -69,6 +73,29 @@ def start_up() -> float:
     return best
 
 
+def bare_rates(workers: int, steps: int) -> list[float]:
+    """Bare physics steps/s of each of ``workers`` processes stepping at once: the floor's
+    world and step (bench_experiment.bare_step_time), each timed inside itself, so start-up
+    and imports are not counted."""
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); from bench_experiment import "
+            "bare_step_time; from grounding.learner.config import load_config; "
+            "print(1 / bare_step_time(load_config(), int(sys.argv[2]), 1))")
+    here = str(Path(__file__).resolve().parent)
+    procs = [subprocess.Popen([sys.executable, "-c", code, here, str(steps)],
+                              stdout=subprocess.PIPE, text=True) for _ in range(workers)]
+    return [float(p.communicate()[0]) for p in procs]
+
+
+def machine_ceiling(steps: int, repeat: int) -> tuple[float, float, float]:
+    """(1-process steps/s, 2-process total steps/s, ratio), each the best of ``repeat``
+    alternating rounds."""
+    one = two = 0.0
+    for _ in range(repeat):
+        one = max(one, bare_rates(1, steps)[0])
+        two = max(two, sum(bare_rates(2, steps)))
+    return one, two, two / one
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--replications", type=int, default=4)
@@ -78,14 +105,16 @@ def main() -> None:
     ap.add_argument("--bg-epochs", type=int, default=50)
     ap.add_argument("--hg-epochs", type=int, default=25, help="HG1 and HG2 epochs")
     ap.add_argument("--steps-per-action", type=int, default=100)
-    ap.add_argument("--repeat", type=int, default=2,
+    ap.add_argument("--repeat", type=int, default=3,
                     help="rounds; each figure is its best round (the machine is shared)")
+    ap.add_argument("--bare-steps", type=int, default=100_000,
+                    help="steps of each bare-physics process (the machine's ceiling)")
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray measurement")
     ap.add_argument("--quick", action="store_true", help="tiny sizes: checks that it runs")
     args = ap.parse_args()
     if args.quick:
         args.replications, args.bg_epochs, args.hg_epochs, args.steps_per_action = 2, 1, 1, 10
-        args.repeat = 1
+        args.repeat, args.bare_steps = 1, 2_000
     config = load_config(overrides={"curriculum": {
         "bg_epochs": args.bg_epochs, "hg1_epochs": args.hg_epochs, "hg2_epochs": args.hg_epochs,
         "steps_per_action": args.steps_per_action}})
@@ -123,6 +152,7 @@ def main() -> None:
                     results[("ray", 2)] = res
                 finally:
                     ray_module().shutdown()
+    one, two, ceiling = machine_ceiling(args.bare_steps, args.repeat)
     steps = results[("local", 1)][0]["steps"]
     base = rows[0][2]
     print(f"{n} replications of {steps} steps each (logged); cores: {os.cpu_count()}; "
@@ -136,6 +166,9 @@ def main() -> None:
         ref = base if "off" not in name else next(r[2] for r in rows if r[0] == name)
         print(f"{name:22s} {width:7d} {wall:8.2f} {60 * n / wall:9.1f} {ref / wall:8.2f}x"
               f"  {note}")
+    print(f"the machine's ceiling, bare physics of the floor's world ({args.bare_steps:,} steps "
+          f"a process, start-up not counted): 1 process {one:,.0f} steps/s, 2 at once "
+          f"{two:,.0f} steps/s in all = {ceiling:.2f}x")
     once = start_up()
     task = (base - once) / n
     print(f"a worker's start-up (interpreter, imports, a world): {once:.2f} s, paid once per "
