@@ -180,22 +180,37 @@ def main() -> int:
             extra = paper_run_args(script, args.paper_run, args.quick, extra)
         cmd = " ".join(["python", f"bench/{script.name}", *extra])
         print(f"== {cmd}", file=sys.stderr, flush=True)
+        # The page cache holds written data up to vm.dirty_expire_centisecs (600 s here) before
+        # writing it back; a 10-replication run leaves 1.3 GB of it.  Written back now, it
+        # cannot land in the middle of a later script's timings.
+        os.sync()
+        load = _load1()
         out, rc, wall = run_script(script, extra, args.timeout)
         print(out, file=sys.stderr, flush=True)
         doc = _first_line(script)
         lines += ["", f"## {script.name}", ""]
         if doc:
             lines += [doc, ""]
-        lines += [f"`{cmd}`: {wall:.0f} s" + ("" if rc == 0 else f", FAILED (exit {rc})"),
+        lines += [f"`{cmd}`: {wall:.0f} s, load average {load} at its start"
+                  + ("" if rc == 0 else f", FAILED (exit {rc})"),
                   "", "```", out, "```"]
         if rc:
             failed.append(script.name)
     lines += ["", f"Total: {time.perf_counter() - started:.0f} s."]
     output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text("\n".join(lines) + "\n")
+    partial = output.with_name(f".{output.name}.partial")  # a whole file, or the old one
+    partial.write_text("\n".join(lines) + "\n")
+    partial.replace(output)
     print(f"wrote {output}" + (f"; failed: {', '.join(failed)}" if failed else ""),
           file=sys.stderr)
     return 1 if failed else 0
+
+
+def _load1() -> str:
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "unknown"
 
 
 def _first_line(script: Path) -> str:
