@@ -121,6 +121,10 @@ def main() -> None:
     print(f"floor, {args.replications} replications on {cores} cores: {floor:8.1f} s")
     print(f"training (summary.json)        : {training:8.1f} s "
           f"= {training / floor:.2f} x the floor (budget <= 1.4)")
+    alone = one_rep * args.replications / min(cores, args.replications)
+    print(f"  against {args.replications} unlogged replications at the one-process rate: "
+          f"{training / alone:.2f} x {alone:.1f} s (the log, {cores} loops sharing the machine, "
+          f"worker start-up)")
     print(f"`grounding run --replications {args.replications}`, whole command: {wall:8.1f} s "
           f"(report and replay included)")
 

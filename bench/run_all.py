@@ -9,7 +9,9 @@ reader, replay, and ``bench_scaling.py``: 1 vs 2 processes and Ray workers on th
 one after the other, each in its own process with its default sizes, so each script's ratios
 are measured within one run.  Each script
 prints its own figures; this collects them under the machine they ran on (CPU model, cores,
-memory, Python, load average at the start, date) into ``bench/RESULTS.md``.
+memory, Python; and for each script, when and at which commit it ran and the load average
+at its start) into ``bench/RESULTS.md``.  With ``--only``, the other sections of an existing
+file are kept as they were, so one benchmark can be refreshed alone.
 
 ``--quick`` gives every script tiny sizes (a script's ``--quick`` flag if its ``--help`` shows
 one, else the small flags below) and only checks that the suite runs: its figures mean nothing,
@@ -111,22 +113,15 @@ def commit() -> str:
 
 def machine() -> list[tuple[str, str]]:
     try:
-        load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:
-        load = "unknown"
-    try:
         affinity = len(os.sched_getaffinity(0))
     except AttributeError:
         affinity = os.cpu_count() or 0
     return [
-        ("date", dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")),
-        ("commit", commit()),
         ("cpu", cpu_model()),
         ("cores", f"{os.cpu_count()} ({affinity} usable by this process)"),
         ("memory", memory()),
         ("python", f"{platform.python_version()} ({platform.python_implementation()})"),
         ("system", f"{platform.system()} {platform.release()} {platform.machine()}"),
-        ("load average at start (1, 5, 15 min)", load),
     ]
 
 
@@ -164,15 +159,11 @@ def main() -> int:
     if not found:
         print("no bench/bench_*.py script matches", file=sys.stderr)
         return 2
-    lines = ["# Benchmark results", ""]
-    lines.append("Written by `python bench/run_all.py`" + (" --quick" if args.quick else "")
-                 + "; run it again to refresh this file.  Each section is one script's own "
-                 "output; the ratios inside a section were measured in the same run.")
-    if args.quick:
-        lines += ["", "**QUICK RUN: tiny sizes, the figures below mean nothing.**"]
-    lines += ["", "## Machine", "", "| | |", "|---|---|"]
-    lines += [f"| {k} | {v} |" for k, v in machine()]
-    failed = []
+    stamp = dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    # --only refreshes those sections of the file and keeps the others, each with its stamp
+    kept = (sections(output.read_text()) if args.only and not args.quick and output.exists()
+            else {})
+    failed, done = [], {}
     started = time.perf_counter()
     for script in found:
         extra = quick_args(script) if args.quick else []
@@ -184,19 +175,30 @@ def main() -> int:
         # writing it back; a 10-replication run leaves 1.3 GB of it.  Written back now, it
         # cannot land in the middle of a later script's timings.
         os.sync()
-        load = _load1()
+        load, when = _load1(), dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
         out, rc, wall = run_script(script, extra, args.timeout)
         print(out, file=sys.stderr, flush=True)
         doc = _first_line(script)
-        lines += ["", f"## {script.name}", ""]
-        if doc:
-            lines += [doc, ""]
-        lines += [f"`{cmd}`: {wall:.0f} s, load average {load} at its start"
-                  + ("" if rc == 0 else f", FAILED (exit {rc})"),
-                  "", "```", out, "```"]
+        body = [doc, ""] if doc else []
+        body += [f"`{cmd}`: {wall:.0f} s; run {when} at {commit()}, load average {load} at "
+                 f"its start" + ("" if rc == 0 else f", FAILED (exit {rc})"),
+                 "", "```", out, "```"]
+        done[script.name] = body
         if rc:
             failed.append(script.name)
-    lines += ["", f"Total: {time.perf_counter() - started:.0f} s."]
+    lines = ["# Benchmark results", ""]
+    lines.append("Written by `python bench/run_all.py`" + (" --quick" if args.quick else "")
+                 + "; run it again to refresh this file (`--only NAME` refreshes one section). "
+                 "Each section is one script's own output, with when and at which commit it "
+                 "ran; the ratios inside a section were measured in the same run.")
+    if args.quick:
+        lines += ["", "**QUICK RUN: tiny sizes, the figures below mean nothing.**"]
+    lines += ["", "## Machine", "", "| | |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in machine()]
+    lines += ["", f"Last written {stamp}: {', '.join(done)} in "
+                  f"{time.perf_counter() - started:.0f} s."]
+    for name in sorted({**kept, **done}):
+        lines += ["", f"## {name}", "", *(done[name] if name in done else kept[name])]
     output.parent.mkdir(parents=True, exist_ok=True)
     partial = output.with_name(f".{output.name}.partial")  # a whole file, or the old one
     partial.write_text("\n".join(lines) + "\n")
@@ -204,6 +206,25 @@ def main() -> int:
     print(f"wrote {output}" + (f"; failed: {', '.join(failed)}" if failed else ""),
           file=sys.stderr)
     return 1 if failed else 0
+
+
+def sections(text: str) -> dict[str, list[str]]:
+    """An earlier RESULTS.md's script sections (``## bench_x.py``), each its lines after the
+    heading, blank lines at its ends trimmed."""
+    found: dict[str, list[str]] = {}
+    body: list[str] | None = None
+    for line in text.splitlines():
+        if line.startswith("## "):
+            name = line[3:].strip()
+            body = found[name] = [] if name.startswith("bench_") else None
+        elif body is not None:
+            body.append(line)
+    for lines in (v for v in found.values() if v is not None):
+        while lines and not lines[-1].strip():
+            lines.pop()
+        while lines and not lines[0].strip():
+            lines.pop(0)
+    return {k: v for k, v in found.items() if v is not None}
 
 
 def _load1() -> str:
