@@ -213,8 +213,11 @@ def sections(text: str) -> dict[str, list[str]]:
     heading, blank lines at its ends trimmed."""
     found: dict[str, list[str]] = {}
     body: list[str] | None = None
+    fenced = False  # inside a script's output (```), where "## " is the output's
     for line in text.splitlines():
-        if line.startswith("## "):
+        if line.startswith("```"):
+            fenced = not fenced
+        if line.startswith("## ") and not fenced:
             name = line[3:].strip()
             body = found[name] = [] if name.startswith("bench_") else None
         elif body is not None:
