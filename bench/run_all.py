@@ -175,12 +175,13 @@ def main() -> int:
         # writing it back; a 10-replication run leaves 1.3 GB of it.  Written back now, it
         # cannot land in the middle of a later script's timings.
         os.sync()
-        load, when = _load1(), dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+        load, when, at = (_load1(), dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
+                          commit())  # the checkout the script runs, taken as it starts
         out, rc, wall = run_script(script, extra, args.timeout)
         print(out, file=sys.stderr, flush=True)
         doc = _first_line(script)
         body = [doc, ""] if doc else []
-        body += [f"`{cmd}`: {wall:.0f} s; run {when} at {commit()}, load average {load} at "
+        body += [f"`{cmd}`: {wall:.0f} s; run {when} at {at}, load average {load} at "
                  f"its start" + ("" if rc == 0 else f", FAILED (exit {rc})"),
                  "", "```", out, "```"]
         done[script.name] = body
