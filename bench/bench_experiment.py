@@ -41,11 +41,15 @@ from grounding.logging.sink import NullSink
 from grounding.sim.world import World
 
 
-def bare_step_time(config, steps: int, repeat: int) -> float:
-    """Seconds per ``stepSimulation`` of the world a training step steps."""
+def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
+    """Seconds per ``stepSimulation`` of the world a training step steps.  ``warm()``, if
+    given, is called once the process is warmed up, before the timed rounds (to start several
+    processes' timings together)."""
     best = float("inf")
     with World(config.sim) as world:
         for k in range(repeat + 1):  # the first round warms the process up
+            if k == 1 and warm is not None:
+                warm()
             world.reset()
             if config.sim.demonstrator_replay:
                 world.pause(0)

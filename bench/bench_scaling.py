@@ -76,13 +76,22 @@ def start_up() -> float:
 def bare_rates(workers: int, steps: int) -> list[float]:
     """Bare physics steps/s of each of ``workers`` processes stepping at once: the floor's
     world and step (bench_experiment.bare_step_time), each timed inside itself, so start-up
-    and imports are not counted."""
+    and imports are not counted, and all timed together (each waits, warmed up, for the
+    others), so that no process times its steps while another is still starting."""
     code = ("import sys; sys.path.insert(0, sys.argv[1]); from bench_experiment import "
-            "bare_step_time; from grounding.learner.config import load_config; "
-            "print(1 / bare_step_time(load_config(), int(sys.argv[2]), 1))")
+            "bare_step_time; from grounding.learner.config import load_config\n"
+            "def warm(): print('ready', flush=True); sys.stdin.readline()\n"
+            "print(1 / bare_step_time(load_config(), int(sys.argv[2]), 1, warm), flush=True)")
     here = str(Path(__file__).resolve().parent)
     procs = [subprocess.Popen([sys.executable, "-c", code, here, str(steps)],
-                              stdout=subprocess.PIPE, text=True) for _ in range(workers)]
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for _ in range(workers)]
+    for p in procs:  # every one warmed up ...
+        if p.stdout.readline().strip() != "ready":
+            raise SystemExit(f"a bare-physics process failed (exit {p.wait()})")
+    for p in procs:  # ... then all go
+        p.stdin.write("go\n")
+        p.stdin.flush()
     return [float(p.communicate()[0]) for p in procs]
 
 
