@@ -6,7 +6,9 @@
 Both run the same replication (by default a paper-sized one: 50, 100 and 150 epochs) in this
 process, alternating, best of R.  "Logged" is everything ``--log steps`` does: the pose readout,
 the step blocks (recall rows included), CDR packing and the MCAP file; "off" skips all of it.
-Prints steps/s, the ratio (budget: >= 0.95) and the bytes per step on disk; then what the
+Prints steps/s, the ratio (budget: >= 0.95), the bytes per step on disk and the chunk thread's
+CPU per step as it ran beside the training thread (in one process it has an idle core to
+itself; in a sweep that fills every core it costs wall time); then what the
 chunk thread's compression costs at each setting, measured on the chunks of the log just
 written (CPU µs per step of compressing them again, and the bytes per step on disk it gives).
 """
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -26,26 +29,36 @@ from mcap.stream_reader import StreamReader
 from grounding.learner.config import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
+from grounding.logging.container import WORKER
 from grounding.logging.mcap_layout import ZSTD_LEVEL
 from grounding.logging.sink import NullSink
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
 
-def one(config, lexicon, folder: Path | None, **writer) -> tuple[float, int, int]:
+def one(config, lexicon, folder: Path | None, **writer) -> tuple[float, int, int, float]:
+    """(steps/s, steps, bytes on disk, the chunk thread's CPU seconds) of one replication."""
     t = time.perf_counter()
     if folder is None:
         result, _ = run_replication(config, lexicon, 0, NullSink(), log_steps=False)
-        size = 0
+        size, chunk_cpu = 0, 0.0
     else:
         path = folder / f"bench-{time.perf_counter_ns()}.mcap"
         with McapLogWriter(path, urdf=robot_urdf(), words=lexicon.by_unit(),
                            metadata={"config": {"toml": to_toml(config)}}, **writer) as sink:
             result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+            chunk_cpu = chunk_thread_cpu()  # before the writer's end stops the thread
         size = path.stat().st_size
         (folder / "last.mcap").unlink(missing_ok=True)
         path.rename(folder / "last.mcap")  # for compression_costs
-    return result.steps / (time.perf_counter() - t), result.steps, size
+    return result.steps / (time.perf_counter() - t), result.steps, size, chunk_cpu
+
+
+def chunk_thread_cpu() -> float:
+    """CPU seconds of the log's chunk thread so far, as it ran beside the training thread
+    (compressing, the CRCs, writing), which compression_costs' offline figures leave out."""
+    return sum(time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+               for t in threading.enumerate() if t.name.startswith(WORKER))
 
 
 def compression_costs(path: Path, steps: int, size: int) -> list[str]:
@@ -88,12 +101,13 @@ def main() -> None:
     config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
                                                    "hg2_epochs": hg2}})
     lexicon = Lexicon.load()
-    off, logged, size, steps = [], [], 0, 0
+    off, logged, chunk_cpu, size, steps = [], [], [], 0, 0
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.repeat):
             off.append(one(config, lexicon, None)[0])
-            rate, steps, size = one(config, lexicon, Path(tmp), **writer)
+            rate, steps, size, cpu = one(config, lexicon, Path(tmp), **writer)
             logged.append(rate)
+            chunk_cpu.append(cpu)
         costs = compression_costs(Path(tmp) / "last.mcap", steps, size)
     best_off, best_logged = max(off), max(logged)
     print(f"steps per replication: {steps}; compression {args.compression}, level "
@@ -102,6 +116,8 @@ def main() -> None:
     print(f"--log steps : {best_logged:9.0f} steps/s   ratio {best_logged / best_off:.3f} "
           f"(budget >= 0.95)")
     print(f"on disk     : {size / steps:9.1f} bytes/step")
+    print(f"chunk thread: {min(chunk_cpu) / steps * 1e6:9.2f} CPU µs/step in place, beside the "
+          f"training thread (a core that is idle here and busy in a sweep)")
     print("the chunk thread's compression, on this log's chunks (best of 3):")
     for line in costs:
         print(line)
