@@ -1,6 +1,7 @@
 """The paper experiment against its physics floor, in one run.
 
-    python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R] [--keep RUN]
+    python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R]
+                                     [--turns A B] [--keep RUN]
 
 The floor of an experiment is its physics (DESIGN.md, "Performance budget"): the number of
 physics steps it takes times the bare step time of the world it steps, divided by the cores.
@@ -13,11 +14,19 @@ This script measures, one after the other on the same machine:
    replication's training rate in one process;
 3. ``grounding run --replications N`` as a user runs it, in a subprocess: the training time
    (``summary.json``'s ``elapsed_s``) and the wall time of the whole command, report and replay
-   included.
+   included.  It runs in turns (bench/sliced.py) with a process that does nothing but bare
+   steps of that world: A seconds the run, B seconds bare physics (default 5 and 0.5), the
+   other stopped.  That gives the bare step time *beside* the run, in the spells of the shared
+   host it met: on this VM a core's speed moves by up to 10 % over minutes (the best-of-R
+   figure of step 1 ran at 68-75 us across one day's runs), as much as the budget's margin.
+   The run's own clocks count the bare turns too; the turns that fell within its training
+   (from its config.toml to its summary.json) are taken off.
 
-It prints the floor, the training time and their ratio (the budget: at most 1.4).  ``--keep RUN``
-keeps the run of step 3 in a new folder RUN (for ``bench_scan.py --from RUN``, which then reads
-a real 10-replication paper run rather than a fake one).
+It prints the floor, the training time and their ratio (the budget: at most 1.4), with the
+bare step beside the run and, for comparison, with step 1's.  (The run's log is written back
+to disk by the kernel in the bare turns too: bench_logged.py measures the log's own cost.)
+``--keep RUN`` keeps the run of step 3 in a new folder RUN (for ``bench_scan.py --from RUN``,
+which then reads a real 10-replication paper run rather than a fake one).
 """
 
 from __future__ import annotations
@@ -25,13 +34,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
+import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import pybullet
+from sliced import last_json, run_sliced, stop_here
 
 from grounding.learner import kernels
 from grounding.learner.config import load_config
@@ -59,6 +69,31 @@ def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
             if k:
                 best = min(best, (time.perf_counter() - t) / steps)
     return best
+
+
+def bare_stepping(config, steps: int) -> None:
+    """The bare side of the turns: stopped, warmed up, until its first turn; then bare steps
+    (a reset every ``steps``, as bare_step_time's rounds) until SIGTERM, and their number on
+    stdout."""
+    ended = []
+    signal.signal(signal.SIGTERM, lambda *_: ended.append(True))
+    done = 0
+    with World(config.sim) as world:
+        for k in range(-1, 1 << 62):
+            world.reset()
+            if config.sim.demonstrator_replay:
+                world.pause(0)
+            if k < 0:  # the warm-up round
+                for _ in range(steps):
+                    world.step()
+                stop_here()
+                continue
+            for _ in range(steps):
+                world.step()
+                done += 1
+                if ended:
+                    print(json.dumps({"steps": done}), flush=True)
+                    return
 
 
 def physics_steps(config) -> tuple[int, int, float]:
@@ -93,6 +128,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override for every part (e.g. sim.motor=torque)")
+    ap.add_argument("--turns", type=float, nargs=2, default=[5.0, 0.5], metavar=("A", "B"),
+                    help="seconds of the run's turns and of the bare turns (default 5 0.5)")
+    ap.add_argument("--bare-child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--keep", type=Path, metavar="RUN",
                     help="keep the timed run in this new folder (default: a temporary one)")
     args = ap.parse_args()
@@ -101,6 +139,9 @@ def main() -> None:
     from grounding.core.config import parse_overrides
 
     config = load_config(overrides=parse_overrides(args.set))
+    if args.bare_child:
+        bare_stepping(config, args.bare_steps)
+        return
     cores = os.cpu_count() or 1
     step_time = bare_step_time(config, args.bare_steps, args.repeat)
     n_physics, n_logged, one_rep = physics_steps(config)
@@ -110,27 +151,38 @@ def main() -> None:
                "--replications", str(args.replications), "--out", str(out)]
         for item in args.set:
             cmd += ["--set", item]
-        t = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - t
+        bare = [sys.executable, __file__, "--bare-child", "--bare-steps", str(args.bare_steps)]
+        for item in args.set:
+            bare += ["--set", item]
+        run_turn, bare_turn = args.turns
+        turns = run_sliced({"run": cmd, "bare": bare}, {"run": run_turn, "bare": bare_turn},
+                           self_stopping=("bare",), open_ended=("bare",))
         summary = json.loads((out / "summary.json").read_text())
-    training = summary["elapsed_s"]
-    floor = n_physics * args.replications * step_time / min(cores, args.replications)
-    print(f"bare step of the world stepped : {step_time * 1e6:8.1f} us "
-          f"({1 / step_time:,.0f} steps/s, best of {args.repeat})")
+        began, ended = ((out / name).stat().st_mtime for name in ("config.toml", "summary.json"))
+    wall = turns["run"].seconds
+    training = summary["elapsed_s"] - turns["bare"].within(began, ended)
+    bare_steps = last_json(turns["bare"].stdout)["steps"]
+    beside = turns["bare"].seconds / bare_steps
+    per_core = n_physics * args.replications / min(cores, args.replications)
+    floor = per_core * beside
+    print(f"bare step of the world stepped : {beside * 1e6:8.1f} us "
+          f"({1 / beside:,.0f} steps/s, beside the run: {bare_steps:,} steps in "
+          f"{len(turns['bare'].spans)} turns)")
+    print(f"  before the run, best of {args.repeat}   : {step_time * 1e6:8.1f} us")
     print(f"physics steps per replication  : {n_physics:,} "
           f"({n_logged:,} logged control steps)")
     print(f"one replication in one process : {one_rep:8.1f} s "
-          f"= {one_rep / (n_physics * step_time):.2f} x its floor")
+          f"= {one_rep / (n_physics * step_time):.2f} x its floor (with the bare step before it)")
     print(f"floor, {args.replications} replications on {cores} cores: {floor:8.1f} s")
     print(f"training (summary.json)        : {training:8.1f} s "
-          f"= {training / floor:.2f} x the floor (budget <= 1.4)")
+          f"= {training / floor:.2f} x the floor (budget <= 1.4); "
+          f"{training / (per_core * step_time):.2f} x with the bare step before the run")
     alone = one_rep * args.replications / min(cores, args.replications)
     print(f"  against {args.replications} unlogged replications at the one-process rate: "
           f"{training / alone:.2f} x {alone:.1f} s (the log, {cores} loops sharing the machine, "
           f"worker start-up)")
     print(f"`grounding run --replications {args.replications}`, whole command: {wall:8.1f} s "
-          f"(report and replay included)")
+          f"(report and replay included; its own turns)")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,19 @@
 """A logged replication against the same replication with ``--log off``, in one run.
 
-    python bench/bench_logged.py [--repeat R] [--epochs BG HG1 HG2]
+    python bench/bench_logged.py [--repeat R] [--slice S] [--epochs BG HG1 HG2]
                                  [--compression zstd|lz4|none] [--level L]
 
-Both run the same replication (by default a paper-sized one: 50, 100 and 150 epochs) in this
-process, alternating, best of R.  "Logged" is everything ``--log steps`` does: the pose readout,
-the step blocks (recall rows included), CDR packing and the MCAP file; "off" skips all of it.
+Both run the same replication (by default a paper-sized one: 50, 100 and 150 epochs), each in a
+process of its own, *time-sliced*: the two processes take turns of S seconds (default 1), the
+other one stopped (SIGSTOP) meanwhile, so each meets the same spells of a noisy host.  Run one
+after the other, a 40 s replication's speed on this shared machine moves by up to 10 % between
+runs, more than the 5 % under test (best-of-2 alternating runs of the same code gave 0.917,
+0.999 and 1.069).  Each process's time is the sum of its turns; R rounds of the pair, the
+ratio from all of them together (each round's is printed too).  "Logged" is everything
+``--log steps`` does: the pose readout, the step blocks (recall rows included), CDR packing and
+the MCAP file; "off" skips all of it.  When the logged process runs, its chunk thread has the
+other core, as in a single run.
+
 Prints steps/s, the ratio (budget: >= 0.95), the bytes per step on disk and the chunk thread's
 CPU per step as it ran beside the training thread (in one process it has an idle core to
 itself; in a sweep that fills every core it costs wall time); then what the
@@ -16,6 +24,8 @@ written (CPU µs per step of compressing them again, and the bytes per step on d
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import tempfile
 import threading
 import time
@@ -25,6 +35,7 @@ import lz4.frame
 import zstandard
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
+from sliced import last_json, run_sliced, stop_here
 
 from grounding.learner.config import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
@@ -36,22 +47,34 @@ from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
 
-def one(config, lexicon, folder: Path | None, **writer) -> tuple[float, int, int, float]:
-    """(steps/s, steps, bytes on disk, the chunk thread's CPU seconds) of one replication."""
-    t = time.perf_counter()
-    if folder is None:
+def one(config, lexicon, log: Path | None, **writer) -> dict:
+    """Steps, bytes on disk and the chunk thread's CPU seconds of one replication (logged to
+    ``log``, or ``--log off`` if None)."""
+    if log is None:
         result, _ = run_replication(config, lexicon, 0, NullSink(), log_steps=False)
-        size, chunk_cpu = 0, 0.0
-    else:
-        path = folder / f"bench-{time.perf_counter_ns()}.mcap"
-        with McapLogWriter(path, urdf=robot_urdf(), words=lexicon.by_unit(),
-                           metadata={"config": {"toml": to_toml(config)}}, **writer) as sink:
-            result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
-            chunk_cpu = chunk_thread_cpu()  # before the writer's end stops the thread
-        size = path.stat().st_size
-        (folder / "last.mcap").unlink(missing_ok=True)
-        path.rename(folder / "last.mcap")  # for compression_costs
-    return result.steps / (time.perf_counter() - t), result.steps, size, chunk_cpu
+        return {"steps": result.steps, "size": 0, "chunk_cpu": 0.0}
+    with McapLogWriter(log, urdf=robot_urdf(), words=lexicon.by_unit(),
+                       metadata={"config": {"toml": to_toml(config)}}, **writer) as sink:
+        result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+        chunk_cpu = chunk_thread_cpu()  # before the writer's end stops the thread
+    return {"steps": result.steps, "size": log.stat().st_size, "chunk_cpu": chunk_cpu}
+
+
+def child(config, lexicon, log: Path | None, writer: dict) -> None:
+    """One side of a pair: stopped, imports done, until its first turn; then the
+    replication, and its figures on stdout as one JSON line."""
+    stop_here()
+    print(json.dumps(one(config, lexicon, log, **writer)), flush=True)
+
+
+def sliced_pair(argv: list[str], log: Path, turn_s: float) -> dict[str, tuple[float, dict]]:
+    """The off and the logged replication in turns of ``turn_s``: per side, the seconds it
+    ran (the sum of its turns) and its figures."""
+    base = [sys.executable, __file__, *argv, "--child"]
+    got = run_sliced({"off": [*base, "off"], "steps": [*base, str(log)]}, turn_s,
+                     self_stopping=("off", "steps"))
+    return {name: (t.seconds, last_json(t.stdout))
+            for name, t in got.items()}
 
 
 def chunk_thread_cpu() -> float:
@@ -86,41 +109,59 @@ def compression_costs(path: Path, steps: int, size: int) -> list[str]:
                      f"{(size - packed + out) / steps:6.1f} bytes/step on disk{mark}")
     return lines
 
+def _rate(rounds: list[dict], side: str) -> float:
+    """Steps/s of one side over the given rounds: all its steps over all its turns."""
+    return sum(r[side][1]["steps"] for r in rounds) / sum(r[side][0] for r in rounds)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2, help="rounds of the sliced pair")
+    ap.add_argument("--slice", type=float, default=1.0, metavar="S",
+                    help="seconds of each turn (default 1)")
     ap.add_argument("--epochs", type=int, nargs=3, default=[50, 100, 150],
                     metavar=("BG", "HG1", "HG2"))
     # what the chunk thread's compression costs (issue 16): the default is zstd at ZSTD_LEVEL
     ap.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
     ap.add_argument("--level", type=int, default=None, help="compression level")
+    ap.add_argument("--child", help=argparse.SUPPRESS)  # "off", or the log to write
     args = ap.parse_args()
     writer = {"compression": "" if args.compression == "none" else args.compression,
               "compression_level": args.level}
     bg, hg1, hg2 = args.epochs
-    config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
-                                                   "hg2_epochs": hg2}})
-    lexicon = Lexicon.load()
-    off, logged, chunk_cpu, size, steps = [], [], [], 0, 0
+    if args.child:
+        config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
+                                                       "hg2_epochs": hg2}})
+        log = None if args.child == "off" else Path(args.child)
+        child(config, Lexicon.load(), log, writer)
+        return
+    argv = ["--epochs", *map(str, args.epochs), "--compression", args.compression]
+    if args.level is not None:
+        argv += ["--level", str(args.level)]
+    rounds = []
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(args.repeat):
-            off.append(one(config, lexicon, None)[0])
-            rate, steps, size, cpu = one(config, lexicon, Path(tmp), **writer)
-            logged.append(rate)
-            chunk_cpu.append(cpu)
-        costs = compression_costs(Path(tmp) / "last.mcap", steps, size)
-    best_off, best_logged = max(off), max(logged)
+        for k in range(args.repeat):
+            log = Path(tmp) / f"round-{k}.mcap"
+            rounds.append(sliced_pair(argv, log, args.slice))
+        last = rounds[-1]["steps"][1]
+        steps, size = last["steps"], last["size"]
+        costs = compression_costs(log, steps, size)
+    rate = {side: _rate(rounds, side) for side in ("off", "steps")}
+    each = ", ".join(f"{_rate([r], 'steps') / _rate([r], 'off'):.3f}" for r in rounds)
+    chunk_cpu = min(r["steps"][1]["chunk_cpu"] for r in rounds)
     print(f"steps per replication: {steps}; compression {args.compression}, level "
-          f"{'default' if args.level is None else args.level}")
-    print(f"--log off   : {best_off:9.0f} steps/s")
-    print(f"--log steps : {best_logged:9.0f} steps/s   ratio {best_logged / best_off:.3f} "
-          f"(budget >= 0.95)")
+          f"{'default' if args.level is None else args.level}; {args.repeat} rounds, "
+          f"turns of {args.slice:g} s")
+    print(f"--log off   : {rate['off']:9.0f} steps/s")
+    print(f"--log steps : {rate['steps']:9.0f} steps/s   ratio {rate['steps'] / rate['off']:.3f} "
+          f"(budget >= 0.95; each round: {each})")
     print(f"on disk     : {size / steps:9.1f} bytes/step")
-    print(f"chunk thread: {min(chunk_cpu) / steps * 1e6:9.2f} CPU µs/step in place, beside the "
+    print(f"chunk thread: {chunk_cpu / steps * 1e6:9.2f} CPU µs/step in place, beside the "
           f"training thread (a core that is idle here and busy in a sweep)")
     print("the chunk thread's compression, on this log's chunks (best of 3):")
     for line in costs:
         print(line)
+
 
 if __name__ == "__main__":
     main()
