@@ -116,7 +116,7 @@ def _rate(rounds: list[dict], side: str) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=2, help="rounds of the sliced pair")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds of the sliced pair")
     ap.add_argument("--slice", type=float, default=1.0, metavar="S",
                     help="seconds of each turn (default 1)")
     ap.add_argument("--epochs", type=int, nargs=3, default=[50, 100, 150],
