@@ -1,7 +1,7 @@
 """The paper experiment against its physics floor, in one run.
 
     python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R]
-                                     [--turns A B] [--keep RUN]
+                                     [--turns A B] [--no-control] [--keep RUN]
 
 The floor of an experiment is its physics (DESIGN.md, "Performance budget"): the number of
 physics steps it takes times the bare step time of the world it steps, divided by the cores.
@@ -21,6 +21,8 @@ This script measures, one after the other on the same machine:
    figure of step 1 ran at 68-75 us across one day's runs), as much as the budget's margin.
    The run's own clocks count the bare turns too; the turns that fell within its training
    (from its config.toml to its summary.json) are taken off.
+4. the control, unless ``--no-control``: the same run with ``--log off``, in the same turns
+   (A seconds each), so the log's share of the training time is measured in the same spells.
 
 It prints the floor, the training time and their ratio (the budget: at most 1.4), with the
 bare step beside the run and, for comparison, with step 1's.  (The run's log is written back
@@ -96,6 +98,24 @@ def bare_stepping(config, steps: int) -> None:
                     return
 
 
+def run_command(args, out: Path, *extra: str) -> list[str]:
+    """``grounding run`` of the benchmark's experiment, as a user types it, into ``out``."""
+    cmd = [sys.executable, "-m", "grounding.cli.main", "run", "--quiet",
+           "--replications", str(args.replications), "--out", str(out), *extra]
+    for item in args.set:
+        cmd += ["--set", item]
+    return cmd
+
+
+def own_training(folder: Path, turns: dict, name: str) -> float:
+    """A run's training time (its summary.json's, from its config.toml's writing to its
+    summary's) less the other commands' turns that fell inside it."""
+    summary = json.loads((folder / "summary.json").read_text())
+    began, ended = ((folder / f).stat().st_mtime for f in ("config.toml", "summary.json"))
+    return summary["elapsed_s"] - sum(t.within(began, ended) for other, t in turns.items()
+                                      if other != name)
+
+
 def physics_steps(config) -> tuple[int, int, float]:
     """(physics steps, logged control steps, seconds) of replication 0, counted in-process."""
     count = [0]
@@ -130,6 +150,8 @@ def main() -> None:
                     help="config override for every part (e.g. sim.motor=torque)")
     ap.add_argument("--turns", type=float, nargs=2, default=[5.0, 0.5], metavar=("A", "B"),
                     help="seconds of the run's turns and of the bare turns (default 5 0.5)")
+    ap.add_argument("--no-control", dest="control", action="store_false",
+                    help="skip the control: the same run with --log off, in the same turns")
     ap.add_argument("--bare-child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--keep", type=Path, metavar="RUN",
                     help="keep the timed run in this new folder (default: a temporary one)")
@@ -146,21 +168,19 @@ def main() -> None:
     step_time = bare_step_time(config, args.bare_steps, args.repeat)
     n_physics, n_logged, one_rep = physics_steps(config)
     with tempfile.TemporaryDirectory() as tmp:
-        out = args.keep or Path(tmp) / "run"
-        cmd = [sys.executable, "-m", "grounding.cli.main", "run", "--quiet",
-               "--replications", str(args.replications), "--out", str(out)]
-        for item in args.set:
-            cmd += ["--set", item]
+        out, off = args.keep or Path(tmp) / "run", Path(tmp) / "off"
         bare = [sys.executable, __file__, "--bare-child", "--bare-steps", str(args.bare_steps)]
         for item in args.set:
             bare += ["--set", item]
+        commands = {"run": run_command(args, out), "bare": bare}
+        if args.control:
+            commands["off"] = run_command(args, off, "--log", "off")
         run_turn, bare_turn = args.turns
-        turns = run_sliced({"run": cmd, "bare": bare}, {"run": run_turn, "bare": bare_turn},
+        turns = run_sliced(commands, {"run": run_turn, "off": run_turn, "bare": bare_turn},
                            self_stopping=("bare",), open_ended=("bare",))
-        summary = json.loads((out / "summary.json").read_text())
-        began, ended = ((out / name).stat().st_mtime for name in ("config.toml", "summary.json"))
+        training = own_training(out, turns, "run")
+        training_off = own_training(off, turns, "off") if args.control else None
     wall = turns["run"].seconds
-    training = summary["elapsed_s"] - turns["bare"].within(began, ended)
     bare_steps = last_json(turns["bare"].stdout)["steps"]
     beside = turns["bare"].seconds / bare_steps
     per_core = n_physics * args.replications / min(cores, args.replications)
@@ -183,6 +203,10 @@ def main() -> None:
           f"worker start-up)")
     print(f"`grounding run --replications {args.replications}`, whole command: {wall:8.1f} s "
           f"(report and replay included; its own turns)")
+    if training_off is not None:
+        print(f"control, the same run with --log off, in the same turns: {training_off:.1f} s "
+              f"= {training_off / floor:.2f} x the floor; the log's share of training: "
+              f"{training / training_off:.2f} x")
 
 
 if __name__ == "__main__":
