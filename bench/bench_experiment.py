@@ -17,8 +17,9 @@ This script measures, one after the other on the same machine:
    included.  It runs in turns (bench/sliced.py) with a process that does nothing but bare
    steps of that world: A seconds the run, B seconds bare physics (default 5 and 0.5), the
    other stopped.  That gives the bare step time *beside* the run, in the spells of the shared
-   host it met: on this VM a core's speed moves by up to 10 % over minutes (the best-of-R
-   figure of step 1 ran at 68-75 us across one day's runs), as much as the budget's margin.
+   host it met: on this VM a core's speed moves by 10-20 % over minutes (step 1's best-of-R
+   figure ran at 68-78 us across one day's runs, and once the bare turns beside a run came
+   out at 82.5 us against 68.8 us just before it), more than the budget's margin.
    The run's own clocks count the bare turns too; the turns that fell within its training
    (from its config.toml to its summary.json) are taken off.
 4. the control, unless ``--no-control``: the same run with ``--log off``, in the same turns

@@ -8,11 +8,11 @@ process of its own, *time-sliced*: the two processes take turns of S seconds (de
 other one stopped (SIGSTOP) meanwhile, so each meets the same spells of a noisy host.  Run one
 after the other, a 40 s replication's speed on this shared machine moves by up to 10 % between
 runs, more than the 5 % under test (best-of-2 alternating runs of the same code gave 0.917,
-0.999 and 1.069).  Each process's time is the sum of its turns; R rounds of the pair, the
-ratio from all of them together (each round's is printed too).  "Logged" is everything
-``--log steps`` does: the pose readout, the step blocks (recall rows included), CDR packing and
-the MCAP file; "off" skips all of it.  When the logged process runs, its chunk thread has the
-other core, as in a single run.
+0.999 and 1.069; in turns, 0.919 and 0.924).  Each process's time is the sum of its turns;
+R rounds of the pair, the ratio from all of them together (each round's is printed too).
+"Logged" is everything ``--log steps`` does: the pose readout, the step blocks (recall rows
+included), CDR packing and the MCAP file; "off" skips all of it.  When the logged process
+runs, its chunk thread has the other core, as in a single run.
 
 Prints steps/s, the ratio (budget: >= 0.95), the bytes per step on disk and the chunk thread's
 CPU per step as it ran beside the training thread (in one process it has an idle core to
@@ -73,8 +73,7 @@ def sliced_pair(argv: list[str], log: Path, turn_s: float) -> dict[str, tuple[fl
     base = [sys.executable, __file__, *argv, "--child"]
     got = run_sliced({"off": [*base, "off"], "steps": [*base, str(log)]}, turn_s,
                      self_stopping=("off", "steps"))
-    return {name: (t.seconds, last_json(t.stdout))
-            for name, t in got.items()}
+    return {name: (t.seconds, last_json(t.stdout)) for name, t in got.items()}
 
 
 def chunk_thread_cpu() -> float:
@@ -108,6 +107,7 @@ def compression_costs(path: Path, steps: int, size: int) -> list[str]:
         lines.append(f"  {name:7s}: {best / steps * 1e6:5.2f} CPU µs/step, "
                      f"{(size - packed + out) / steps:6.1f} bytes/step on disk{mark}")
     return lines
+
 
 def _rate(rounds: list[dict], side: str) -> float:
     """Steps/s of one side over the given rounds: all its steps over all its turns."""
