@@ -54,6 +54,13 @@ from grounding.logging.sink import NullSink
 from grounding.sim.world import World
 
 
+def _as_training_starts(world, config) -> None:
+    """The world as an action of training steps it: reset, the replayed demonstrator asleep."""
+    world.reset()
+    if config.sim.demonstrator_replay:
+        world.pause(0)
+
+
 def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
     """Seconds per ``stepSimulation`` of the world a training step steps.  ``warm()``, if
     given, is called once the process is warmed up, before the timed rounds (to start several
@@ -63,9 +70,7 @@ def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
         for k in range(repeat + 1):  # the first round warms the process up
             if k == 1 and warm is not None:
                 warm()
-            world.reset()
-            if config.sim.demonstrator_replay:
-                world.pause(0)
+            _as_training_starts(world, config)
             t = time.perf_counter()
             for _ in range(steps):
                 world.step()
@@ -83,9 +88,7 @@ def bare_stepping(config, steps: int) -> None:
     done = 0
     with World(config.sim) as world:
         for k in range(-1, 1 << 62):
-            world.reset()
-            if config.sim.demonstrator_replay:
-                world.pause(0)
+            _as_training_starts(world, config)
             if k < 0:  # the warm-up round
                 for _ in range(steps):
                     world.step()
