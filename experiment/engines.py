@@ -28,6 +28,7 @@ import queue as queue_mod
 import signal
 import socket
 import sys
+import time
 import traceback
 from collections import deque
 from collections.abc import Callable
@@ -40,6 +41,10 @@ from grounding.learner.replication import ReplicationResult, replication_seed
 
 RAY_CONNECT_TIMEOUT_S = 3.0
 POLL_S = 0.2
+# How often a worker sends its progress.  A put wakes the queue's feeder thread, which pickles
+# and writes it: once a trial (~5 ms of training) that was a thread switch every trial, on a
+# core the other worker needs (issue 16); the bar refreshes at POLL_S anyway.
+PROGRESS_EVERY_S = 0.25
 
 OnResult = Callable[[Any, Any, dict], None]
 
@@ -64,10 +69,35 @@ def _init_worker(progress_queue, stop_event) -> None:
     _progress, _stop = progress_queue, stop_event
 
 
+_unsent: dict[Any, int] = {}
+_sent_at = 0.0
+
+
 def report_progress(key: Any, n: int) -> None:
-    """From a task: ``n`` more units done (nothing happens outside a pool that asked)."""
-    if _progress is not None:
+    """From a task: ``n`` more units done (nothing happens outside a pool that asked).  Sent
+    every PROGRESS_EVERY_S, and whatever is left when the task ends (``_task``)."""
+    if _progress is None:
+        return
+    _unsent[key] = _unsent.get(key, 0) + n
+    if time.monotonic() - _sent_at >= PROGRESS_EVERY_S:
+        _send_progress()
+
+
+def _send_progress() -> None:
+    global _sent_at
+    for key, n in _unsent.items():
         _progress.put((key, n))
+    _unsent.clear()
+    _sent_at = time.monotonic()
+
+
+def _task(fn: Callable[[Any], dict], job) -> dict:
+    """A task in a pool worker: its progress is all sent before its result."""
+    try:
+        return fn(job)
+    finally:
+        if _progress is not None:
+            _send_progress()
 
 
 def stop_requested() -> bool:
@@ -140,7 +170,7 @@ class _Pass:
         """Submit what fits, hand on what finished; False when this pass is over."""
         while source and len(running) < self.width and not self.interrupted and not crashed:
             key, job = source.popleft()
-            running[pool.submit(fn, job)] = (key, job)
+            running[pool.submit(_task, fn, job)] = (key, job)
         if not running:
             return False
         done, _ = wait(list(running), timeout=POLL_S, return_when=FIRST_COMPLETED)

@@ -7,6 +7,7 @@ the initial weights and the trial order are drawn from it, and the physics has n
 
 from __future__ import annotations
 
+import gc
 import statistics
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -82,6 +83,12 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
     cur = config.curriculum
     with open_world(config) as world:
         session = Session(world, network, lexicon, config, sink, log_steps=log_steps)
+        # What exists now (the modules, numba's dispatchers, the world) lives as long as the
+        # replication: out of the collector's sight, a full collection no longer walks it
+        # (~0.5 % of a replication's time; issue 16).  Garbage is collected first, so that
+        # none of it is frozen for good.
+        gc.collect()
+        gc.freeze()
         stage = None
         last = 0
         for trial in trials(lexicon, cur, rng):

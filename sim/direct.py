@@ -12,7 +12,9 @@ wrappers do, so the physics and the step data are the same to the bit
 (tests/test_direct_io.py holds it against the Python path).
 
 The joints' and the base's state come from one state request, where the wrappers make two;
-both read the same state, since nothing steps in between.
+both read the same state, since nothing steps in between.  The joints' positions are read from
+the answer's state vector q at their q indices, the doubles ``b3GetJointState`` copies out,
+without its lookup of each joint's info on every call.
 
 Where the table cannot be found or does not answer as pybullet does (a stripped build,
 another pybullet), ``robot_io`` returns None and the loop goes through pybullet's Python
@@ -41,10 +43,9 @@ _FUNCTIONS = ("b3JointControlCommandInit2", "b3JointControlSetDesiredPosition",
               "b3JointControlSetKp", "b3JointControlSetDesiredVelocity", "b3JointControlSetKd",
               "b3JointControlSetMaximumForce", "b3JointControlSetDesiredForceTorque",
               "b3SubmitClientCommandAndWaitStatus", "b3InitStepSimulationCommand",
-              "b3GetStatusType", "b3RequestActualStateCommandInit", "b3GetJointState",
-              "b3GetStatusActualState")
+              "b3GetStatusType", "b3RequestActualStateCommandInit", "b3GetStatusActualState")
 (CONTROL_INIT, SET_POSITION, SET_KP, SET_VELOCITY, SET_KD, SET_MAX_FORCE, SET_TORQUE, SUBMIT,
- STEP_INIT, STATUS_TYPE, STATE_INIT, JOINT_STATE, ACTUAL_STATE) = range(len(_FUNCTIONS))
+ STEP_INIT, STATUS_TYPE, STATE_INIT, ACTUAL_STATE) = range(len(_FUNCTIONS))
 # SharedMemoryPublic.h (bullet3 3.2.x): EnumSharedMemoryServerStatus and the control modes
 # (pybullet.POSITION_CONTROL and TORQUE_CONTROL; tests/test_direct_io.py checks them).  Not read
 # from pybullet here: importing it prints its banner, and the kernels that import this module
@@ -83,40 +84,39 @@ class RobotIO:
     velocity_gains: np.ndarray
     forces: np.ndarray
     torque: bool
-    sensor: np.ndarray  # scratch: one b3JointSensorState (9 doubles)
     pointer: np.ndarray  # scratch: one const double*
 
     def args(self) -> tuple:
         return (self.functions, self.handle, self.robot, self.object, self.joints,
                 self.q_index, self.u_index, self.velocity_gains, self.forces, self.torque,
-                self.sensor, self.pointer)
+                self.pointer)
 
 
 @jit
-def _read_state(fn, handle, body, sensor, pointer, joints, current, pose) -> bool:
-    """One state request for ``body``: its joints' positions into ``current`` (given joints)
-    and its base pose (x y z qx qy qz qw) into ``pose`` (given one)."""
+def _read_state(fn, handle, body, pointer, q_index, current, pose) -> bool:
+    """One state request for ``body``: the positions at ``q_index`` of its state vector q (its
+    joints') into ``current`` and its base pose (x y z qx qy qz qw, q's first 7) into ``pose``
+    (given one).  q is read where the answer holds it: ``b3GetJointState`` reads the same
+    doubles from there, but first looks the joint up with ``b3GetJointInfo``, which copies a
+    2 KB record per joint per step (1.6 % of a training run's samples in ``perf``)."""
     status = call_i64(fn[SUBMIT], (handle, call_i64(fn[STATE_INIT], (handle, np.int32(body)))))
     if call_i32(fn[STATUS_TYPE], (status,)) != ACTUAL_STATE_DONE:
         return False
-    values = np.empty(joints.size)  # CURRENT keeps the last whole readout if one fails
-    for j in range(joints.size):
-        if call_i32(fn[JOINT_STATE], (handle, status, joints[j], sensor.ctypes.data)) == 0:
-            return False
-        values[j] = sensor[0]
-    current[:joints.size] = values
-    if pose.size:
-        zero = np.int64(0)
-        call_i32(fn[ACTUAL_STATE], (status, zero, zero, zero, zero, pointer.ctypes.data, zero,
-                                    zero))
-        for k in range(7):
-            pose[k] = load_f64(pointer[0], k)
+    zero = np.int64(0)
+    pointer[0] = 0
+    call_i32(fn[ACTUAL_STATE], (status, zero, zero, zero, zero, pointer.ctypes.data, zero, zero))
+    if pointer[0] == 0:  # an answer without a state: CURRENT keeps the last whole readout
+        return False
+    for j in range(q_index.size):
+        current[j] = load_f64(pointer[0], q_index[j])
+    for k in range(pose.size):
+        pose[k] = load_f64(pointer[0], k)
     return True
 
 
 @jit
 def step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains, forces, torque,
-         sensor, pointer, state, base, object_pose) -> int:
+         pointer, state, base, object_pose) -> int:
     """``World.stepper``'s step in C calls: the motor state's commands to the robot's
     motors, one physics step, its joints back into CURRENT and, given rows (``base``,
     ``object_pose``, 7 each; empty: not logged), its base and object poses.  DONE, or the
@@ -137,10 +137,9 @@ def step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains, force
     status = call_i64(fn[SUBMIT], (handle, call_i64(fn[STEP_INIT], (handle,))))
     if call_i32(fn[STATUS_TYPE], (status,)) != STEP_DONE:
         return STEP_FAILED
-    if not _read_state(fn, handle, robot, sensor, pointer, joints, state[kernels.CURRENT],
-                       base):
+    if not _read_state(fn, handle, robot, pointer, q_index, state[kernels.CURRENT], base):
         return JOINTS_FAILED
-    if object_pose.size and not _read_state(fn, handle, obj, sensor, pointer, joints[:0],
+    if object_pose.size and not _read_state(fn, handle, obj, pointer, q_index[:0],
                                             state[kernels.CURRENT], object_pose):
         return POSE_FAILED
     return DONE
@@ -232,10 +231,9 @@ def _robot_io(world, role: int) -> RobotIO | None:
         np.array([i[4] for i in infos], dtype=np.int32),
         np.array(world.velocity_gains, dtype=np.float64),
         np.array(getattr(motor, "forces", [0.0] * len(infos)), dtype=np.float64),
-        world.torque, np.zeros(9), np.zeros(1, dtype=np.int64))
+        world.torque, np.zeros(1, dtype=np.int64))
     current, pose = np.empty(len(infos)), np.empty(7)
-    if not _read_state(io.functions, handle, rid, io.sensor, io.pointer, io.joints, current,
-                       pose):
+    if not _read_state(io.functions, handle, rid, io.pointer, io.q_index, current, pose):
         return None
     states = p.getJointStates(rid, world.driven, physicsClientId=c)
     position, orientation = p.getBasePositionAndOrientation(rid, physicsClientId=c)
