@@ -1,7 +1,7 @@
 """The paper experiment against its physics floor, in one run.
 
     python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R]
-                                     [--turns A B] [--no-control] [--keep RUN]
+                                     [--turns A B] [--no-control] [--no-alone] [--keep RUN]
 
 The floor of an experiment is its physics (DESIGN.md, "Performance budget"): the number of
 physics steps it takes times the bare step time of the world it steps, divided by the cores.
@@ -9,9 +9,9 @@ This script measures, one after the other on the same machine:
 
 1. the bare step time: ``stepSimulation`` alone, in the world training steps (the demonstrator
    asleep and replayed, the imitator awake), best of R;
-2. the physics steps of one replication of the config, counted by running it in this process
-   with pybullet's ``stepSimulation`` wrapped (and no log), which also gives that
-   replication's training rate in one process;
+2. the physics steps of one replication of the config, run in this process without a log: the
+   world counts and times its own steps (sim/physics_clock.py), which also gives that
+   replication's training rate in one process against its own physics;
 3. ``grounding run --replications N`` as a user runs it, in a subprocess: the training time
    (``summary.json``'s ``elapsed_s``) and the wall time of the whole command, report and replay
    included.  It runs in turns (bench/sliced.py) with a process that does nothing but bare
@@ -23,10 +23,19 @@ This script measures, one after the other on the same machine:
    The run's own clocks count the bare turns too; the turns that fell within its training
    (from its config.toml to its summary.json) are taken off.
 4. the control, unless ``--no-control``: the same run with ``--log off``, in the same turns
-   (A seconds each), so the log's share of the training time is measured in the same spells.
+   (A seconds each), so the log's share of the training time is measured in the same spells;
+5. unless ``--no-alone``, the run once more, alone (not in turns: a stopped process's clock
+   runs on, so the physics it times would count the stops): its floor is its own physics, the
+   seconds its workers' physics steps took where they ran, over the cores.  A training world's
+   step costs more than an idle one's (its arms swing and press, bench_sim.py's in-loop
+   column), so this is the floor of the world as it is stepped; and the two are measured in the
+   same processes at the same moments, so the host's drift cancels out of their ratio.  (Two
+   busy cores make each one's physics a few per cent slower than one busy core does:
+   bench_scaling.py's machine ceiling; that is inside this floor.)
 
 It prints the floor, the training time and their ratio (the budget: at most 1.4), with the
-bare step beside the run and, for comparison, with step 1's.  (The run's log is written back
+bare step beside the run and, for comparison, with step 1's; then the run alone against its
+own physics.  (The run's log is written back
 to disk by the kernel in the bare turns too: bench_logged.py measures the log's own cost.)
 ``--keep RUN`` keeps the run of step 3 in a new folder RUN (for ``bench_scan.py --from RUN``,
 which then reads a real 10-replication paper run rather than a fake one).
@@ -38,6 +47,7 @@ import argparse
 import json
 import os
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -46,7 +56,6 @@ from pathlib import Path
 import pybullet
 from sliced import last_json, run_sliced, stop_here
 
-from grounding.learner import kernels
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.replication import run_replication
@@ -61,6 +70,14 @@ def _as_training_starts(world, config) -> None:
         world.pause(0)
 
 
+def bare_steps(world, steps: int) -> None:
+    """``steps`` calls of pybullet's stepSimulation and nothing else: not ``World.step``,
+    which times each step for the run's physics clock (sim/physics_clock.py)."""
+    step, client = pybullet.stepSimulation, world.client
+    for _ in range(steps):
+        step(physicsClientId=client)
+
+
 def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
     """Seconds per ``stepSimulation`` of the world a training step steps.  ``warm()``, if
     given, is called once the process is warmed up, before the timed rounds (to start several
@@ -72,8 +89,7 @@ def bare_step_time(config, steps: int, repeat: int, warm=None) -> float:
                 warm()
             _as_training_starts(world, config)
             t = time.perf_counter()
-            for _ in range(steps):
-                world.step()
+            bare_steps(world, steps)
             if k:
                 best = min(best, (time.perf_counter() - t) / steps)
     return best
@@ -90,12 +106,12 @@ def bare_stepping(config, steps: int) -> None:
         for k in range(-1, 1 << 62):
             _as_training_starts(world, config)
             if k < 0:  # the warm-up round
-                for _ in range(steps):
-                    world.step()
+                bare_steps(world, steps)
                 stop_here()
                 continue
+            step, client = pybullet.stepSimulation, world.client  # as bare_steps does
             for _ in range(steps):
-                world.step()
+                step(physicsClientId=client)
                 done += 1
                 if ended:
                     print(json.dumps({"steps": done}), flush=True)
@@ -120,29 +136,21 @@ def own_training(folder: Path, turns: dict, name: str) -> float:
                                       if other != name)
 
 
-def physics_steps(config) -> tuple[int, int, float]:
-    """(physics steps, logged control steps, seconds) of replication 0, counted in-process."""
-    count = [0]
-    real, real_loop = pybullet.stepSimulation, kernels.action_loop
+def physics_steps(config) -> tuple[int, int, float, float]:
+    """(physics steps, logged control steps, seconds, seconds of physics) of replication 0 in
+    this process, unlogged; the world counts and times its physics steps itself
+    (sim/physics_clock.py)."""
+    t = time.perf_counter()
+    result, _ = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
+    seconds = time.perf_counter() - t
+    return result.physics_steps, result.steps, seconds, result.physics_s
 
-    def counting(*args, **kwargs):
-        count[0] += 1
-        return real(*args, **kwargs)
 
-    def counting_loop(*args):  # the compiled loop (sim/direct.py): a physics step per step
-        done, code = real_loop(*args)
-        count[0] += done
-        return done, code
-
-    pybullet.stepSimulation, kernels.action_loop = counting, counting_loop
-    try:
-        t = time.perf_counter()
-        result, _ = run_replication(config, load_lexicon(config), 0, NullSink(),
-                                    log_steps=False)
-        seconds = time.perf_counter() - t
-    finally:
-        pybullet.stepSimulation, kernels.action_loop = real, real_loop
-    return count[0], result.steps, seconds
+def run_alone(args, out: Path) -> tuple[dict, float]:
+    """The run once more, alone on the machine: its summary and the command's wall time."""
+    t = time.perf_counter()
+    subprocess.run(run_command(args, out), check=True, stdout=subprocess.DEVNULL)
+    return json.loads((out / "summary.json").read_text()), time.perf_counter() - t
 
 
 def main() -> None:
@@ -156,6 +164,8 @@ def main() -> None:
                     help="seconds of the run's turns and of the bare turns (default 5 0.5)")
     ap.add_argument("--no-control", dest="control", action="store_false",
                     help="skip the control: the same run with --log off, in the same turns")
+    ap.add_argument("--no-alone", dest="alone", action="store_false",
+                    help="skip the run alone, whose floor is its own physics timed in place")
     ap.add_argument("--bare-child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--keep", type=Path, metavar="RUN",
                     help="keep the timed run in this new folder (default: a temporary one)")
@@ -170,7 +180,7 @@ def main() -> None:
         return
     cores = os.cpu_count() or 1
     step_time = bare_step_time(config, args.bare_steps, args.repeat)
-    n_physics, n_logged, one_rep = physics_steps(config)
+    n_physics, n_logged, one_rep, one_physics = physics_steps(config)
     with tempfile.TemporaryDirectory() as tmp:
         out, off = args.keep or Path(tmp) / "run", Path(tmp) / "off"
         bare = [sys.executable, __file__, "--bare-child", "--bare-steps", str(args.bare_steps)]
@@ -184,6 +194,7 @@ def main() -> None:
                            self_stopping=("bare",), open_ended=("bare",))
         training = own_training(out, turns, "run")
         training_off = own_training(off, turns, "off") if args.control else None
+        lone = run_alone(args, Path(tmp) / "alone") if args.alone else None
     wall = turns["run"].seconds
     bare_steps = last_json(turns["bare"].stdout)["steps"]
     beside = turns["bare"].seconds / bare_steps
@@ -197,6 +208,9 @@ def main() -> None:
           f"({n_logged:,} logged control steps)")
     print(f"one replication in one process : {one_rep:8.1f} s "
           f"= {one_rep / (n_physics * step_time):.2f} x its floor (with the bare step before it)")
+    print(f"  its physics, timed in place  : {one_physics:8.1f} s "
+          f"({one_physics / n_physics * 1e6:.1f} us a step); the replication "
+          f"{one_rep / one_physics:.2f} x its own physics")
     print(f"floor, {args.replications} replications on {cores} cores: {floor:8.1f} s")
     print(f"training (summary.json)        : {training:8.1f} s "
           f"= {training / floor:.2f} x the floor (budget <= 1.4); "
@@ -211,6 +225,18 @@ def main() -> None:
         print(f"control, the same run with --log off, in the same turns: {training_off:.1f} s "
               f"= {training_off / floor:.2f} x the floor; the log's share of training: "
               f"{training / training_off:.2f} x")
+    if lone is not None:
+        summary, lone_wall = lone
+        physics, steps = summary["physics_s"], summary["physics_steps"]
+        own_floor = physics / min(cores, args.replications)
+        print("the same run alone, its own physics timed in place (sim/physics_clock.py):")
+        print(f"  physics of its {steps:,} steps: {physics:8.1f} s "
+              f"({physics / steps * 1e6:.1f} us a step, {physics / steps / beside:.2f} x the "
+              "bare step beside the turns)")
+        print(f"  floor, that over {cores} cores    : {own_floor:8.1f} s")
+        print(f"  training (summary.json)      : {summary['elapsed_s']:8.1f} s "
+              f"= {summary['elapsed_s'] / own_floor:.2f} x that floor (budget <= 1.4)")
+        print(f"  whole command                : {lone_wall:8.1f} s (report and replay included)")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import dataclasses
 import time
 
 import numpy as np
-import pybullet
+from bench_experiment import bare_steps
 
 from grounding.learner.action import TrialContext
 from grounding.learner.config import ExperimentConfig
@@ -29,6 +29,7 @@ from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.logging.sink import NullSink
+from grounding.sim import physics_clock
 from grounding.sim.config import SimConfig
 from grounding.sim.demonstrator import BASIC_PROGRAMS, combined_program
 from grounding.sim.world import World
@@ -41,8 +42,7 @@ def bare(world: World, steps: int, demonstrator_asleep: bool = False) -> float:
     if demonstrator_asleep:  # the world a replaying loop steps (sim.demonstrator_replay)
         world.pause(0)
     t = time.perf_counter()
-    for _ in range(steps):
-        world.step()
+    bare_steps(world, steps)
     return steps / (time.perf_counter() - t)
 
 
@@ -68,41 +68,32 @@ def control_loop(world: World, steps: int, replay: bool, physics: list | None = 
                  python_io: bool = False) -> float:
     """The BG imitation loop exactly as training runs it, with no step log; ``replay``: the
     demonstrator replays its recordings (the default) or performs live every trial.  Given a
-    list ``physics``, also times every ``stepSimulation`` inside the loop and appends the
-    physics' steps/s (the loop's own physics: its robot moves, so a step costs more than an
-    idle one); the wrapper that times it slows the loop, so the loop's own rate is measured
-    without it.  ``python_io`` (implied by ``physics``, whose timer only pybullet's Python
-    functions reach): the loop through pybullet's Python functions, not the compiled one of
-    sim/direct.py; the physics is the same either way."""
+    list ``physics``, also appends the physics' steps/s in that same loop, from the world's
+    own clock (sim/physics_clock.py: the loop's own physics, whose robot moves, so that a step
+    costs more than an idle one).  ``python_io``: the loop through pybullet's Python
+    functions, not the compiled one of sim/direct.py; the physics is the same either way."""
     cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
     session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
     for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
         session.imitate(TrialContext("BG", 0, i, word), 0.05)
-    if python_io or physics is not None:
+    if python_io:
         world.direct_io = lambda role: None
-    real, spent = pybullet.stepSimulation, [0.0, 0]
-    if physics is not None:
-        def timed(*args, **kwargs):
-            t0 = time.perf_counter()
-            real(*args, **kwargs)
-            spent[0] += time.perf_counter() - t0
-            spent[1] += 1
-        pybullet.stepSimulation = timed
     try:
         n = 0
+        clock = world.clock.copy()
         t = time.perf_counter()
         while n < steps:
             for i, word in enumerate(WORDS):
                 session.imitate(TrialContext("BG", 0, i, word), 0.05)
                 n += cfg.curriculum.steps_per_action
         rate = n / (time.perf_counter() - t)
+        spent = world.clock - clock
     finally:
-        pybullet.stepSimulation = real
         vars(world).pop("direct_io", None)
     if physics is not None:
-        physics.append(spent[1] / spent[0])
+        physics.append(spent[physics_clock.STEPS] / (spent[physics_clock.TOTAL_NS] / 1e9))
     return rate
 
 
@@ -130,13 +121,12 @@ def main() -> None:
             io = max(with_io(world, args.steps) for _ in range(args.repeat))
             live = max(control_loop(world, args.steps, False) for _ in range(args.repeat))
             asleep = max(bare(world, args.steps, True) for _ in range(args.repeat))
-            physics: list[float] = []
-            for _ in range(args.repeat):
-                control_loop(world, args.steps, True, physics)
-            in_loop = max(physics)
             py_loop = max(control_loop(world, args.steps, True, python_io=True)
                           for _ in range(args.repeat))
-            loop = max(control_loop(world, args.steps, True) for _ in range(args.repeat))
+            physics: list[float] = []
+            rounds = [(control_loop(world, args.steps, True, physics), physics[-1])
+                      for _ in range(args.repeat)]
+            loop, in_loop = max(rounds)  # the fastest round, and its own physics
         print(f"{name:46s} {b:7.0f} {io:7.0f} {live:7.0f} {asleep:7.0f} {in_loop:8.0f} "
               f"{py_loop:8.0f} {loop:7.0f} {live / b:10.2f} {py_loop / asleep:15.2f} "
               f"{loop / asleep:12.2f} {loop / in_loop:13.2f}")
@@ -144,7 +134,8 @@ def main() -> None:
           "demonstrator running\nits programs; live: the imitation loop with the demonstrator "
           "performing live in every trial;\nasleep: bare stepping with the demonstrator asleep "
           "(the world a training step steps, idle);\nin-loop: the physics alone of that world "
-          "as the loop steps it (its robot moving), timed inside the loop;\nloop: the imitation "
+          "as the loop steps it (its robot moving), timed in place by the world's clock in "
+          "the loop's fastest round;\nloop: the imitation "
           "loop replaying the demonstrator's recordings (the default, sim.demonstrator_replay),"
           "\ncompiled with its I/O through pybullet's C API (sim/direct.py, the default); "
           "py-loop: the same loop\nthrough pybullet's Python functions (same data to the "

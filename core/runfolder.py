@@ -51,7 +51,8 @@ SWEEP_REPORT = "report.md"
 
 _REPLICATION_LOG = re.compile(r"rep-(\d+)\.mcap$")
 # what summary.json keeps of each replication's rep-XXX.json
-REPLICATION_FIELDS = ("index", "seed", "completed", "steps", "stopped_at", "error")
+REPLICATION_FIELDS = ("index", "seed", "completed", "steps", "stopped_at", "error",
+                      "physics_steps")
 
 
 class RunFolderError(GroundingError):
@@ -216,6 +217,17 @@ def read_json(path: Path, shape: Any = dict) -> dict:
     if wrong is not None:
         raise RunFolderError(f"{path}: {wrong}")
     return data
+
+
+# What a replication's result carries that is a measurement of this run, not a result of its
+# seed and config: summary.json adds it up, rep-XXX.json leaves it out, so that the same seed
+# and config give the same file.
+MEASURED = ("physics_s",)
+
+
+def write_result(path: Path, result: dict, *, replace: bool = False) -> None:
+    """A replication's rep-XXX.json from its result, without what ``MEASURED`` names."""
+    write_json(path, {k: v for k, v in result.items() if k not in MEASURED}, replace=replace)
 
 
 def read_result(path: Path) -> dict | None:

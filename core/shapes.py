@@ -73,7 +73,7 @@ LEVEL_ERRORS = {str: {"final_rms": float, "average_rms": float}}
 RESULT = {"index": int, "seed": int, "completed": bool, "steps": int,
           "words": {str: {"level": str, "final_rms": float, "average_rms": float,
                           "success": bool, "final_joint_errors?": [float]}},
-          "levels": LEVEL_ERRORS, "stopped_at?": str, "error?": str}
+          "levels": LEVEL_ERRORS, "stopped_at?": str, "error?": str, "physics_steps?": int}
 MANIFEST = {"format": str, "format_version": int, "replications?": int, "seed?": int,
             "log_level?": str, "logs": [str], "status": str}
 SUMMARY = {"levels": {str: {"final_rms": MEAN_SD, "average_rms": MEAN_SD}},

@@ -115,7 +115,7 @@ def replicate(job: Job) -> dict:
     out["error"] = error
     if tb:
         out["traceback"] = tb
-    runfolder.write_json(folder.result(job.index), out)
+    runfolder.write_result(folder.result(job.index), out)
     return out
 
 
@@ -240,7 +240,7 @@ class _Finish:
             if i not in self.results and (found := runfolder.read_result(path)) is not None:
                 self.results[i] = found
             elif i in self.results and not path.exists():  # its worker died: nobody wrote it
-                runfolder.write_json(path, self.results[i])
+                runfolder.write_result(path, self.results[i])
         ordered = [r for _, r in sorted(self.results.items())]
         errors = [f"replication {r['index']}: {r['error']}" for r in ordered if r.get("error")]
         done = [r for r in ordered if r["completed"] and not r.get("error")]
@@ -251,6 +251,10 @@ class _Finish:
             ordered, self.words, asked=n, status=status, run_seed=self.config.seed,
             elapsed_s=round(elapsed, 2),
             steps_per_s=round(total / elapsed) if elapsed > 0 else 0,
+            # the replications' physics, timed in place: the run's floor is this over the
+            # cores it ran on (bench/bench_experiment.py)
+            physics_steps=sum(r.get("physics_steps", 0) for r in ordered),
+            physics_s=round(sum(r.get("physics_s", 0.0) for r in ordered), 2),
             **config_facts(self.config))
         # the manifest first: its temporary copy frees the old one's space again, so on a
         # nearly full disk both fit in that order, and the status never stays at running

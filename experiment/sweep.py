@@ -249,7 +249,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
 
     def on_result(task: Task, job: Job, result: dict) -> None:
         nonlocal failed
-        runfolder.write_json(task.result_path(out), result, replace=True)
+        runfolder.write_result(task.result_path(out), result, replace=True)
         error = result.get("error", "")
         status = "failed" if error else "complete" if result.get("completed") else "interrupted"
         outcomes[id(task)] = TaskOutcome(task, status, error)

@@ -163,7 +163,7 @@ REFUSED = -1
 @jit
 def action_loop(n, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, table, state,
                 fpar, ipar, fn, handle, robot, obj, joints, q_index, u_index, velocity_gains,
-                forces, torque, pointer, base, object_pose):
+                forces, torque, pointer, clock, base, object_pose):
     """A whole action of ``n`` steps in compiled code, the robot's I/O through pybullet's C
     API (sim/direct.py): per step ``control_step`` then ``sim.direct.step``, and after the
     last one the end of it, exactly as the Python loop of learner/episode.py does.  ``base``
@@ -174,7 +174,7 @@ def action_loop(n, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, tab
                             table, state, fpar, ipar):
             return t, REFUSED
         code = direct.step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains,
-                           forces, torque, pointer, state, base[t], object_pose[t])
+                           forces, torque, pointer, clock, state, base[t], object_pose[t])
         if code != direct.DONE:
             return t, code
     control_step(n, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, table, state,

@@ -16,6 +16,7 @@ import numpy as np
 
 from grounding.core.names import LEVELS, TEST
 from grounding.logging.sink import StepSink
+from grounding.sim import physics_clock
 from grounding.sim.urdf import UrdfOptions, robot_urdf
 from grounding.sim.world import World
 
@@ -65,6 +66,11 @@ class ReplicationResult:
     words: dict[str, WordResult] = field(default_factory=dict)  # at test
     levels: dict[str, dict[str, float]] = field(default_factory=dict)  # at test
     stopped_at: str = ""  # where an interrupted run stopped
+    # The world's physics steps and the CPU seconds they took, timed in place
+    # (sim/physics_clock.py): the floor this replication's time is measured against.  The
+    # seconds are a measurement, not a result (runfolder.MEASURED: not in rep-XXX.json).
+    physics_steps: int = 0
+    physics_s: float = 0.0
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -81,6 +87,7 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
     network = new_network(config, rng)
     result = ReplicationResult(index=index, seed=seed, completed=False, steps=0)
     cur = config.curriculum
+    span = physics_clock.Span()
     with open_world(config) as world:
         session = Session(world, network, lexicon, config, sink, log_steps=log_steps)
         # What exists now (the modules, numba's dispatchers, the world) lives as long as the
@@ -110,6 +117,8 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
             if on_stage_end:
                 on_stage_end(TEST, network, rng)
         result.steps = session.step
+        result.physics_steps = physics_clock.steps(world.clock)
+        result.physics_s = round(span.physics_cpu_s(world.clock), 3)
     result.levels = level_means(result.words)
     return result, network
 

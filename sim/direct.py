@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import kernels
+from . import kernels, physics_clock
 from .ccall import call_i32, call_i64, load_f64
 
 jit = numba.njit(cache=True, nogil=True)
@@ -85,11 +85,12 @@ class RobotIO:
     forces: np.ndarray
     torque: bool
     pointer: np.ndarray  # scratch: one const double*
+    clock: np.ndarray  # the world's physics clock (sim/physics_clock.py)
 
     def args(self) -> tuple:
         return (self.functions, self.handle, self.robot, self.object, self.joints,
                 self.q_index, self.u_index, self.velocity_gains, self.forces, self.torque,
-                self.pointer)
+                self.pointer, self.clock)
 
 
 @jit
@@ -115,12 +116,33 @@ def _read_state(fn, handle, body, pointer, q_index, current, pose) -> bool:
 
 
 @jit
+def _now(clock) -> int:
+    """CLOCK_MONOTONIC in ns, through the clock's C function (sim/physics_clock.py)."""
+    spec = clock[physics_clock.SECONDS:physics_clock.NANOSECONDS + 1]
+    call_i32(clock[physics_clock.ADDRESS], (np.int32(physics_clock.MONOTONIC),
+                                            spec.ctypes.data))
+    return spec[0] * 1_000_000_000 + spec[1]
+
+
+@jit
+def _timed_submit(fn, handle, command, clock) -> int:
+    """Submit a step command: its time into the clock's total, and one more step."""
+    clock[physics_clock.STEPS] += 1
+    if clock[physics_clock.ADDRESS] == 0:
+        return call_i64(fn[SUBMIT], (handle, command))
+    start = _now(clock)
+    status = call_i64(fn[SUBMIT], (handle, command))
+    clock[physics_clock.TOTAL_NS] += _now(clock) - start
+    return status
+
+
+@jit
 def step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains, forces, torque,
-         pointer, state, base, object_pose) -> int:
+         pointer, clock, state, base, object_pose) -> int:
     """``World.stepper``'s step in C calls: the motor state's commands to the robot's
-    motors, one physics step, its joints back into CURRENT and, given rows (``base``,
-    ``object_pose``, 7 each; empty: not logged), its base and object poses.  DONE, or the
-    failure of the call that failed."""
+    motors, one physics step (timed into ``clock``), its joints back into CURRENT and, given
+    rows (``base``, ``object_pose``, 7 each; empty: not logged), its base and object poses.
+    DONE, or the failure of the call that failed."""
     cmd = call_i64(fn[CONTROL_INIT], (handle, np.int32(robot),
                                       np.int32(TORQUE if torque else POSITION_VELOCITY_PD)))
     for j in range(joints.size):
@@ -134,7 +156,7 @@ def step(fn, handle, robot, obj, joints, q_index, u_index, velocity_gains, force
             call_i32(fn[SET_KD], (cmd, u, velocity_gains[j]))
             call_i32(fn[SET_MAX_FORCE], (cmd, u, forces[j]))
     call_i64(fn[SUBMIT], (handle, cmd))
-    status = call_i64(fn[SUBMIT], (handle, call_i64(fn[STEP_INIT], (handle,))))
+    status = _timed_submit(fn, handle, call_i64(fn[STEP_INIT], (handle,)), clock)
     if call_i32(fn[STATUS_TYPE], (status,)) != STEP_DONE:
         return STEP_FAILED
     if not _read_state(fn, handle, robot, pointer, q_index, state[kernels.CURRENT], base):
@@ -231,7 +253,7 @@ def _robot_io(world, role: int) -> RobotIO | None:
         np.array([i[4] for i in infos], dtype=np.int32),
         np.array(world.velocity_gains, dtype=np.float64),
         np.array(getattr(motor, "forces", [0.0] * len(infos)), dtype=np.float64),
-        world.torque, np.zeros(1, dtype=np.int64))
+        world.torque, np.zeros(1, dtype=np.int64), world.clock)
     current, pose = np.empty(len(infos)), np.empty(7)
     if not _read_state(io.functions, handle, rid, io.pointer, io.q_index, current, pose):
         return None

@@ -16,7 +16,7 @@ import pybullet as p
 
 from grounding.core.errors import GroundingError
 
-from . import direct, kernels, torque_joints
+from . import direct, kernels, physics_clock, torque_joints
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
 from .motor import Motor, TorqueMotor
@@ -42,6 +42,8 @@ class World:
             raise DisplayError("pybullet could not open its GUI window")
         self.urdf = robot_urdf(body, UrdfOptions(wheel_collision=config.wheel_collision))
         self._model = None
+        # every physics step this world takes, and its time (sim/physics_clock.py)
+        self.clock = physics_clock.new_clock()
         self._build()
 
     # ------------------------------------------------------------------ setup
@@ -162,7 +164,7 @@ class World:
         c = self.client
         self.reset()
         for _ in range(self.config.settle_steps):
-            p.stepSimulation(physicsClientId=c)
+            self.step()
         for rid in self.robots:
             pos, orn = p.getBasePositionAndOrientation(rid, physicsClientId=c)
             p.resetBasePositionAndOrientation(rid, pos, orn, physicsClientId=c)
@@ -187,7 +189,7 @@ class World:
                 # body paused again at once keeps a servo run's data, but not a torque one's.)
                 for body in self._paused:
                     p.changeDynamics(body, -1, activationState=_AWAKE, physicsClientId=c)
-                p.stepSimulation(physicsClientId=c)
+                self.step()
                 self._paused = []
             p.restoreState(self._state, physicsClientId=c)
         else:
@@ -250,7 +252,7 @@ class World:
                                     forces=self.motor.forces, physicsClientId=self.client)
 
     def step(self) -> None:
-        p.stepSimulation(physicsClientId=self.client)
+        physics_clock.timed_step(self.clock, p.stepSimulation, self.client)
 
     def stepper(self, role: int, base: list | None = None, obj: list | None = None):
         """One control step's I/O for robot ``role`` as one call: send its motor state to its
@@ -268,6 +270,7 @@ class World:
         forces = getattr(self.motor, "forces", None)
         position, torque_mode = p.POSITION_CONTROL, p.TORQUE_CONTROL
         keep, torque_motor = base is not None, self.torque
+        clock, timed_step = self.clock, physics_clock.timed_step
         if keep:
             extend_base, extend_object = base.extend, obj.extend
 
@@ -278,7 +281,7 @@ class World:
                 control(rid, joints, position, targetPositions=reference.tolist(),
                         targetVelocities=velocity.tolist(), positionGains=gains.tolist(),
                         velocityGains=velocity_gains, forces=forces, physicsClientId=c)
-            step(physicsClientId=c)
+            timed_step(clock, step, c)
             current[:] = [s[0] for s in states(rid, joints, physicsClientId=c)]
             if keep:
                 position_, orientation = pose(rid, physicsClientId=c)
