@@ -194,7 +194,10 @@ class McapContainer:
             self._write_chunk(*job)
             return
         with sigint_deferred():  # the chunk is either handed over and in flight, or still open
-            self._inflight = self._executor.submit(self._write_chunk, *job)
+            try:
+                self._inflight = self._executor.submit(self._write_chunk, *job)
+            except RuntimeError:  # the interpreter is exiting (a writer left open to the end):
+                self._write_chunk(*job)  # its pools take no more work, so this thread writes
 
     def drain(self) -> None:
         """Wait until the chunk in flight is written; its write's error is raised here.  A

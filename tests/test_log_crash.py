@@ -234,3 +234,26 @@ def test_rerun_recovers_the_same_steps_as_read_log(whole, tmp_path):
     reader = McapReader(cut, recover=True, include_topic_regex=["^/step$"])
     theirs = sum(ch.num_rows for ch in reader.stream() if not ch.is_static)
     assert theirs == ours == _expected_steps(steps, chunks, cut.stat().st_size)
+
+
+def test_writer_left_open_at_exit_is_finished_silently(tmp_path):
+    """A script that never closes its writer: the finalizer runs after the interpreter has
+    shut its thread pools, and must still write the last chunk and the summary."""
+    path = tmp_path / "open.mcap"
+    child = textwrap.dedent(
+        """
+        import sys
+        from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
+        from grounding.logging.writer import McapLogWriter
+        w = McapLogWriter(sys.argv[1], urdf=FAKE_URDF, words=FAKE_WORDS, metadata={})
+        for i, (block, times, row, t) in enumerate(run_blocks(10**6)):
+            w.write_steps(block, times)
+            w.write_trial(row, t)
+            if i == 30:
+                break
+        """)
+    done = subprocess.run([sys.executable, "-c", child, str(path)], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0 and done.stderr == ""
+    log = read_log(path)
+    assert log.complete and len(log.trials) == 31
