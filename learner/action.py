@@ -41,7 +41,7 @@ class TrialContext:
 # A compiled fill, not nogil: it takes a few µs, and a thread that lets go of the GIL waits to
 # get it back while the log's chunk thread runs Python.
 jit = numba.njit(cache=True)
-_NO_POSES = np.zeros((0, POSE))
+_NO_POSES_4 = (np.zeros((0, POSE)),) * 4
 
 
 @jit
@@ -116,11 +116,13 @@ class ActionBuffer:
             base, obj = demonstrator_poses
             poses = (base, self.pose_rows(self.base, rows), obj,
                      self.pose_rows(self.object, rows))
-            if any(np.ndim(p) != 2 or len(p) < rows or np.shape(p)[1] != POSE for p in poses):
+            # attributes, not np.ndim/np.shape: a dozen numpy calls were a third of a block's
+            # Python on the cold caches a physics step leaves (issue 16)
+            if any(p.ndim != 2 or p.shape[0] < rows or p.shape[1] != POSE for p in poses):
                 raise ValueError(f"{rows} steps need poses of shape ({rows}, {POSE}), not "
-                                 f"{[np.shape(p) for p in poses]}")
+                                 f"{[p.shape for p in poses]}")
         else:
-            poses = (_NO_POSES,) * 4
+            poses = _NO_POSES_4
         _fill(b, self.a, first_step, STAGE_CODE[ctx.stage], ctx.epoch, ctx.trial,
               PHASE_CODE[phase], unit, cycle, lr, self.n_hidden, self.poses, *poses)
         return b

@@ -35,6 +35,7 @@ STRING_SCHEMA = "std_msgs/msg/String"
 # smaller chunk keeps the loss of a trials-only log to a few hundred trials.
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
 _INT64_MAX = 2**63 - 1
+_UINT64 = np.dtype(np.uint64)
 _GATHER = {layout.name: cdr.gather(layout) for layout in (cdr.STEP_LAYOUT, cdr.TRIAL_LAYOUT)}
 
 
@@ -146,10 +147,11 @@ class McapLogWriter:
             self._add(self._step_channel, steps, times, cdr.STEP_LAYOUT)
 
     def write_trial(self, trial: np.ndarray, log_time_ns: int) -> None:
-        if np.ndim(trial) > 1 or np.size(trial) != 1:
-            raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {np.shape(trial)}")
+        row = np.asarray(trial)  # one conversion, then attributes (cheaper than np.ndim's)
+        if row.ndim > 1 or row.size != 1:
+            raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {row.shape}")
         times = self._times(np.asarray([log_time_ns]), 1)
-        self._add(self._trial_channel, np.asarray(trial).reshape(1), times, cdr.TRIAL_LAYOUT)
+        self._add(self._trial_channel, row.reshape(1), times, cdr.TRIAL_LAYOUT)
 
     def flush(self) -> None:
         """Close the open chunk now (e.g. at a stage's end) so a crash cannot lose it."""
@@ -192,18 +194,21 @@ class McapLogWriter:
             raise ValueError(f"need one log time per row: {n} rows, times of shape {times.shape}")
         if n == 0:
             return times.astype(np.uint64)
-        if times.dtype.kind not in "iu":
-            raise TypeError(f"log times must be integer ns, not {times.dtype}")
-        if times.dtype != np.uint64 and times.dtype != np.int64:
-            times = times.astype(np.int64)
-        if (times.dtype == np.int64 and self._last_time > _INT64_MAX) or \
-                message_records.goes_back(times, times.dtype.type(self._last_time)):
-            raise ValueError(
-                f"log time went backwards (last {self._last_time} ns, block starts at "
-                f"{int(times[0])} ns): sim time must not decrease through the file"
-            )
+        if times.dtype != _UINT64:  # the runner's own blocks are uint64 already
+            if times.dtype.kind not in "iu":
+                raise TypeError(f"log times must be integer ns, not {times.dtype}")
+            if times.dtype != np.int64:
+                times = times.astype(np.int64)
+            if self._last_time > _INT64_MAX:
+                raise self._backwards(times)
+        if message_records.goes_back(times, times.dtype.type(self._last_time)):
+            raise self._backwards(times)
         self._last_time = int(times[-1])
         return times.astype(np.uint64, copy=False)
+
+    def _backwards(self, times: np.ndarray) -> ValueError:
+        return ValueError(f"log time went backwards (last {self._last_time} ns, block starts "
+                          f"at {int(times[0])} ns): sim time must not decrease through the file")
 
 
 def _finish(container: McapContainer, owner_pid: int) -> None:
