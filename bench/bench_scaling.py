@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from grounding.core.errors import GroundingError
+from grounding.core.runfolder import seeded
 from grounding.experiment.engines import connect_ray, ray_module, run_local, run_ray
 from grounding.experiment.runner import Job
 from grounding.experiment.runner import replicate as run_task
@@ -183,9 +184,12 @@ def main() -> None:
     print(f"a worker's start-up (interpreter, imports, a world): {once:.2f} s, paid once per "
           f"worker; with {n} tasks of ~{task:.1f} s it alone bounds 2 workers at "
           f"{(once + n * task) / (once + n * task / 2):.2f}x")
-    ref = results[("local", 1)]
-    same = all(json.dumps(r, sort_keys=True) == json.dumps(ref, sort_keys=True)
-               for r in results.values())
+
+    def fixed(res: dict) -> str:  # the results less their measured times (physics_s)
+        return json.dumps({key: seeded(r) for key, r in res.items()}, sort_keys=True)
+
+    ref = fixed(results[("local", 1)])
+    same = all(fixed(r) == ref for r in results.values())
     print(f"identical results on every engine: {'yes' if same else 'NO'}")
     for res in results.values():
         for r in res.values():

@@ -225,9 +225,15 @@ def read_json(path: Path, shape: Any = dict) -> dict:
 MEASURED = ("physics_s",)
 
 
+def seeded(result: dict) -> dict:
+    """A replication's result without what ``MEASURED`` names: what its seed and config fix,
+    equal on every engine and in every run."""
+    return {k: v for k, v in result.items() if k not in MEASURED}
+
+
 def write_result(path: Path, result: dict, *, replace: bool = False) -> None:
-    """A replication's rep-XXX.json from its result, without what ``MEASURED`` names."""
-    write_json(path, {k: v for k, v in result.items() if k not in MEASURED}, replace=replace)
+    """A replication's rep-XXX.json: its ``seeded`` result."""
+    write_json(path, seeded(result), replace=replace)
 
 
 def read_result(path: Path) -> dict | None:
