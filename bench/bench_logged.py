@@ -83,6 +83,14 @@ def chunk_thread_cpu() -> float:
                for t in threading.enumerate() if t.name.startswith(WORKER))
 
 
+def inflate(chunk: Chunk) -> bytes:
+    """A chunk's records, whichever of the writer's compressions it was written with."""
+    if chunk.compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+    return lz4.frame.decompress(chunk.data) if chunk.compression == "lz4" else chunk.data
+
+
 def compression_costs(path: Path, steps: int, size: int) -> list[str]:
     """Each compression setting on the log's own chunks: CPU µs per step to compress them
     all (best of 3) and the file's bytes per step with it (its other records as they are)."""
@@ -91,8 +99,7 @@ def compression_costs(path: Path, steps: int, size: int) -> list[str]:
         for record in StreamReader(f, skip_magic=False, emit_chunks=True).records:
             if isinstance(record, Chunk):
                 packed += len(record.data)
-                chunks.append(zstandard.ZstdDecompressor().decompress(
-                    record.data, max_output_size=record.uncompressed_size))
+                chunks.append(inflate(record))
     settings = [(f"zstd {lv}", zstandard.ZstdCompressor(level=lv, write_checksum=True).compress)
                 for lv in (3, 2, 1, -1)]
     settings.append(("lz4 0", lambda d: lz4.frame.compress(d, compression_level=0)))
