@@ -1,0 +1,38 @@
+"""bench/bench_logged.py's compression table reads back a log of any of the writer's
+compressions (it once assumed zstd and raised on ``--compression none`` or ``lz4``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from grounding.logging.synthetic import write_fake_log
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+@pytest.fixture(scope="module")
+def bench_logged():
+    sys.path.insert(0, str(BENCH))  # its own import of sliced.py
+    try:
+        spec = importlib.util.spec_from_file_location("bench_logged", BENCH / "bench_logged.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCH))
+    return module
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", ""])
+def test_compression_table_reads_every_compression(bench_logged, tmp_path, compression):
+    path = tmp_path / "log.mcap"
+    blocks, _ = write_fake_log(path, 20, compression=compression, chunk_size=20_000)
+    steps = sum(len(b) for b in blocks)
+    lines = bench_logged.compression_costs(path, steps, path.stat().st_size)
+    assert [line.split(":")[0].strip() for line in lines] == \
+        ["zstd 3", "zstd 2", "zstd 1", "zstd -1", "lz4 0"]
+    sizes = [float(line.split(",")[1].split()[0]) for line in lines]
+    assert sizes[0] <= sizes[2] < sizes[4]  # more compression, fewer bytes a step
