@@ -196,12 +196,12 @@ def main() -> None:
         training_off = own_training(off, turns, "off") if args.control else None
         lone = run_alone(args, Path(tmp) / "alone") if args.alone else None
     wall = turns["run"].seconds
-    bare_steps = last_json(turns["bare"].stdout)["steps"]
-    beside = turns["bare"].seconds / bare_steps
+    beside_steps = last_json(turns["bare"].stdout)["steps"]
+    beside = turns["bare"].seconds / beside_steps
     per_core = n_physics * args.replications / min(cores, args.replications)
     floor = per_core * beside
     print(f"bare step of the world stepped : {beside * 1e6:8.1f} us "
-          f"({1 / beside:,.0f} steps/s, beside the run: {bare_steps:,} steps in "
+          f"({1 / beside:,.0f} steps/s, beside the run: {beside_steps:,} steps in "
           f"{len(turns['bare'].spans)} turns)")
     print(f"  before the run, best of {args.repeat}   : {step_time * 1e6:8.1f} us")
     print(f"physics steps per replication  : {n_physics:,} "
