@@ -9,7 +9,8 @@ other one stopped (SIGSTOP) meanwhile, so each meets the same spells of a noisy 
 after the other, a 40 s replication's speed on this shared machine moves by up to 10 % between
 runs, more than the 5 % under test (best-of-2 alternating runs of the same code gave 0.917,
 0.999 and 1.069; in turns, 0.919 and 0.924).  Each process's time is the sum of its turns;
-R rounds of the pair, the ratio from all of them together (each round's is printed too).
+R rounds of the pair, each side taking the first turn in half of them, the ratio from all of them
+together (each round's is printed too).
 "Logged" is everything ``--log steps`` does: the pose readout, the step blocks (recall rows
 included), CDR packing and the MCAP file; "off" skips all of it.  When the logged process
 runs, its chunk thread has the other core, as in a single run.
@@ -67,12 +68,17 @@ def child(config, lexicon, log: Path | None, writer: dict) -> None:
     print(json.dumps(one(config, lexicon, log, **writer)), flush=True)
 
 
-def sliced_pair(argv: list[str], log: Path, turn_s: float) -> dict[str, tuple[float, dict]]:
+def sliced_pair(argv: list[str], log: Path, turn_s: float, logged_first: bool = False
+                ) -> dict[str, tuple[float, dict]]:
     """The off and the logged replication in turns of ``turn_s``: per side, the seconds it
-    ran (the sum of its turns) and its figures."""
+    ran (the sum of its turns) and its figures.  ``logged_first``: the logged side takes the
+    first turn of each cycle (main() alternates, so that an edge of either place cancels:
+    two identical replications gave 1.031 x for the second place, in 5 rounds)."""
     base = [sys.executable, __file__, *argv, "--child"]
-    got = run_sliced({"off": [*base, "off"], "steps": [*base, str(log)]}, turn_s,
-                     self_stopping=("off", "steps"))
+    sides = {"off": [*base, "off"], "steps": [*base, str(log)]}
+    if logged_first:
+        sides = dict(reversed(sides.items()))
+    got = run_sliced(sides, turn_s, self_stopping=("off", "steps"))
     return {name: (t.seconds, last_json(t.stdout)) for name, t in got.items()}
 
 
@@ -123,7 +129,8 @@ def _rate(rounds: list[dict], side: str) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=3, help="rounds of the sliced pair")
+    ap.add_argument("--repeat", type=int, default=4,
+                    help="rounds of the sliced pair, each side first in half of them")
     ap.add_argument("--slice", type=float, default=1.0, metavar="S",
                     help="seconds of each turn (default 1)")
     ap.add_argument("--epochs", type=int, nargs=3, default=[50, 100, 150],
@@ -149,7 +156,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeat):
             log = Path(tmp) / f"round-{k}.mcap"
-            rounds.append(sliced_pair(argv, log, args.slice))
+            rounds.append(sliced_pair(argv, log, args.slice, logged_first=k % 2 == 1))
         last = rounds[-1]["steps"][1]
         steps, size = last["steps"], last["size"]
         costs = compression_costs(log, steps, size)

@@ -45,14 +45,17 @@ _NO_POSES_4 = (np.zeros((0, POSE)),) * 4
 
 
 @jit
-def _fill(b, a, first_step, stage, epoch, trial, phase, unit, cycle, lr, n_hidden, poses,
+def _fill(b, times, dt_ns, a, first_step, stage, epoch, trial, phase, unit, cycle, lr, n_hidden,
+          poses,
           demonstrator_base, imitator_base, demonstrator_object, imitator_object) -> None:
     """Row ``i`` of ``b`` (STEP_DTYPE) from row ``i + 1`` of the action's array ``a``: one pass
     where numpy took two dozen whole-column assignments (~65 µs a 100-step block, most of
     the record's cost; issue 16).  Each value is rounded to float32 once, as numpy's
-    assignment does, and the error is ``target - output`` in float64 first."""
+    assignment does, and the error is ``target - output`` in float64 first.  ``times[i]``:
+    the sim time after the row's step, ``dt_ns`` a step."""
     for i in range(b.shape[0]):
         r, row = b[i], a[i + 1]
+        times[i] = (first_step + 1 + i) * dt_ns
         r["step"] = (first_step + i) & 0xFFFFFFFF  # uint32, wrapping as numpy's cast did
         r["stage"] = stage
         r["epoch"] = epoch
@@ -107,11 +110,22 @@ class ActionBuffer:
     def block(self, rows: int, first_step: int, ctx: TrialContext, phase: str, unit: int,
               cycle: int, lr: float, demonstrator_poses: tuple[np.ndarray, np.ndarray]
               ) -> np.ndarray:
-        """The first ``rows`` steps' records; ``demonstrator_poses``: its base and object
-        poses per step (rows x 7 each)."""
+        """The first ``rows`` steps' records as a block of their own (``fill``'s arguments)."""
+        b = empty_steps(rows)
+        self.fill(b, np.empty(rows, np.uint64), 0, first_step, ctx, phase, unit, cycle, lr,
+                  demonstrator_poses)
+        return b
+
+    def fill(self, out: np.ndarray, times: np.ndarray, dt_ns: int, first_step: int,
+             ctx: TrialContext, phase: str, unit: int, cycle: int, lr: float,
+             demonstrator_poses: tuple[np.ndarray, np.ndarray]) -> None:
+        """The records of the first ``len(out)`` steps into ``out`` (STEP_DTYPE rows, e.g. a
+        batch's: learner/step_batch.py) and their log times, ``dt_ns`` a step, into
+        ``times``; ``demonstrator_poses``: its base and object poses per step (rows x 7
+        each)."""
         if self.n_hidden != N_HIDDEN:
             raise ValueError(f"a step record holds {N_HIDDEN} hidden units, not {self.n_hidden}")
-        b = empty_steps(rows)
+        rows = out.shape[0]
         if self.poses:
             base, obj = demonstrator_poses
             poses = (base, self.pose_rows(self.base, rows), obj,
@@ -123,9 +137,8 @@ class ActionBuffer:
                                  f"{[p.shape for p in poses]}")
         else:
             poses = _NO_POSES_4
-        _fill(b, self.a, first_step, STAGE_CODE[ctx.stage], ctx.epoch, ctx.trial,
-              PHASE_CODE[phase], unit, cycle, lr, self.n_hidden, self.poses, *poses)
-        return b
+        _fill(out, times, dt_ns, self.a, first_step, STAGE_CODE[ctx.stage], ctx.epoch,
+              ctx.trial, PHASE_CODE[phase], unit, cycle, lr, self.n_hidden, self.poses, *poses)
 
     def score(self) -> ActionScore:
         pe = self.a[1:, kernels.COL_PE].tolist()

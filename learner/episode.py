@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from grounding.core.errors import GroundingError
-from grounding.logging.schema import PHASE_CODE, STAGE_CODE, TRIAL_DTYPE
+from grounding.logging.schema import PHASE_CODE, STAGE_CODE
 from grounding.logging.sink import StepSink
 from grounding.sim import direct as sim_direct
 from grounding.sim import kernels as sim_kernels
@@ -33,6 +33,7 @@ from .config import ExperimentConfig
 from .curriculum import Trial
 from .lexicon import Lexicon
 from .network import Network
+from .step_batch import StepBatch
 from .transfer import merge, start_from_definition
 
 
@@ -57,6 +58,7 @@ class Session:
         self.lexicon = lexicon
         self.config = config
         self.sink = sink
+        self.batch = StepBatch(sink)  # the records of the actions not yet handed to the sink
         self.log_steps = log_steps
         self.step = first_step
         self.steps_per_action = config.curriculum.steps_per_action
@@ -96,11 +98,10 @@ class Session:
     def _emit(self, action: ActionBuffer, rows: int, ctx: TrialContext, phase: str, unit: int,
               cycle: int, lr: float, demonstrator_poses) -> None:
         if self.log_steps and rows:
-            block = action.block(rows, self.step, ctx, phase, unit, cycle, lr,
-                                 demonstrator_poses)
-            # uint64, the log's own type, so that no sink need convert them
-            times = np.arange(self.step + 1, self.step + rows + 1, dtype=np.uint64) * self._dt_ns
-            self.sink.write_steps(block, times)
+            steps, times = self.batch.rows(rows)
+            action.fill(steps, times, self._dt_ns, self.step, ctx, phase, unit, cycle, lr,
+                        demonstrator_poses)
+            self.batch.added()
         self.step += rows
 
     def _trial_record(self, ctx: TrialContext, phase: str, first_step: int,
@@ -109,9 +110,14 @@ class Session:
                   "word": self.lexicon.words[ctx.word].unit, "phase": PHASE_CODE[phase],
                   "first_step": first_step, "n_steps": self.step - first_step,
                   "final_posture_error": score.final, "average_posture_error": score.average}
-        # one conversion of the whole row (a field assignment each costs a few µs)
-        row = np.array([tuple(values[name] for name in TRIAL_DTYPE.names)], dtype=TRIAL_DTYPE)
-        self.sink.write_trial(row[0], self.step * self._dt_ns)
+        self.batch.trial(values, self.step * self._dt_ns)
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        # the records the batch holds, whatever ended the session: the log up to there is kept
+        self.batch.flush()
 
     @staticmethod
     def _check_physics(ctx: TrialContext, action: ActionBuffer, rows: int) -> None:

@@ -88,8 +88,8 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
     result = ReplicationResult(index=index, seed=seed, completed=False, steps=0)
     cur = config.curriculum
     span = physics_clock.Span()
-    with open_world(config) as world:
-        session = Session(world, network, lexicon, config, sink, log_steps=log_steps)
+    with (open_world(config) as world,
+          Session(world, network, lexicon, config, sink, log_steps=log_steps) as session):
         # What exists now (the modules, numba's dispatchers, the world) lives as long as the
         # replication: out of the collector's sight, a full collection no longer walks it
         # (~0.5 % of a replication's time; issue 16).  Garbage is collected first, so that

@@ -33,6 +33,7 @@ import struct
 import threading
 import zlib
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -55,8 +56,19 @@ from mcap.records import (
 from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
 from grounding.logging.errors import LogExistsError, LogWriteError
-from grounding.logging.mcap_layout import MAGIC, Compressor
+from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, Compressor
 from grounding.logging.message_records import Gather
+
+
+@dataclass(frozen=True)
+class Part:
+    """One channel's share of a block of messages (``McapContainer.add_parts``): payload
+    rows ``(n, size)`` uint8, or rows of one dtype that ``gather`` assembles payloads from."""
+
+    channel_id: int
+    rows: np.ndarray
+    log_time: np.ndarray  # uint64 ns, one per row
+    gather: Gather | None = None
 
 
 def _record(rec) -> bytes:
@@ -156,25 +168,52 @@ class McapContainer:
 
         Times must not decrease within or across calls; the caller checks (it knows why).
         """
-        n = len(payloads)
-        if n == 0:
+        if len(payloads):
+            self.add_parts([Part(channel_id, payloads, log_time, gather)])
+
+    def add_parts(self, parts: list[Part]) -> None:
+        """Several channels' messages as one block of records, interleaved in log-time order
+        (``message_records.file_order``: at equal times, in the order of ``parts``): the
+        bytes that one ``add_messages`` call per message run in that order would give, in
+        one call where a batch of them costs one (issue 16).  Empty parts are skipped; the
+        callers' arrays are not kept."""
+        parts = [p for p in parts if len(p.rows)]
+        if not parts:
             return
-        if gather is None:
-            gather = message_records.whole(payloads.shape[1])
-        log_time = np.asarray(log_time, np.uint64)  # a copy unless it is uint64 already
-        first = self._channel_counts[channel_id]
-        recs = message_records.records(gather, _MESSAGE, channel_id, first, log_time, payloads)
-        self._channel_counts[channel_id] = first + n
-        # the Message Index is built when the chunk is written, on the background thread
-        self._index.setdefault(channel_id, []).append(
-            (log_time, self._pending_size, recs.shape[1]))
+        sources, gathers, times = [], [], []
+        for p in parts:
+            rows = np.ascontiguousarray(p.rows)
+            sources.append(rows.view(np.uint8).reshape(len(rows), -1))
+            gathers.append(p.gather or message_records.whole(sources[-1].shape[1]))
+            # a copy: the Message Index is built from it later, and the caller may reuse
+            times.append(np.array(p.log_time, np.uint64))
+        sizes = [MESSAGE_HEADER + g.size for g in gathers]
+        firsts = [self._channel_counts[p.channel_id] for p in parts]
+        if len(parts) == 1:  # one channel's run: its records are in row order
+            recs = message_records.records(gathers[0], _MESSAGE, parts[0].channel_id,
+                                           firsts[0], times[0], sources[0]).reshape(-1)
+            offsets = [np.arange(len(times[0]), dtype=np.uint64) * np.uint64(sizes[0])]
+        else:
+            offsets, total = message_records.file_order(times, sizes)
+            recs = np.zeros(total, np.uint8)
+            for p, src, g, t, off, size, first in zip(parts, sources, gathers, times, offsets,
+                                                      sizes, firsts, strict=True):
+                message_records.pack_at(recs, off, size, _MESSAGE, p.channel_id, first, t,
+                                        src, g.spans, g.prefix)
+        total = recs.size
+        for p, t, off, first in zip(parts, times, offsets, firsts, strict=True):
+            self._channel_counts[p.channel_id] = first + len(t)
+            # the Message Index is built when the chunk is written, on the background thread
+            self._index.setdefault(p.channel_id, []).append(
+                (t, off + np.uint64(self._pending_size)))
+            self._message_count += len(t)
         self._pending.append(recs)
-        self._pending_size += recs.nbytes
-        t0, t1 = int(log_time[0]), int(log_time[-1])
+        self._pending_size += total
+        t0 = min(int(t[0]) for t in times)
+        t1 = max(int(t[-1]) for t in times)
         if self._chunk_start is None:
             self._chunk_start = t0
         self._chunk_end = max(self._chunk_end, t1)
-        self._message_count += n
         if self._start_time is None:
             self._start_time = t0
         self._end_time = max(self._end_time, t1)
@@ -233,9 +272,8 @@ class McapContainer:
         parts = [chunk]
         pos = index_offset
         for cid in sorted(index):
-            times = np.concatenate([t for t, _, _ in index[cid]])
-            locs = np.concatenate([first + np.arange(len(t), dtype=np.uint64) * np.uint64(size)
-                                   for t, first, size in index[cid]])
+            times = np.concatenate([t for t, _ in index[cid]])
+            locs = np.concatenate([offsets for _, offsets in index[cid]])
             pairs = np.empty((len(times), 2), dtype="<u8")
             pairs[:, 0] = times
             pairs[:, 1] = locs
@@ -339,9 +377,8 @@ class McapContainer:
     def _reset_chunk(self) -> None:
         self._pending: list[np.ndarray] = []
         self._pending_size = 0
-        # per channel, per block: its log times, its first record's offset in the chunk's
-        # records and the records' size
-        self._index: dict[int, list[tuple[np.ndarray, int, int]]] = {}
+        # per channel, per block: its log times and its records' offsets in the chunk
+        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         self._chunk_start: int | None = None
         self._chunk_end = 0
 

@@ -53,6 +53,24 @@ def _put(record, offset, value, nbytes) -> None:
 
 
 @jit
+def _record(record, opcode, length, channel_id, sequence, log_time, row, spans, prefix) -> None:
+    """One Message record into ``record`` (zeroed): the header's fields, then the payload."""
+    record[0] = opcode
+    _put(record, _LENGTH, length, _LENGTH_BYTES)
+    _put(record, _CHANNEL, channel_id, _CHANNEL_BYTES)
+    _put(record, _SEQUENCE, sequence, _SEQUENCE_BYTES)
+    _put(record, _LOG_TIME, log_time, _TIME_BYTES)
+    _put(record, _PUBLISH_TIME, log_time, _TIME_BYTES)
+    for k in range(prefix.size):
+        record[MESSAGE_HEADER + k] = prefix[k]
+    for s in range(spans.shape[0]):
+        src = np.uint64(spans[s, 0])
+        dst = np.uint64(MESSAGE_HEADER + spans[s, 1])
+        for k in range(np.uint64(spans[s, 2])):
+            record[dst + k] = row[src + k]
+
+
+@jit
 def pack(out, opcode, channel_id, first_sequence, log_time, source, spans, prefix) -> None:
     """Row ``i`` of ``out`` (zeroed, ``MESSAGE_HEADER`` + payload bytes wide) becomes the
     Message record of ``source`` row ``i``, logged and published at ``log_time[i]``, with
@@ -61,20 +79,33 @@ def pack(out, opcode, channel_id, first_sequence, log_time, source, spans, prefi
     compile to vector copies (ten times faster)."""
     length = out.shape[1] - RECORD_PREFIX
     for i in range(out.shape[0]):
-        record, row = out[i], source[i]
-        record[0] = opcode
-        _put(record, _LENGTH, length, _LENGTH_BYTES)
-        _put(record, _CHANNEL, channel_id, _CHANNEL_BYTES)
-        _put(record, _SEQUENCE, (first_sequence + i) & 0xFFFFFFFF, _SEQUENCE_BYTES)
-        _put(record, _LOG_TIME, log_time[i], _TIME_BYTES)
-        _put(record, _PUBLISH_TIME, log_time[i], _TIME_BYTES)
-        for k in range(prefix.size):
-            record[MESSAGE_HEADER + k] = prefix[k]
-        for s in range(spans.shape[0]):
-            src = np.uint64(spans[s, 0])
-            dst = np.uint64(MESSAGE_HEADER + spans[s, 1])
-            for k in range(np.uint64(spans[s, 2])):
-                record[dst + k] = row[src + k]
+        _record(out[i], opcode, length, channel_id, (first_sequence + i) & 0xFFFFFFFF,
+                log_time[i], source[i], spans, prefix)
+
+
+@jit
+def pack_at(out, offsets, size, opcode, channel_id, first_sequence, log_time, source, spans,
+            prefix) -> None:
+    """``pack``, but record ``i`` (``size`` bytes) goes to ``out[offsets[i]:]`` of a flat
+    buffer: how a batch's channels are interleaved in one block (``file_order``)."""
+    length = size - RECORD_PREFIX
+    for i in range(offsets.size):
+        start = np.uint64(offsets[i])
+        _record(out[start:start + np.uint64(size)], opcode, length, channel_id,
+                (first_sequence + i) & 0xFFFFFFFF, log_time[i], source[i], spans, prefix)
+
+
+def file_order(times: list[np.ndarray], sizes: list[int]) -> tuple[list[np.ndarray], int]:
+    """Where each message of several channels' blocks goes in one block of records: in log
+    time order, and at equal times in the order the blocks are given (a trial after the
+    steps it ended with, as when each was written by a call of its own).  Returns each
+    block's record offsets (uint64) and the bytes of them all."""
+    order = np.argsort(np.concatenate(times), kind="stable")
+    size = np.repeat(np.array(sizes, np.uint64), [len(t) for t in times])[order]
+    offsets = np.empty(len(order), np.uint64)
+    offsets[order] = np.cumsum(size) - size
+    bounds = np.cumsum([0] + [len(t) for t in times])
+    return [offsets[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)], int(size.sum())
 
 
 @jit

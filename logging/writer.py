@@ -19,8 +19,9 @@ import numpy as np
 
 from grounding.core.names import LOG_LEVELS
 from grounding.logging import cdr, message_records, schema
-from grounding.logging.container import McapContainer
+from grounding.logging.container import McapContainer, Part
 from grounding.logging.errors import LogWriteError
+from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.sink import NullSink, StepSink
 
 STEP_TOPIC = "/step"
@@ -36,6 +37,9 @@ STRING_SCHEMA = "std_msgs/msg/String"
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
 _INT64_MAX = 2**63 - 1
 _UINT64 = np.dtype(np.uint64)
+_NO_STEPS = schema.empty_steps(0)
+_NO_TRIALS = schema.empty_trials(0)
+_NO_TIMES = np.zeros(0, np.uint64)
 _GATHER = {layout.name: cdr.gather(layout) for layout in (cdr.STEP_LAYOUT, cdr.TRIAL_LAYOUT)}
 
 
@@ -141,17 +145,39 @@ class McapLogWriter:
 
     # -- StepSink ---------------------------------------------------------------------------
 
+    @property
+    def batch(self) -> tuple[int, int, int]:
+        """BatchSink's: each message's record bytes (none for a step at level "trials"), and
+        the chunk's size, which the batch then fills as the open chunk would have."""
+        step = MESSAGE_HEADER + cdr.STEP_LAYOUT.size if self._log_steps else 0
+        return step, MESSAGE_HEADER + cdr.TRIAL_LAYOUT.size, self._file.chunk_size
+
     def write_steps(self, steps: np.ndarray, log_time_ns: np.ndarray) -> None:
-        times = self._times(log_time_ns, len(steps))
-        if self._log_steps and len(steps):
-            self._add(self._step_channel, steps, times, cdr.STEP_LAYOUT)
+        self.write_batch(steps, log_time_ns, _NO_TRIALS, _NO_TIMES)
 
     def write_trial(self, trial: np.ndarray, log_time_ns: int) -> None:
         row = np.asarray(trial)  # one conversion, then attributes (cheaper than np.ndim's)
         if row.ndim > 1 or row.size != 1:
             raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {row.shape}")
-        times = self._times(np.asarray([log_time_ns]), 1)
-        self._add(self._trial_channel, row.reshape(1), times, cdr.TRIAL_LAYOUT)
+        self.write_batch(_NO_STEPS, _NO_TIMES, row.reshape(1), np.asarray([log_time_ns]))
+
+    def write_batch(self, steps: np.ndarray, step_times: np.ndarray, trials: np.ndarray,
+                    trial_times: np.ndarray) -> None:
+        """Blocks of steps and trials in one call, written in log-time order (a trial after
+        the steps logged at or before its time): the file a write_steps and a write_trial
+        call per action would give, at one call's cost (issue 16)."""
+        if self._file.closed:
+            raise LogWriteError(f"log {self._file.path} is closed")
+        st = self._times(step_times, len(steps))
+        tt = self._times(trial_times, len(trials))
+        self._last_time = max(self._last_time, int(st[-1]) if len(st) else 0,
+                              int(tt[-1]) if len(tt) else 0)
+        parts = []
+        if self._log_steps and len(st):
+            parts.append(self._part(self._step_channel, steps, st, cdr.STEP_LAYOUT))
+        if len(tt):
+            parts.append(self._part(self._trial_channel, trials, tt, cdr.TRIAL_LAYOUT))
+        self._file.add_parts(parts)
 
     def flush(self) -> None:
         """Close the open chunk now (e.g. at a stage's end) so a crash cannot lose it."""
@@ -177,18 +203,18 @@ class McapLogWriter:
 
     # -- internals --------------------------------------------------------------------------
 
-    def _add(self, channel: int, rows: np.ndarray, times: np.ndarray, layout) -> None:
+    @staticmethod
+    def _part(channel: int, rows: np.ndarray, times: np.ndarray, layout) -> Part:
         """Rows as messages: their payloads written straight from the rows where the layout
         allows (cdr.gather), else CDR-encoded first; the bytes are the same."""
         gather = _GATHER[layout.name]
         if gather is None or getattr(rows, "dtype", None) != layout.rows:
-            self._file.add_messages(channel, cdr.encode(rows, layout), times)  # its TypeError
-        else:
-            self._file.add_messages(channel, rows, times, gather)
+            return Part(channel, cdr.encode(rows, layout), times)  # its TypeError
+        return Part(channel, rows, times, gather)
 
     def _times(self, log_time_ns, n: int) -> np.ndarray:
-        if self._file.closed:
-            raise LogWriteError(f"log {self._file.path} is closed")
+        """``n`` log times as uint64, checked: integers, never before the last one written,
+        never decreasing."""
         times = np.asarray(log_time_ns)
         if times.shape != (n,):
             raise ValueError(f"need one log time per row: {n} rows, times of shape {times.shape}")
@@ -203,7 +229,6 @@ class McapLogWriter:
                 raise self._backwards(times)
         if message_records.goes_back(times, times.dtype.type(self._last_time)):
             raise self._backwards(times)
-        self._last_time = int(times[-1])
         return times.astype(np.uint64, copy=False)
 
     def _backwards(self, times: np.ndarray) -> ValueError:
