@@ -36,3 +36,19 @@ def test_compression_table_reads_every_compression(bench_logged, tmp_path, compr
         ["zstd 3", "zstd 2", "zstd 1", "zstd -1", "lz4 0"]
     sizes = [float(line.split(",")[1].split()[0]) for line in lines]
     assert sizes[0] <= sizes[2] < sizes[4]  # more compression, fewer bytes a step
+
+
+def test_each_side_takes_the_first_turn_in_half_the_rounds(bench_logged, monkeypatch):
+    """The place in the turns is worth about 3 % on this VM (README, "Benchmarks"): the
+    pair's order alternates, so that it cancels over the rounds."""
+    orders = []
+
+    def run_sliced(sides, turn_s, self_stopping):
+        orders.append(list(sides))
+        return {name: type("T", (), {"seconds": 1.0, "stdout": '{"steps": 1}'})()
+                for name in sides}
+
+    monkeypatch.setattr(bench_logged, "run_sliced", run_sliced)
+    for k in range(4):
+        bench_logged.sliced_pair([], Path("x.mcap"), 1.0, logged_first=k % 2 == 1)
+    assert orders == [["off", "steps"], ["steps", "off"]] * 2
