@@ -33,7 +33,6 @@ import struct
 import threading
 import zlib
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -57,18 +56,7 @@ from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
 from grounding.logging.errors import LogExistsError, LogWriteError
 from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, Compressor
-from grounding.logging.message_records import Gather
-
-
-@dataclass(frozen=True)
-class Part:
-    """One channel's share of a block of messages (``McapContainer.add_parts``): payload
-    rows ``(n, size)`` uint8, or rows of one dtype that ``gather`` assembles payloads from."""
-
-    channel_id: int
-    rows: np.ndarray
-    log_time: np.ndarray  # uint64 ns, one per row
-    gather: Gather | None = None
+from grounding.logging.message_records import Gather, Part
 
 
 def _record(rec) -> bytes:
@@ -272,13 +260,7 @@ class McapContainer:
         parts = [chunk]
         pos = index_offset
         for cid in sorted(index):
-            times = np.concatenate([t for t, _ in index[cid]])
-            locs = np.concatenate([offsets for _, offsets in index[cid]])
-            pairs = np.empty((len(times), 2), dtype="<u8")
-            pairs[:, 0] = times
-            pairs[:, 1] = locs
-            body = pairs.tobytes()
-            rec = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(body), cid, len(body)) + body
+            rec = message_records.message_index(cid, index[cid])
             offsets[cid] = pos
             pos += len(rec)
             parts.append(rec)

@@ -5,8 +5,12 @@ record header's six fields, a CDR array with its own copies (cdr.encode) and the
 about a dozen whole-array operations, each a few µs on the cold caches that a physics step
 leaves.  In a replication's 7,500 blocks (and its trial records, one each) that was most of
 what the step log cost (issue 16: 134 µs a 100-step block, 77 µs a trial record).  One pass
-over the rows writes the same bytes in a few µs: tests/test_message_records.py holds them
+over the rows writes the same bytes in a few µs: tests/test_log_records.py holds them
 against the numpy reference (``cdr.encode`` and ``mcap_layout.message_record_dtype``).
+A batch of several channels' blocks (``Part``) is one block of records in log-time order
+(``file_order``, ``pack_at``), and a chunk's Message Index records are built from the
+records' offsets (``message_index``): tests/test_step_batch.py holds the file against one
+call per block.
 
 A payload is ``prefix`` (the CDR encapsulation header) then byte runs of its source row,
 ``spans`` (source offset, payload offset, bytes); whatever no run covers is zero (CDR's
@@ -16,10 +20,12 @@ padding).  A source row that already is the payload is one run of its whole widt
 from __future__ import annotations
 
 import functools
+import struct
 from dataclasses import dataclass
 
 import numba
 import numpy as np
+from mcap.opcode import Opcode
 
 from grounding.logging.mcap_layout import MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 
@@ -129,6 +135,28 @@ class Gather:
     size: int
     prefix: np.ndarray  # uint8
     spans: np.ndarray  # (k, 3) int64
+
+
+@dataclass(frozen=True)
+class Part:
+    """One channel's share of a block of messages (``McapContainer.add_parts``): payload
+    rows ``(n, size)`` uint8, or rows of one dtype that ``gather`` assembles payloads from."""
+
+    channel_id: int
+    rows: np.ndarray
+    log_time: np.ndarray  # uint64 ns, one per row
+    gather: Gather | None = None
+
+
+def message_index(channel_id: int, blocks: list[tuple[np.ndarray, np.ndarray]]) -> bytes:
+    """A chunk's Message Index record of one channel: each message's log time and offset in
+    the chunk's records, from its blocks' (log times, offsets)."""
+    pairs = np.empty((sum(len(t) for t, _ in blocks), 2), dtype="<u8")
+    pairs[:, 0] = np.concatenate([t for t, _ in blocks])
+    pairs[:, 1] = np.concatenate([offsets for _, offsets in blocks])
+    body = pairs.tobytes()
+    return struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(body), channel_id,
+                       len(body)) + body
 
 
 @functools.lru_cache(maxsize=64)

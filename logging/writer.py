@@ -19,9 +19,10 @@ import numpy as np
 
 from grounding.core.names import LOG_LEVELS
 from grounding.logging import cdr, message_records, schema
-from grounding.logging.container import McapContainer, Part
+from grounding.logging.container import McapContainer
 from grounding.logging.errors import LogWriteError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
+from grounding.logging.message_records import Part
 from grounding.logging.sink import NullSink, StepSink
 
 STEP_TOPIC = "/step"
