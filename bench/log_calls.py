@@ -18,7 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from grounding.learner.config import load_config, to_toml
+from log_sides import add_epochs, epochs_config
+
+from grounding.learner.config import to_toml
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
@@ -49,13 +51,9 @@ def timed(owner, name: str, totals: dict) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--epochs", type=int, nargs=3, default=[10, 20, 30],
-                    metavar=("BG", "HG1", "HG2"), help="the curriculum's epochs per stage")
+    add_epochs(ap)
     args = ap.parse_args()
-    bg, hg1, hg2 = args.epochs
-    config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
-                                                   "hg2_epochs": hg2}})
-    lexicon = Lexicon.load()
+    config, lexicon = epochs_config(args.epochs), Lexicon.load()
     totals: dict[str, list[int]] = {}
     for owner, name, _ in CALLS:
         timed(owner, name, totals)
@@ -65,7 +63,8 @@ def main() -> None:
                            metadata={"config": {"toml": to_toml(config)}}) as sink:
             result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
         total = time.thread_time() - start
-    print(f"one logged replication at {bg}/{hg1}/{hg2} epochs: {result.steps} steps, "
+    epochs = "/".join(map(str, args.epochs))
+    print(f"one logged replication at {epochs} epochs: {result.steps} steps, "
           f"{total:.2f} s of training-thread time")
     for _, name, what in CALLS:
         ns, n = totals[name]

@@ -45,6 +45,18 @@ from grounding.sim.urdf import robot_urdf
 SIDES = ("off", "null", "mcap")
 
 
+def add_epochs(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--epochs", type=int, nargs=3, default=[10, 20, 30],
+                    metavar=("BG", "HG1", "HG2"), help="the curriculum's epochs per stage")
+
+
+def epochs_config(epochs: list[int]):
+    """The default config with the curriculum cut to ``epochs`` (BG, HG1, HG2)."""
+    bg, hg1, hg2 = epochs
+    return load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
+                                                 "hg2_epochs": hg2}})
+
+
 def sink_of(side: str, folder: Path, k: int):
     """The side's sink and whether its steps are logged."""
     if side == "mcap":
@@ -85,13 +97,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("sides", nargs="+", choices=SIDES, metavar="SIDE",
                     help=f"one of {', '.join(SIDES)}")
-    ap.add_argument("--epochs", type=int, nargs=3, default=[10, 20, 30],
-                    metavar=("BG", "HG1", "HG2"), help="the curriculum's epochs per stage")
+    add_epochs(ap)
     args = ap.parse_args()
-    bg, hg1, hg2 = args.epochs
-    config = load_config(overrides={"curriculum": {"bg_epochs": bg, "hg1_epochs": hg1,
-                                                   "hg2_epochs": hg2}})
-    lexicon = Lexicon.load()
+    config, lexicon = epochs_config(args.epochs), Lexicon.load()
     with tempfile.TemporaryDirectory() as tmp:
         if len(args.sides) == 1:
             sink, logged = sink_of(args.sides[0], Path(tmp), 0)
@@ -99,7 +107,8 @@ def main() -> None:
                 run_replication(config, lexicon, 0, sink, log_steps=logged)
             return
         spent = side_by_side(args.sides, config, lexicon, Path(tmp))
-    print(f"side by side at {bg}/{hg1}/{hg2} epochs, thread time of each side's trials:")
+    epochs = "/".join(map(str, args.epochs))
+    print(f"side by side at {epochs} epochs, thread time of each side's trials:")
     for side, s in zip(args.sides, spent, strict=True):
         print(f"  {side:5s} {s:8.3f} s   {s / spent[0]:.4f} x the first")
 
