@@ -1,7 +1,8 @@
 """What one action leaves behind: the paper's score of it, and its steps' records.
 
-An action's per-step values are kept in one preallocated array and turned into one block of
-step records at its end, so the hot loop never builds a structured row per step.
+An action's per-step values are kept in one preallocated array and filled into step records
+at its end (into the session's batch, learner/step_batch.py), so the hot loop never builds a
+structured row per step.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from grounding.logging.schema import N_HIDDEN, PHASE_CODE, POSE, STAGE_CODE, empty_steps
+from grounding.logging.schema import N_HIDDEN, PHASE_CODE, POSE, STAGE_CODE
 
 from . import kernels
 
@@ -84,8 +85,8 @@ def _fill(b, times, dt_ns, a, first_step, stage, epoch, trial, phase, unit, cycl
 
 class ActionBuffer:
     """One action's per-step values in one preallocated array (learner/kernels.py's layout:
-    row 0 the angles before the first step, row r the record of step r - 1), turned into one
-    STEP_DTYPE block at the end; a structured-row write per step would cost more than the
+    row 0 the angles before the first step, row r the record of step r - 1), filled into
+    STEP_DTYPE rows at the end; a structured-row write per step would cost more than the
     network."""
 
     def __init__(self, steps: int, n_hidden: int, poses: bool):
@@ -106,15 +107,6 @@ class ActionBuffer:
 
     def column(self, start: int, rows: int, width: int = 8) -> np.ndarray:
         return self.a[1:rows + 1, start:start + width]
-
-    def block(self, rows: int, first_step: int, ctx: TrialContext, phase: str, unit: int,
-              cycle: int, lr: float, demonstrator_poses: tuple[np.ndarray, np.ndarray]
-              ) -> np.ndarray:
-        """The first ``rows`` steps' records as a block of their own (``fill``'s arguments)."""
-        b = empty_steps(rows)
-        self.fill(b, np.empty(rows, np.uint64), 0, first_step, ctx, phase, unit, cycle, lr,
-                  demonstrator_poses)
-        return b
 
     def fill(self, out: np.ndarray, times: np.ndarray, dt_ns: int, first_step: int,
              ctx: TrialContext, phase: str, unit: int, cycle: int, lr: float,

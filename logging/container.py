@@ -168,27 +168,19 @@ class McapContainer:
         parts = [p for p in parts if len(p.rows)]
         if not parts:
             return
-        sources, gathers, times = [], [], []
-        for p in parts:
-            rows = np.ascontiguousarray(p.rows)
-            sources.append(rows.view(np.uint8).reshape(len(rows), -1))
-            gathers.append(p.gather or message_records.whole(sources[-1].shape[1]))
-            # a copy: the Message Index is built from it later, and the caller may reuse
-            times.append(np.array(p.log_time, np.uint64))
+        sources = [message_records.as_bytes(p.rows) for p in parts]
+        gathers = [p.gather or message_records.whole(src.shape[1])
+                   for p, src in zip(parts, sources, strict=True)]
+        # copies: the Message Index is built from them later, and the caller may reuse its own
+        times = [np.array(p.log_time, np.uint64) for p in parts]
         sizes = [MESSAGE_HEADER + g.size for g in gathers]
         firsts = [self._channel_counts[p.channel_id] for p in parts]
-        if len(parts) == 1:  # one channel's run: its records are in row order
-            recs = message_records.records(gathers[0], _MESSAGE, parts[0].channel_id,
-                                           firsts[0], times[0], sources[0]).reshape(-1)
-            offsets = [np.arange(len(times[0]), dtype=np.uint64) * np.uint64(sizes[0])]
-        else:
-            offsets, total = message_records.file_order(times, sizes)
-            recs = np.zeros(total, np.uint8)
-            for p, src, g, t, off, size, first in zip(parts, sources, gathers, times, offsets,
-                                                      sizes, firsts, strict=True):
-                message_records.pack_at(recs, off, size, _MESSAGE, p.channel_id, first, t,
-                                        src, g.spans, g.prefix)
-        total = recs.size
+        offsets, total = message_records.file_order(times, sizes)
+        recs = np.zeros(total, np.uint8)
+        for p, src, g, t, off, size, first in zip(parts, sources, gathers, times, offsets,
+                                                  sizes, firsts, strict=True):
+            message_records.pack_at(recs, off, size, _MESSAGE, p.channel_id, first, t, src,
+                                    g.spans, g.prefix)
         for p, t, off, first in zip(parts, times, offsets, firsts, strict=True):
             self._channel_counts[p.channel_id] = first + len(t)
             # the Message Index is built when the chunk is written, on the background thread

@@ -77,23 +77,15 @@ def _record(record, opcode, length, channel_id, sequence, log_time, row, spans, 
 
 
 @jit
-def pack(out, opcode, channel_id, first_sequence, log_time, source, spans, prefix) -> None:
-    """Row ``i`` of ``out`` (zeroed, ``MESSAGE_HEADER`` + payload bytes wide) becomes the
-    Message record of ``source`` row ``i``, logged and published at ``log_time[i]``, with
-    sequence number ``first_sequence + i`` (mod 2**32, as MCAP's field is 32 bits).
-    Indices are unsigned so that numba need not handle negative ones: the byte loops then
-    compile to vector copies (ten times faster)."""
-    length = out.shape[1] - RECORD_PREFIX
-    for i in range(out.shape[0]):
-        _record(out[i], opcode, length, channel_id, (first_sequence + i) & 0xFFFFFFFF,
-                log_time[i], source[i], spans, prefix)
-
-
-@jit
 def pack_at(out, offsets, size, opcode, channel_id, first_sequence, log_time, source, spans,
             prefix) -> None:
-    """``pack``, but record ``i`` (``size`` bytes) goes to ``out[offsets[i]:]`` of a flat
-    buffer: how a batch's channels are interleaved in one block (``file_order``)."""
+    """Record ``i`` (``size`` bytes) of the flat, zeroed buffer ``out``, from
+    ``out[offsets[i]]`` on, becomes the Message record of ``source`` row ``i``, logged and
+    published at ``log_time[i]``, with sequence number ``first_sequence + i`` (mod 2**32, as
+    MCAP's field is 32 bits).  Offsets in row order pack one channel's block; offsets from
+    ``file_order`` interleave a batch's channels.  Indices are unsigned so that numba need
+    not handle negative ones: the byte loops then compile to vector copies (ten times
+    faster)."""
     length = size - RECORD_PREFIX
     for i in range(offsets.size):
         start = np.uint64(offsets[i])
@@ -167,9 +159,17 @@ def whole(size: int) -> Gather:
 
 def records(gather: Gather, opcode: int, channel_id: int, first_sequence: int,
             log_time: np.ndarray, source: np.ndarray) -> np.ndarray:
-    """``(n, MESSAGE_HEADER + gather.size)`` uint8: the Message records of ``source``'s rows."""
-    rows = np.ascontiguousarray(source)
-    rows = rows.view(np.uint8).reshape(len(rows), -1)
-    out = np.zeros((len(rows), MESSAGE_HEADER + gather.size), np.uint8)
-    pack(out, opcode, channel_id, first_sequence, log_time, rows, gather.spans, gather.prefix)
+    """``(n, MESSAGE_HEADER + gather.size)`` uint8: the Message records of ``source``'s rows,
+    one channel's block in row order."""
+    rows = as_bytes(source)
+    size = MESSAGE_HEADER + gather.size
+    out = np.zeros((len(rows), size), np.uint8)
+    pack_at(out.reshape(-1), np.arange(len(rows), dtype=np.uint64) * np.uint64(size), size,
+            opcode, channel_id, first_sequence, log_time, rows, gather.spans, gather.prefix)
     return out
+
+
+def as_bytes(rows: np.ndarray) -> np.ndarray:
+    """Rows of any fixed-size dtype as ``(n, itemsize)`` uint8, the kernel's source."""
+    rows = np.ascontiguousarray(rows)
+    return rows.view(np.uint8).reshape(len(rows), -1)

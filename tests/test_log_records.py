@@ -150,6 +150,13 @@ def _action(poses, pose_form, seed=0):
     return action, demo
 
 
+def _filled(action, rows, first_step, *rest, dt_ns=10_000_000):
+    """``ActionBuffer.fill`` into a block of its own: the records and their log times."""
+    block, times = empty_steps(rows), np.empty(rows, np.uint64)
+    action.fill(block, times, dt_ns, first_step, *rest)
+    return block, times
+
+
 @pytest.mark.filterwarnings("ignore:overflow encountered in cast")  # numba off: the 1e300
 @pytest.mark.parametrize("poses, pose_form", [(True, "arrays"), (True, "lists"),
                                               (True, "broadcast"), (False, "arrays")])
@@ -160,15 +167,18 @@ def test_block_is_numpys_block(poses, pose_form, rows):
     args = (rows, 2**32 + 5, ctx, "transfer", 11, 1, 0.05, demo)
     with np.errstate(over="ignore", invalid="ignore"):
         expect = _block_reference(action, *args)
-    assert action.block(*args).tobytes() == expect.tobytes()
+    block, times = _filled(action, *args)
+    assert block.tobytes() == expect.tobytes()
+    # each row's log time: the sim time after its step
+    assert times.tolist() == [(2**32 + 5 + 1 + i) * 10_000_000 for i in range(rows)]
 
 
 def test_block_refuses_what_numpy_refused():
     action, demo = _action(True, "arrays")
     ctx = TrialContext("BG", 0, 0, "W")
     with pytest.raises(ValueError, match="poses"):
-        action.block(30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:20], demo[1]))
+        _filled(action, 30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:20], demo[1]))
     with pytest.raises(ValueError, match="poses"):
-        action.block(30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:, :6], demo[1]))
+        _filled(action, 30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:, :6], demo[1]))
     with pytest.raises(ValueError, match="hidden"):
-        ActionBuffer(30, 6, True).block(30, 0, ctx, "imitate", 0, 0, 0.1, demo)
+        _filled(ActionBuffer(30, 6, True), 30, 0, ctx, "imitate", 0, 0, 0.1, demo)
