@@ -2,8 +2,9 @@
 the sink in one call.
 
 A write_steps and a write_trial call per action, through the sink's checks, the container's
-bookkeeping and the record packing, cost about 190 µs of Python an action: 3-4 % of a logged
-replication (issue 16).  Here an action's steps are filled straight into preallocated rows
+bookkeeping and the record packing, cost 3 % of a logged replication's training thread
+(2.9-3.6 %, against 1.6-2.0 % in batches: ``python bench/log_calls.py`` at 10/20/30 epochs,
+issue 16).  Here an action's steps are filled straight into preallocated rows
 (``ActionBuffer.fill``), its trial record is one row assignment, and the sink sees one call a
 batch.  The sink says how large a batch is (``BatchSink.batch``).  The MCAP writer's is its
 chunk, counted in its records' bytes, so the batch is handed over at the block or trial where
