@@ -97,6 +97,27 @@ class CurriculumConfig:
     # |output| in the agent's own recall).  It is the default because Fig. 3 as printed fails
     # section 3 under both motors (docs/REPRODUCTION.md).
     transfer: Literal["merge", "sequential"] = "merge"
+    # Which outputs each of Fig. 3's training cycles corrects (read under transfer =
+    # "sequential"; merge's one cycle takes each output from one word already).  Section 2.3.2
+    # says each defining word's recorded output is "used as a target input for back
+    # propagation learning" and never which outputs a cycle corrects; section 2.2 says the
+    # modular hidden-to-output connections were "designed to allow the robotic agents to learn
+    # combinations of the action words".  An output a cycle does not teach has a NaN target in
+    # the log, and that cycle changes nothing of it (learner/kernels.py backward).
+    # "all", a READING: every cycle teaches all 8 outputs, so each output ends between its
+    #   defining words' values, the last cycle weighing most.
+    # "driven", a READING: each cycle teaches the outputs its own defining word drives, as
+    #   the learner judges from its own recall (learner/transfer.py drives): an output is
+    #   driven by the defining word whose recalled output stands farthest from the median of
+    #   what the agent's other known words (of a lower level than the new word) put there.
+    #   Every output is taught by exactly one cycle, a hold that neither word moves included.
+    # "strongest", a measured alternative: the same partition by the largest |recalled
+    #   output| (merge's criterion), which gives a hold against gravity to whichever word
+    #   holds hardest.
+    # "joint_map", an ORACLE control, not a model: each cycle teaches every output except
+    #   those another defining word's basic words move in the demonstrator's programs, which
+    #   the learner is never said to know (docs/REPRODUCTION.md measures what it is worth).
+    cycle_teaches: Literal["all", "driven", "strongest", "joint_map"] = "all"
     # Which parameters a grounding-transfer trial changes.  "all" is section 2.2 as printed
     # ("All weights and biases are subject to change").  "word_input" is a DEPARTURE from it
     # (an option, off for `grounding run`): the described word's own input column alone, read
@@ -192,6 +213,10 @@ def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
             raise ConfigError(f"a modular network pairs each module's hidden units with its "
                               f"outputs: network.hidden_units must be {n.output_units}, got "
                               f"{n.hidden_units} (or network.architecture = \"full\")")
+    if config.sim.force_program == "steady" and config.sim.wheel_program != "push":
+        raise ConfigError(f"sim.force_program = \"steady\" gives every joint one constant force, "
+                          f"so the wheels push (sim.wheel_program = \"push\"), got "
+                          f"sim.wheel_program = {config.sim.wheel_program!r}")
     if n.hidden_units != N_HIDDEN and (config.run.log == "steps" or config.run.live):
         raise ConfigError(f"network.hidden_units must be {N_HIDDEN} when steps are logged or "
                           f"viewed live (the /step record holds {N_HIDDEN} hidden activations), "

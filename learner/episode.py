@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from grounding.core.errors import GroundingError
+from grounding.core.names import Word
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE
 from grounding.logging.sink import StepSink
 from grounding.sim import direct as sim_direct
@@ -34,7 +35,7 @@ from .curriculum import Trial
 from .lexicon import Lexicon
 from .network import Network
 from .step_batch import StepBatch
-from .transfer import merge, start_from_definition
+from .transfer import drives, joint_map_masks, merge, start_from_definition
 
 
 class TrainingError(GroundingError):
@@ -367,8 +368,11 @@ class Session:
         own = self.transfer_learns == "word_input"
         if mode == "sequential":
             score = None
+            taught = self._taught(word, parts)
             for cycle, part in enumerate(parts):
                 record = self._recall(ctx, part.unit, cycle)
+                if taught is not None:
+                    record[:, ~taught[cycle]] = math.nan  # not this cycle's to teach
                 score = self._act(ctx, word.unit, word.name, "transfer", lr, record, cycle,
                                   word_input=own)
         else:
@@ -378,6 +382,22 @@ class Session:
         self._trial_record(ctx, "transfer", first, score)
         self._check_finite(ctx)
         return score
+
+    def _taught(self, word: Word, parts: list[Word]) -> np.ndarray | None:
+        """Which outputs each of Fig. 3's cycles teaches (``curriculum.cycle_teaches``), a
+        (cycles, outputs) mask, or None for all of them.  Decided once, before the first
+        cycle, from a recall (a forward pass, nothing learned) of each defining word and, for
+        "driven", of every other word the agent knows of a lower level than ``word``."""
+        rule = self.config.curriculum.cycle_teaches
+        if rule == "all":
+            return None
+        if rule == "joint_map":
+            return joint_map_masks(self.lexicon, word)
+        recall = [self.net.forward(p.unit)[1] for p in parts]
+        known = [] if rule == "strongest" else [
+            self.net.forward(w.unit)[1] for w in self.lexicon.words.values()
+            if w.level < word.level and w.name not in word.parts]
+        return drives(np.array(recall), np.array(known))
 
     def test(self, ctx: TrialContext) -> ActionScore:
         """A word by name alone: no teacher, no learning."""

@@ -42,15 +42,20 @@ def forward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o):
 
 @jit
 def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back,
-             shared=True):
+             shared=True, untaught=False):
     """One step of gradient descent on (target - o)^2 / 2 for the last forward pass (the
     bipolar sigmoid's derivative is (1 - f^2) / 2).  ``back``: scratch, one per hidden unit.
     ``shared=False``: the step on the heard word's input column alone, no change to any
     weight or bias another word uses (``transfer_learns = "word_input"``,
-    docs/INTERFERENCE.md)."""
+    docs/INTERFERENCE.md).  ``untaught``: an output whose target is NaN is not taught: its
+    weights and bias stay as they are and it sends no error back to the hidden units (a
+    transfer cycle that corrects only some outputs, ``curriculum.cycle_teaches``); without
+    it a NaN target is a fault, and spreads to the weights where the run's checks find it."""
     for k in range(b_h.size):
         back[k] = 0.0
     for i in range(b_o.size):
+        if untaught and math.isnan(target[i]):
+            continue
         d = (target[i] - o[i]) * 0.5 * (1.0 - o[i] * o[i])
         for j in range(n_links[i]):
             k = links[i, j]
@@ -104,8 +109,9 @@ def rms(x, y) -> float:
 # demonstrator, imitator, output, target, posture error, hidden
 COL_X, COL_Y, COL_OUT, COL_TARGET, COL_PE, COL_HIDDEN = 0, 8, 16, 24, 32, 33
 # Modes of a step's teacher: none (a test), the imitation rule, a recorded target (transfer,
-# written into A's target columns beforehand), and a recorded target that learns on the heard
-# word's input column alone (backward's shared=False).
+# written into A's target columns beforehand; NaN in an output the cycle does not teach), and
+# a recorded target that learns on the heard word's input column alone (backward's
+# shared=False).
 NO_TEACHER, IMITATE, RECORDED, RECORDED_INPUT = 0, 1, 2, 3
 # ipar: unit, mode, clamp, torque motor, then the readout pairs (first[8], second[8]);
 # fpar: alpha, beta, lr, deadband, scale, dt, hold gain, track gain, then start angles[8].
@@ -151,7 +157,7 @@ def control_step(t, w_in_t, b_h, w_out, b_o, links, n_links, back, A, spread, ta
     lr = fpar[2]
     if mode != NO_TEACHER and lr > 0:
         backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back,
-                 mode != RECORDED_INPUT)
+                 mode != RECORDED_INPUT, mode != IMITATE)
     return True
 
 

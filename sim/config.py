@@ -102,7 +102,7 @@ class SimConfig:
     # after giving by up to 0.1 rad for a few steps on impact (tests/test_sim_torque.py).
     # The servo never presses into a stop and keeps the engine's default.)
 
-    # The demonstrator's force programs (motor = "torque"; sim/force_programs.py): each word's
+    # The demonstrator's force programs (motor = "torque"; sim/programs.py): each word's
     # reference trajectory is its basic words' joint movements (arm and lift words over the
     # first push_length_arm of the action, into their stops by press_depth; wheel words
     # roll_distance over push_length_wheel of it; every other joint held where it started),
@@ -127,6 +127,22 @@ class SimConfig:
     # end where it ends (the imitation rule zeroes the mean error, not the final one: the
     # wheels overshoot by ~0.8 rad; docs/REPRODUCTION.md).
     wheel_program: Literal["push", "stroke"] = "push"
+    # A READING of section 2.1's "prespecified forces to apply to the motor joints at every
+    # time step", which says neither how a word's forces vary over its action nor that they
+    # do.  "computed": the tracker's forces above, which change from step to step (the wheels
+    # as wheel_program says).  "steady": one constant force per joint per word, the one shape
+    # that a network that hears only the word, and so answers with a steady force, can copy
+    # (sim/programs.py steady_program): a moved joint's constant is the least that brings it
+    # where its reference ends (found by bisection in the world, as the wheels' push is), a
+    # held joint's the mean of the forces the tracker held it with.  Every column is
+    # constant, wheels included, so wheel_program is not read.
+    force_program: Literal["computed", "steady"] = "computed"
+    # Under "steady": the share of the action by which a moved arm or lift joint is at its
+    # stop (and stays).  A constant force does not slow a joint down before its stop, so the
+    # earlier it arrives the harder it hits: at 0.78 or less CHEER's lifts tilt the robot
+    # past 10 degrees, and from 0.85 to 0.92 GRAB's forearms knock the box away from
+    # themselves; every criterion of `grounding demo` holds at 0.8-0.82 and at 0.94-0.98.
+    steady_arrival: Annotated[float, Share] = 0.96
 
     # The demonstrator's servo programs (section 2.1 "prespecified forces"; see demonstrator.py):
     # each basic word is one half-sine push of its joints.  Arm and lift words push over the

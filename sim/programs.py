@@ -18,7 +18,9 @@ is *derived* once, offline, from the word's reference trajectory:
 
 The program is then performed open-loop, like any other (`perform.record`): no feedback reaches
 it, and since every action starts from the same exact reset, the performance is the tracking
-run itself, bit for bit.  A composite word's reference combines its basic words' movements
+run itself, bit for bit.  Under ``force_program = "steady"`` the tracker's forces only seed a
+program of one constant per joint (`steady_program`), which a network that hears only the word
+can copy.  A composite word's reference combines its basic words' movements
 (the lexicon alone says what CARRY is), and its forces are derived the same way, so the
 demonstrator carries the box it grips and holds up the arms it lifts.
 """
@@ -87,8 +89,11 @@ def reference(world: World, basic_words: list[str], start: list[float],
 def force_program(world: World, basic_words: list[str], steps: int,
                   role: int = 0) -> np.ndarray:
     """The derived program; under ``wheel_program = "push"`` its wheel columns are replaced by
-    the one constant torque that rolls the same distance (found by bisection in the world)."""
+    the one constant torque that rolls the same distance (found by bisection in the world);
+    under ``force_program = "steady"`` every column is one constant (`steady_program`)."""
     program = _tracked_program(world, basic_words, steps, role)
+    if world.config.force_program == "steady":
+        return steady_program(world, basic_words, program, role)
     if world.config.wheel_program != "push":
         return program
     wheels = [i for i, k in enumerate(OUTPUT_KINDS) if k == "wheel"]
@@ -109,6 +114,70 @@ def force_program(world: World, basic_words: list[str], steps: int,
             hi = mid
     program[:, wheels] = sign * 0.5 * (lo + hi)
     return program
+
+
+ARRIVED = 0.01  # rad short of its stop at which an arm or lift joint counts as there
+
+
+def steady_program(world: World, basic_words: list[str], computed: np.ndarray,
+                   role: int = 0) -> np.ndarray:
+    """One constant force per joint for the whole action (``force_program = "steady"``).
+
+    A joint the word moves gets the least constant that brings it where its reference ends:
+    an arm or lift joint to its stop by the ``steady_arrival`` share of the action, and keeps
+    it there, a wheel side
+    ``roll_distance`` on at the last step, each found by bisection in the world: the arms and
+    lifts first (all at once, one performance per halving), then the wheels with the limbs'
+    constants fixed (a lift that reaches its stop late in the action jolts the base, and the
+    wheels' bisection must see the jolt it will get).  A joint the word holds gets the mean
+    of the forces the tracker (``computed``) held it with, and its dry friction covers the
+    rest (a lift whose arm opens needs 4.1 N m at the start and none at the end; the mean
+    leaves less than the lift's 2.5 N m of friction either way).  A composite is derived the
+    same way from its own reference, so its holds are those of its own posture (OPEN_ARMS
+    holds both opened arms with the opened arm's small hold)."""
+    cfg = world.config
+    steps = len(computed)
+    program = np.tile(computed.mean(axis=0), (steps, 1))
+    world.reset()
+    ref = reference(world, basic_words, world.angles_list(role), steps)
+    moved = {OUTPUT_NAMES.index(name): sign for word in basic_words
+             for name, sign in basic_spec(word).items()}
+    arrive = max(1, int(round(steps * cfg.steady_arrival))) - 1
+    goals = {}  # output -> (the step it must be there by, where)
+    for i, sign in moved.items():
+        if OUTPUT_KINDS[i] == "wheel":
+            goals[i] = (steps - 1, ref[-1, i])
+        else:
+            lo, hi = world.output_limits[i]
+            goals[i] = (arrive, (hi if sign > 0 else lo) - sign * ARRIVED)
+    limbs = {i: s for i, s in moved.items() if OUTPUT_KINDS[i] != "wheel"}
+    wheels = {i: s for i, s in moved.items() if OUTPUT_KINDS[i] == "wheel"}
+    for group in (wheels, limbs, wheels):
+        if group:
+            _bisect(world, program, group, goals, role)
+    return program
+
+
+def _bisect(world: World, program: np.ndarray, signs: dict[int, float],
+            goals: dict[int, tuple[int, float]], role: int) -> None:
+    """Size the constant columns ``signs`` of ``program`` in place, each in [0, 1] of full
+    force in its sign's direction, so that its joint is at its goal from its goal's step to
+    the end (an arm that reaches its stop and is then pushed off it, as a dragged box pushes
+    PULL's forearms, has not arrived)."""
+    low, high = dict.fromkeys(signs, 0.0), dict.fromkeys(signs, 1.0)
+    for _ in range(BISECTIONS):
+        for i, sign in signs.items():
+            program[:, i] = sign * 0.5 * (low[i] + high[i])
+        angles = _perform_angles(world, program, role)
+        for i, sign in signs.items():
+            step, goal = goals[i]
+            mid = 0.5 * (low[i] + high[i])
+            if np.all(sign * (angles[step:, i] - goal) >= 0):
+                high[i] = mid
+            else:
+                low[i] = mid
+    for i, sign in signs.items():  # the least constant seen to get there, not an untried one
+        program[:, i] = sign * high[i]
 
 
 def _perform_angles(world: World, program: np.ndarray, role: int) -> np.ndarray:

@@ -234,3 +234,39 @@ def test_a_composites_force_program_tracks_its_defining_words_movements(torque, 
     np.testing.assert_allclose(combined, sum(movements), rtol=0, atol=1e-12)
     _check_performance(torque, program_for(torque, basic, STEPS), _moves(basic),
                        arm_tolerance=0.03, held=0.03)
+
+
+# ------------------------------------------------------------------ steady force programs
+@pytest.fixture(scope="module")
+def steady():
+    with World(SimConfig(motor="torque", force_program="steady")) as w:
+        yield w
+
+
+@pytest.mark.parametrize("word", list(SPEC))
+def test_a_steady_program_is_one_force_per_joint_and_reaches_its_end(steady, word):
+    """force_program = "steady": every column one constant; a moved joint's pushes its way,
+    and performed open-loop the word still ends at its stops, or one stroke on.  Within
+    0.05 rad, not the computed programs' 0.03: a constant force does not slow a joint before
+    its stop, so a joint that arrives late in the action still presses into the stop's give
+    at the last step (0.032 rad, measured, opening an arm), and a lift's arrival jolts the
+    base and turns the wheels (0.036)."""
+    program = program_for(steady, [word], STEPS)
+    assert np.all(program == program[0]) and np.abs(program).max() <= 1.0
+    for i, sign in _moves([word]).items():
+        assert np.sign(program[0, i]) == sign and abs(program[0, i]) > 0.1, OUTPUT_NAMES[i]
+    _check_performance(steady, program, _moves([word]), arm_tolerance=0.05, held=0.05)
+
+
+def test_a_steady_composite_holds_as_its_own_posture_needs(steady):
+    """A composite's constants are derived for its own movement: OPEN_ARMS holds each opened
+    arm's lift with the small hold its opening word gives it (gravity's moment about the lift
+    vanishes as the arm opens), not the level arm's hold the other word gives it."""
+    parts = {w: program_for(steady, [w], STEPS)[0] for w in ("OPEN_LEFT_ARM", "OPEN_RIGHT_ARM")}
+    both = program_for(steady, LEXICON.basic_parts("OPEN_ARMS"), STEPS)[0]
+    left, right = _index("left_torso_shoulder"), _index("right_torso_shoulder")
+    assert parts["OPEN_LEFT_ARM"][left] < 0.6 * parts["OPEN_RIGHT_ARM"][left]  # the small hold
+    assert both[left] == pytest.approx(parts["OPEN_LEFT_ARM"][left], abs=0.01)
+    assert both[right] == pytest.approx(parts["OPEN_RIGHT_ARM"][right], abs=0.01)
+    _check_performance(steady, np.tile(both, (STEPS, 1)),
+                       _moves(LEXICON.basic_parts("OPEN_ARMS")), arm_tolerance=0.05, held=0.05)

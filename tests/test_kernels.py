@@ -28,8 +28,12 @@ def ref_forward(w_in_cols, b_h, w_out_rows, b_o, links, unit):
 
 
 def ref_backward(w_in_cols, b_h, w_out_rows, b_o, links, unit, h, out, target, lr):
+    """(An output whose target is NaN is skipped: no weight of it changes and it sends no
+    error back, as the kernel's ``untaught`` does.)"""
     back = [0.0] * len(b_h)
     for i, (t, o, row, ks) in enumerate(zip(target, out, w_out_rows, links, strict=True)):
+        if math.isnan(t):
+            continue
         di = (t - o) * 0.5 * (1.0 - o * o)
         for k in ks:
             back[k] += row[k] * di
@@ -100,6 +104,41 @@ def test_forward_and_backward_match_plain_python_bit_for_bit(architecture):
         got = net.weights()
         assert got.w_in.T.tolist() == cols and got.b_hidden.tolist() == b_h
         assert got.w_out.tolist() == rows and got.b_out.tolist() == b_o
+
+
+def test_an_untaught_output_is_skipped_and_a_taught_one_learns_as_before():
+    """backward's ``untaught``: an output whose target is NaN changes nothing and sends no
+    error back; every other output learns exactly as without the flag (so a cycle that
+    teaches every output is the same step, to the bit)."""
+    rng = np.random.default_rng(6)
+    nets = [Network.initial(np.random.default_rng(3)) for _ in range(3)]
+    w = nets[0].weights()
+    cols = [list(map(float, w.w_in[:, j])) for j in range(w.w_in.shape[1])]
+    b_h, rows, b_o = list(map(float, w.b_hidden)), [list(map(float, r)) for r in w.w_out], \
+        list(map(float, w.b_out))
+    links = [[k for k in range(8) if w.mask[i, k]] for i in range(8)]
+    skipped = 0
+    for step in range(300):
+        unit = int(rng.integers(26))
+        target = rng.uniform(-1, 1, 8)
+        untaught = rng.random(8) < 0.4
+        target[untaught] = math.nan
+        skipped += int(untaught.sum())
+        h, o = ref_forward(cols, b_h, rows, b_o, links, unit)
+        ref_backward(cols, b_h, rows, b_o, links, unit, h, o, target.tolist(), 0.05)
+        net = nets[0]
+        hh, oo = np.array(h), np.array(o)
+        kernels.backward(*net._params, unit, hh, oo, target, 0.05, net.back, True, True)
+        got = net.weights()
+        assert got.w_in.T.tolist() == cols and got.b_hidden.tolist() == b_h, step
+        assert got.w_out.tolist() == rows and got.b_out.tolist() == b_o, step
+        full = rng.uniform(-1, 1, 8)  # nothing untaught: the flag changes no float
+        for flag, other in ((False, nets[1]), (True, nets[2])):
+            hh, oo = (np.array(v) for v in other.forward(unit))
+            kernels.backward(*other._params, unit, hh, oo, full, 0.05, other.back, True, flag)
+        assert nets[1].weights().w_out.tolist() == nets[2].weights().w_out.tolist()
+        assert nets[1].weights().w_in.tolist() == nets[2].weights().w_in.tolist()
+    assert skipped > 500
 
 
 @pytest.mark.parametrize("clamp", [True, False])

@@ -1,4 +1,6 @@
-"""The demonstrator's programs do what their words say, under the servo and under torque."""
+"""The demonstrator's programs do what their words say, under the servo and under torque, with
+either force program (sim.force_program: the tracker's computed forces, or one steady force
+per joint per word)."""
 
 import json
 
@@ -14,10 +16,16 @@ WORDS = [*BASIC_ARMS, "LIFT_LEFT_ARM", "LIFT_RIGHT_ARM", "MOVE_FORWARD", "MOVE_B
          "GRAB", "PUSH_LEFT", "PUSH_RIGHT", "OPEN_ARMS", "ARMS_UP", "CARRY", "PULL", "CHEER"]
 
 
-@pytest.fixture(scope="module", params=["servo", "torque"])
+MODELS = {"servo": ["sim.motor=servo"],
+          "torque": ["sim.motor=torque"],
+          "torque-steady": ["sim.motor=torque", "sim.force_program=steady"]}
+
+
+@pytest.fixture(scope="module", params=list(MODELS))
 def demo(cli, request):
-    """Every criterion holds under both motors (torque programs: sim/programs.py)."""
-    r = cli("demo", *WORDS, "--json", "--set", f"sim.motor={request.param}")
+    """Every criterion holds under both motors and both force programs (sim/programs.py)."""
+    sets = [arg for value in MODELS[request.param] for arg in ("--set", value)]
+    r = cli("demo", *WORDS, "--json", *sets)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -50,6 +58,12 @@ def test_moving_displaces_the_base(demo):
     assert demo["MOVE_BACKWARD"]["base_forward_m"] < -0.2
 
 
+def test_moving_rolls_about_half_a_metre(demo):
+    """sim.roll_distance under torque; the servo's one stroke rolls about as far."""
+    for word, sign in (("MOVE_FORWARD", 1), ("MOVE_BACKWARD", -1)):
+        assert demo[word]["base_forward_m"] == pytest.approx(sign * 0.5, abs=0.05), word
+
+
 def test_no_word_tilts_the_base_past_ten_degrees(demo):
     for word, r in demo.items():
         assert r["max_base_tilt_deg"] < 10, word
@@ -77,3 +91,11 @@ def test_gui_without_display_is_one_line_and_nonzero(cli):
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0
     assert "display" in r.stderr
+
+
+def test_a_bad_force_program_is_one_line_and_nonzero(cli):
+    for sets in (["sim.force_program=constant"],
+                 ["sim.force_program=steady", "sim.wheel_program=stroke"]):
+        r = cli("demo", "GRAB", *[a for v in sets for a in ("--set", v)])
+        assert r.returncode == 2, sets
+        assert r.stderr.strip().count("\n") == 0 and "sim.force_program" in r.stderr, r.stderr
