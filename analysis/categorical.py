@@ -88,7 +88,7 @@ def stage_table(epochs: pl.DataFrame) -> pl.DataFrame:
 
 def plot_categorical(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
     """Three panels over the training epochs: within, between, ratio (mean ± sd, log y)."""
-    fig, axes = plots.figure(3, 1, width=4.4, height=3.4)
+    fig, axes = plots.figure(3, 1, height=3.7, margins=plots.Margins(top=1.0, wgap=0.6))
     t = table.sort("global_epoch")
     for ax, key, title, colour in zip(
             axes[0], ("within", "between", "ratio"),
@@ -98,11 +98,11 @@ def plot_categorical(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         plots.band(ax, t, "global_epoch", key, colour)
         plots.mark_stages(ax, meta)
         if key != "between":
-            ax.set_yscale("log")
-        ax.set_title(title, fontsize=9, pad=14)
+            plots.log_axis(ax)
+        ax.set_title(title, pad=14)
         ax.set_xlabel("epoch (all stages)")
         ax.grid(alpha=0.3, which="both")
     axes[0][0].set_ylabel("distance in hidden space")
-    fig.suptitle(f"Categorical perception of words in the hidden layer ({plots.over(table)})",
-                 fontsize=11)
+    plots.title(fig, f"Categorical perception of words in the hidden layer "
+                     f"({plots.over(table)})")
     return plots.save(fig, path)

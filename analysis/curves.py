@@ -88,7 +88,7 @@ def _test_x(meta: RunMeta) -> float:
 def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
     """Two panels (final, average) of per-level RMS over the training epochs, log scale (band:
     range over replications), the test shown as a point with its sd at the right."""
-    fig, axes = plots.figure(2, 1, width=6.2, height=4.0)
+    fig, axes = plots.figure(2, 1, height=3.9, margins=plots.Margins(top=0.75, wgap=0.75))
     test_code = 3
     for ax, key, title in zip(axes[0], ("final", "average"),
                               ("final posture error (last step)", "average posture error"),
@@ -106,24 +106,27 @@ def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         plots.mark_stages(ax, meta)
         if curves.filter(pl.col("stage") == test_code).height:
             ax.text(_test_x(meta), 1.0, "test", transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=8, color="#555555")
-        ax.set_yscale("log")
+                    ha="center", va="bottom", fontsize=plots.SMALL, color="#555555")
+        plots.log_axis(ax)
         ax.set_xlabel("epoch (all stages)")
         ax.set_ylabel("RMS error, rad")
         ax.set_title(title, pad=14)
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8, title="words of level", title_fontsize=8)
-    fig.suptitle(f"Posture error by level over training (mean and range over "
-                 f"{plots.over(curves)})",
-                 fontsize=11)
+        ax.legend(title="words of level")
+    plots.title(fig, f"Posture error by level over training (mean and range over "
+                     f"{plots.over(curves)})")
     return plots.save(fig, path)
 
 
 def plot_word_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
     """A grid: rows final / average, one column per level, a line per word (mean over
-    replications; the band is their range)."""
+    replications; the band is their range), each column's words named below it."""
     levels = sorted(curves["level"].unique().to_list())
-    fig, axes = plots.figure(len(levels), 2, width=4.6, height=3.2, sharey="row")
+    most = max(sum(1 for w in meta.words if w.level == lv) for lv in levels)
+    legend_h = 0.2 * ((most + 1) // 2) + 0.2
+    fig, axes = plots.figure(len(levels), 2, height=5.6 + legend_h, sharey="row",
+                             margins=plots.Margins(top=0.75, bottom=0.55 + legend_h,
+                                                   wgap=0.3, hgap=0.35))
     cmap = plots.plt.get_cmap("tab10")
     for col, level in enumerate(levels):
         lc = curves.filter((pl.col("level") == level) & (pl.col("stage") != 3))
@@ -136,14 +139,17 @@ def plot_word_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
                     plots.band(ax, c, "global_epoch", key, cmap(i % 10), label=name, lw=1.0,
                                alpha=0.1)
             plots.mark_stages(ax, meta, label=row == 0)
-            ax.set_yscale("log")
+            plots.log_axis(ax)
             ax.grid(alpha=0.3, which="both")
             if row == 0:
                 ax.set_title(f"{level_name(level)} words", pad=14)
-                ax.legend(fontsize=6, ncol=2)
+                ax.tick_params(labelbottom=False)
             else:
                 ax.set_xlabel("epoch (all stages)")
+                ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2,
+                          fontsize=plots.SMALL, frameon=False, handlelength=1.2,
+                          columnspacing=0.8)
             if col == 0:
                 ax.set_ylabel(f"{key} RMS, rad")
-    fig.suptitle("Posture error of each word over training", fontsize=11)
+    plots.title(fig, "Posture error of each word over training (mean over replications)")
     return plots.save(fig, path)

@@ -97,7 +97,9 @@ def sentence(levels: pl.DataFrame) -> str:
 
 
 def plot(words: pl.DataFrame, path) -> object:
-    fig, axes = plots.figure(ncols=2, width=max(4.0, 0.55 * words.height + 1.5), height=3.6)
+    fig, axes = plots.figure(ncols=2, width=min(plots.PAGE_WIDTH, 1.1 * words.height + 3.0),
+                             height=3.9, margins=plots.Margins(top=0.4, bottom=1.05,
+                                                               wgap=0.75))
     names = words["word_name"].to_list()
     xs = list(range(len(names)))
     for ax, m in zip(axes[0], ("average", "final"), strict=True):
@@ -107,10 +109,11 @@ def plot(words: pl.DataFrame, path) -> object:
         ax.bar([x + 0.2 for x in xs], plots.nan_to_zero(words[f"{m}_predicted_mean"]),
                width=0.4, color="white", edgecolor=colours, hatch="//",
                label="predicted: √(Σ defining²)")
-        ax.set_xticks(xs, names, rotation=35, ha="right", fontsize=8)
+        ax.set_xticks(xs, names, rotation=35, ha="right")
         ax.set_ylabel(f"{m} RMS error at test (rad)")
-        ax.set_title(f"{m.capitalize()} error: composite vs its defining words", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left")
+        ax.set_title(f"{m.capitalize()} error: composite vs its defining words")
+        ax.legend(loc="upper left", fontsize=plots.SMALL)
+        ax.margins(y=0.25)
     return plots.save(fig, path)
 
 

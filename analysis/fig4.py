@@ -22,7 +22,7 @@ from grounding.logging.schema import STAGE_CODE
 from . import plots
 from .curves import per_level
 from .meta import RunMeta, level_names
-from .stats import spread
+from .stats import num, spread
 
 TEST = STAGE_CODE["TEST"]
 
@@ -73,12 +73,13 @@ def summary_agreement(table: pl.DataFrame) -> float | None:
 def plot_fig4(table: pl.DataFrame, per_rep: pl.DataFrame, path: Path) -> Path:
     """The paper's two panels: average (left) and final (right) error at test per level, ours
     as bars (mean ± sd, a dot per replication), the paper's reported final values beside."""
-    fig, axes = plots.figure(2, 1, width=4.6, height=3.8, sharey=True)
+    fig, axes = plots.figure(2, 1, width=6.4, height=3.4, sharey=True,
+                             margins=plots.Margins(left=0.7, right=0.15, bottom=0.62, top=0.62,
+                                                   wgap=0.25))
     levels = table["level"].to_list()
     x = np.arange(len(levels))
     for ax, key, title in zip(axes[0], ("average", "final"),
-                              ("Average posture error after training",
-                               "Final posture error after training"), strict=True):
+                              ("Average posture error", "Final posture error"), strict=True):
         width = 0.38 if key == "final" else 0.55
         shift = -width / 2 if key == "final" else 0.0
         ax.bar(x + shift, table[f"{key}_mean"], width,
@@ -86,7 +87,7 @@ def plot_fig4(table: pl.DataFrame, per_rep: pl.DataFrame, path: Path) -> Path:
                color=[plots.level_colour(lv) for lv in levels], label="this run")
         tops = table[f"{key}_mean"].to_numpy() + plots.nan_to_zero(table[f"{key}_sd"])
         for xi, mean, y in zip(x, table[f"{key}_mean"], tops, strict=True):
-            ax.text(xi + shift, y, f"{mean:.3f}", ha="center", va="bottom", fontsize=7)
+            ax.text(xi + shift, y, num(mean), ha="center", va="bottom", fontsize=plots.SMALL)
         for i, lv in enumerate(levels):
             pts = per_rep.filter(pl.col("level") == lv)[key].to_numpy()
             jitter = np.linspace(-0.08, 0.08, len(pts)) if len(pts) > 1 else np.zeros(1)
@@ -98,15 +99,16 @@ def plot_fig4(table: pl.DataFrame, per_rep: pl.DataFrame, path: Path) -> Path:
             for xi, p in zip(x, paper, strict=True):
                 if np.isfinite(p):
                     ax.text(xi + width / 2, p, f"{p:.2f}", ha="center", va="bottom",
-                            fontsize=7)
-            ax.legend(fontsize=7)
+                            fontsize=plots.SMALL)
+            ax.legend(loc="upper left")
         else:
-            ax.set_xlabel("(the paper shows this panel without numbers)", fontsize=7,
+            ax.set_xlabel("(the paper gives this panel no numbers)", fontsize=plots.SMALL,
                           color="#555555")
         ax.set_xticks(x, [level_name(lv) for lv in levels])
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title)
         ax.grid(axis="y", alpha=0.3)
+        ax.margins(y=0.3)
     axes[0][0].set_ylabel("RMS posture error at test, rad")
-    fig.suptitle(f"Fig. 4: errors after training per level (mean ± sd over {plots.over(table)})",
-                 fontsize=10)
+    plots.title(fig, f"Fig. 4: errors after training per level (mean ± sd over "
+                     f"{plots.over(table)})")
     return plots.save(fig, path)

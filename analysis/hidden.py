@@ -105,7 +105,8 @@ def plot_hidden_at_test(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         i = index[r["word_name"]]
         mean[i, r["unit"]] = r["activation_mean"]
         sd[i, r["unit"]] = np.nan if r["activation_sd"] is None else r["activation_sd"]
-    fig, axes = plots.figure(1, 1, width=7.5, height=0.36 * len(words) + 1.8)
+    fig, axes = plots.figure(1, 1, width=8.6, height=0.38 * len(words) + 1.4,
+                             margins=plots.Margins(left=1.85, right=1.0, top=0.75, bottom=0.4))
     ax = axes[0][0]
     im = ax.imshow(mean, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
     for i in range(len(words)):
@@ -113,24 +114,23 @@ def plot_hidden_at_test(table: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
             if np.isfinite(mean[i, j]):
                 text = f"{mean[i, j]:+.2f}" + (f"\n±{sd[i, j]:.2f}" if np.isfinite(sd[i, j])
                                                else "")
-                ax.text(j, i, text, ha="center", va="center", fontsize=6,
+                ax.text(j, i, text, ha="center", va="center", fontsize=plots.SMALL,
                         color="white" if abs(mean[i, j]) > 0.6 else "black")
-    ax.set_yticks(range(len(words)), [f"{w.name} ({w.level_name})" for w in words], fontsize=7)
-    ax.set_xticks(range(n_units), [f"h{u}" for u in range(n_units)], fontsize=8)
+    ax.set_yticks(range(len(words)), [f"{w.name} ({w.level_name})" for w in words])
+    ax.set_xticks(range(n_units), [f"h{u}" for u in range(n_units)])
     for _, units in meta.modules:
         if units[0] > 0:
             ax.axvline(units[0] - 0.5, color="black", lw=1.5)
     top = ax.secondary_xaxis("top")
     top.set_xticks([(u[0] + u[-1]) / 2 for _, u in meta.modules],
-                   [name for name, _ in meta.modules], fontsize=8)
+                   [name for name, _ in meta.modules])
     top.tick_params(length=0)
     previous = None
     for i, w in enumerate(words):
         if previous is not None and w.level != previous:
             ax.axhline(i - 0.5, color="black", lw=0.8, ls=":")
         previous = w.level
-    fig.colorbar(im, ax=ax, label="hidden activation (bipolar sigmoid)", shrink=0.8)
-    ax.set_title(f"Hidden activation of each word at test (units aligned; mean ± sd over "
-                 f"{plots.over(table)})",
-                 fontsize=10, pad=8)
+    plots.colorbar(fig, ax, im, "hidden activation (bipolar sigmoid)")
+    plots.title(fig, f"Hidden activation of each word at test (units aligned; mean ± sd over "
+                     f"{plots.over(table)})")
     return plots.save(fig, path)

@@ -64,24 +64,25 @@ def plot_modules(words: pl.DataFrame, table: pl.DataFrame, meta: RunMeta, path: 
     row = {w.name: i for i, w in enumerate(names)}
     for r in mean.iter_rows(named=True):
         grid[row[r["word_name"]], mods.index(r["module"])] = r["drive"]
-    fig, axes = plots.figure(3, 1, width=4.2, height=0.3 * len(names) + 1.8,
-                             width_ratios=[1.1, 1, 1])
+    fig, axes = plots.figure(3, 1, height=0.3 * len(names) + 1.9, width_ratios=[1.3, 1, 1],
+                             margins=plots.Margins(left=1.85, top=0.75, bottom=0.85, wgap=1.05))
     ax = axes[0][0]
     im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=max(1e-6, float(np.nanmax(grid))),
                    aspect="auto")
     for i in range(len(names)):
         for j in range(len(mods)):
             if np.isfinite(grid[i, j]):
-                ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=6,
+                ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center",
+                        fontsize=plots.SMALL,
                         color="white" if grid[i, j] < 0.6 * np.nanmax(grid) else "black")
-    ax.set_yticks(range(len(names)), [f"{w.name} ({w.level_name})" for w in names], fontsize=7)
-    ax.set_xticks(range(len(mods)), mods, rotation=30, ha="right", fontsize=8)
-    ax.set_title("motor drive per word (mean |output|)", fontsize=9)
-    fig.colorbar(im, ax=ax, shrink=0.6)
+    ax.set_yticks(range(len(names)), [f"{w.name} ({w.level_name})" for w in names])
+    ax.set_xticks(range(len(mods)), mods, rotation=30, ha="right")
+    ax.set_title("motor drive per word (mean |output|)")
+    plots.colorbar(fig, ax, im)
     levels = sorted(table["level"].unique().to_list())
     width = 0.8 / len(levels)
-    for ax, key, title in ((axes[0][1], "activity", "hidden activity (mean |h|)"),
-                           (axes[0][2], "drive", "motor drive (mean |output|)")):
+    for ax, key, title in ((axes[0][1], "activity", "hidden: mean |h|"),
+                           (axes[0][2], "drive", "motor: mean |output|")):
         for k, level in enumerate(levels):
             sub = {r["module"]: r for r in table.filter(pl.col("level") == level)
                    .iter_rows(named=True)}
@@ -91,9 +92,9 @@ def plot_modules(words: pl.DataFrame, table: pl.DataFrame, meta: RunMeta, path: 
                                        for m in mods],
                    capsize=2, color=plots.level_colour(level),
                    label=next(iter(sub.values()))["level_name"] if sub else None)
-        ax.set_xticks(range(len(mods)), mods, rotation=30, ha="right", fontsize=8)
-        ax.set_title(f"{title} by level", fontsize=9)
-        ax.legend(fontsize=7)
+        ax.set_xticks(range(len(mods)), mods, rotation=30, ha="right")
+        ax.set_title(f"{title} by level")
+        ax.legend()
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"Module activity at test by word level ({plots.over(table)})", fontsize=11)
+    plots.title(fig, f"Module activity at test by word level ({plots.over(table)})")
     return plots.save(fig, path)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from grounding.core.names import level_name
 from grounding.logging.schema import STAGE_CODE
 
 from . import plots
@@ -83,28 +84,40 @@ def table(numbers: list[dict]) -> pl.DataFrame:
 
 def plot_projection(points: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
     """Early | late panels of one replication's PCA plane, a colour per word, a marker per
-    level, each word's name at its centroid."""
-    fig, axes = plots.figure(2, 1, width=5.2, height=4.6, sharex=True, sharey=True)
+    level, each word's name by its centroid (pushed apart where names would overlap)."""
+    fig, axes = plots.figure(2, 1, height=5.3, sharex=True, sharey=True,
+                             margins=plots.Margins(top=0.75, bottom=0.95, wgap=0.3))
     cmap = plots.plt.get_cmap("tab20")
     order = {w.name: i for i, w in enumerate(meta.words)}
+    labels = []
     for ax, tag in zip(axes[0], ("early", "late"), strict=True):
         p = points.filter(pl.col("when") == tag)
+        centroids = []
         for name in sorted(set(p["word_name"].cast(pl.String)), key=order.get):
             q = p.filter(pl.col("word_name") == name)
             w = meta.word(name)
             colour = cmap(order[name] % 20)
-            ax.scatter(q["pc1"], q["pc2"], s=8, color=colour, marker=MARKERS.get(w.level, "o"),
-                       alpha=0.6, label=f"{name} ({w.level_name})")
-            ax.annotate(name, (float(q["pc1"].mean()), float(q["pc2"].mean())), fontsize=6,
-                        ha="center", va="bottom", xytext=(0, 3), textcoords="offset points")
+            ax.scatter(q["pc1"], q["pc2"], s=10, color=colour, marker=MARKERS.get(w.level, "o"),
+                       alpha=0.7)
+            centroids.append((float(q["pc1"].mean()), float(q["pc2"].mean()), name, colour))
+        labels.append((ax, centroids))
         ax.set_title(f"{tag}: each word's {'first' if tag == 'early' else 'last'} training "
-                     "epoch", fontsize=9)
+                     "epoch")
         ax.set_xlabel("PC 1")
         ax.grid(alpha=0.3)
+        ax.margins(x=0.14, y=0.08)  # room for the names at the edges
+    for ax, centroids in labels:  # after both panels' points: the shared limits are final
+        xs, ys, names, colours = zip(*centroids, strict=True) if centroids else ((),) * 4
+        plots.spread_labels(ax, xs, ys, names, colours=colours)
     axes[0][0].set_ylabel("PC 2")
-    handles, labels = axes[0][1].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right center", fontsize=6, markerscale=1.5)
+    levels = sorted({w.level for w in meta.words})
+    handles = [plots.plt.Line2D([], [], ls="", marker=MARKERS.get(lv, "o"), color="#555555",
+                                label=f"{level_name(lv)} words")
+               for lv in levels]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
+               title="marker: the word's level", bbox_to_anchor=(0.5, 0.0))
     rep = int(points["replication"][0])
-    fig.suptitle(f"Hidden states in the plane of their first two principal components "
-                 f"(replication {rep})", fontsize=11)
+    plots.title(fig, f"Hidden states in the plane of their first two principal components "
+                     f"(replication {rep}; a colour per word)")
     return plots.save(fig, path)
+

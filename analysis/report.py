@@ -1,9 +1,14 @@
 """`write_report`: a run folder (or one log) in, a ``report/`` folder a researcher reads out.
 
 The report holds the figures (PNG), the tables behind them (parquet, for anyone who wants the
-numbers) and ``report.md`` / ``report.html`` with the same content, top to bottom: what was
-run, the table against the paper, the training curves, the hidden-unit studies, and the files.
-A killed run gets a report too, with notes saying what is missing and why.
+numbers) and ``report.md`` / ``report.html`` with the same content.  It leads with the verdict,
+so that its first screen answers what a reader opens it for: did the robot learn its words (per
+level and per word), how its errors compare with the paper's (the table beside Fig. 4), which
+model ran and, where the result departs from the paper, why (analysis/model.py, from the logged
+config).  Then a contents list, the details (each word, the transfer excess, the training
+curves, the hidden-unit studies) and, folded at the end, the configuration, the lexicon, the
+provenance and the files.  A killed run gets a report too, with notes saying what is missing
+and why.
 """
 
 from __future__ import annotations
@@ -15,9 +20,20 @@ from grounding.core.files import check_new_folder, new_folder
 from grounding.core.names import TRAINING_STAGES
 from grounding.core.runfolder import REPORT
 
-from . import excess, sections, studies
+from . import excess, model, sections, studies
 from .collect import collect
-from .document import Block, Code, Heading, Notes, Para, Table, to_html, to_markdown
+from .document import (
+    Block,
+    Code,
+    Contents,
+    Details,
+    Heading,
+    Notes,
+    Para,
+    Table,
+    to_html,
+    to_markdown,
+)
 from .errors import AnalysisError
 from .sections import Context
 from .source import Run, open_run
@@ -37,20 +53,16 @@ def _header(ctx: Context, seconds: float) -> list[Block]:
     run, data = ctx.data.run, ctx.data
     reached = sum(1 for p in data.partials if p.test_states.height or
                   (p.scored.height and (p.scored["stage"] == sections.TEST).any()))
+    n = len(data.partials)
+    epochs = ", ".join(f"{s} {ctx.meta.epochs[s]}" for s in TRAINING_STAGES)
     blocks: list[Block] = [
         Heading(f"Grounding transfer: report of run `{run.name}`", 1),
-        Para(f"Run `{run.path}` ("
-             f"{f'run folder, status: {run.status}' if run.is_folder else 'a single log'}). "
-             f"{len(data.partials)} replication log"
-             f"{'s' if len(data.partials) != 1 else ''} analysed, {reached} of them reached the "
-             f"test; {data.n_steps:,} logged steps read. Transfer rule `{run.meta.transfer}`, "
-             f"architecture `{run.meta.architecture}`. Written by `grounding.analysis` in "
-             f"{seconds:.1f} s."),
-        Para("Model and experiment: Cangelosi & Riga (2006), *An embodied model for "
-             "sensorimotor grounding and grounding transfer*, Cognitive Science 30. Errors are "
-             "RMS posture errors in radians over the imitator's 8 driven joints against the "
-             "demonstrator's; replications are independent networks, and every ± is one "
-             "standard deviation over them."),
+        Para(f"`{run.path}`: "
+             f"{f'a run folder, {run.status}' if run.is_folder else 'a single log'}; "
+             f"{n} replication{'s' if n != 1 else ''} analysed, {reached} reached the test; "
+             f"{data.n_steps:,} logged steps; epochs {epochs}; this report written in "
+             f"{seconds:.1f} s by `grounding.analysis`."),
+        Para(model.model_sentence(ctx.meta.config)),
     ]
     if run.notes:
         blocks.append(Notes(list(run.notes), "This run is incomplete or unusual"))
@@ -76,22 +88,41 @@ def _config(ctx: Context) -> list[Block]:
         ["architecture", f"{meta.architecture} ({net.get('hidden_units', meta.n_hidden)} hidden "
                          f"units, modules of {meta.module_size})"],
         ["success tolerance", f"{meta.success_tolerance} rad"],
+        *[[f"`{r.choice.key}`", r.value] for r in model.model(meta.config)
+          if r.choice.key not in ("curriculum.transfer", "network.architecture")],
     ]
     words = [[w.name, w.level_name, w.definition] for w in meta.words]
-    return [Heading("What was run"),
-            Table(["setting", "value"], rows, "From the `config` metadata of the logs."),
-            Table(["word", "level", "definition"], words,
-                  "The lexicon (from the logs' `lexicon` metadata); a word's level is one more "
-                  "than the highest level among its defining words."),
-            Para("The full resolved configuration:"),
-            Code(meta.config_toml, "toml")]
+    return [Heading("Configuration, lexicon and provenance"),
+            Details("What was run", [
+                Table(["setting", "value"], rows, "From the `config` metadata of the logs.")]),
+            Details("The lexicon", [
+                Table(["word", "level", "definition"], words,
+                      "The lexicon (from the logs' `lexicon` metadata); a word's level is one "
+                      "more than the highest level among its defining words.")]),
+            Details("The full resolved configuration (config.toml)", [
+                Para("The full resolved configuration, as every log carries it:"),
+                Code(meta.config_toml, "toml")]),
+            Details("Provenance", [_provenance(ctx)])]
+
+
+def _provenance(ctx: Context) -> Table:
+    """Where the run came from, as its logs and manifest say (versions, commit, host)."""
+    rows = [[f"`{k}`", str(v)] for k, v in sorted(ctx.meta.run.items())]
+    manifest = ctx.data.run.manifest or {}
+    for key in ("command", "created", "commit", "host"):
+        if manifest.get(key):
+            rows.append([f"manifest `{key}`", str(manifest[key])])
+    for key, value in sorted((manifest.get("versions") or {}).items()):
+        rows.append([f"manifest version `{key}`", str(value)])
+    return Table(["record", "value"], rows or [["–", "the logs carry no run record"]],
+                 "The first log's `run` metadata record, and the run folder's manifest.")
 
 
 def _files(ctx: Context) -> list[Block]:
     rows = [[f"`{name}`", what] for name, what in sorted(ctx.files.items())]
-    return [Heading("Files of this report"),
-            Table(["file", "contents"], rows, "Tables are parquet (read with "
-                  "`polars.read_parquet`); every ± in them is a `_sd` column.")]
+    return [Details("Files of this report", [
+        Table(["file", "contents"], rows, "Tables are parquet (read with "
+              "`polars.read_parquet`); every ± in them is a `_sd` column.")])]
 
 
 def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
@@ -115,9 +146,10 @@ def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
 
 def _write(run: Run, data, out: Path, started: float) -> None:
     ctx = Context(data, out)
-    body: list[Block] = []
-    body += _config(ctx)
-    body += sections.paper(ctx)
+    results = sections.test_results(ctx)
+    lead: list[Block] = sections.verdict(ctx, results) + sections.paper(ctx, results)
+    body: list[Block] = [Heading("Contents"), Contents()]
+    body += sections.word_errors(ctx, results)
     body += excess.section(ctx)
     body += sections.training_curves(ctx)
     body.append(Heading("Hidden-unit studies"))
@@ -125,6 +157,7 @@ def _write(run: Run, data, out: Path, started: float) -> None:
         body += study(ctx)
     ctx.files["report.md"] = "this report (Markdown)"
     ctx.files["report.html"] = "this report (HTML, same content)"
-    blocks = _header(ctx, time.perf_counter() - started) + body + _files(ctx)
+    tail = _config(ctx) + _files(ctx)
+    blocks = _header(ctx, time.perf_counter() - started) + lead + body + tail
     (out / "report.md").write_text(to_markdown(blocks))
-    (out / "report.html").write_text(to_html(blocks, f"Report: {run.name}"))
+    (out / "report.html").write_text(to_html(blocks, f"Report: {run.name}", out))

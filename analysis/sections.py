@@ -16,9 +16,9 @@ import polars as pl
 from grounding.core.names import level_name
 from grounding.logging.schema import STAGE_CODE
 
-from . import curves, fig4
+from . import curves, fig4, model
 from .collect import Collected
-from .document import Block, Figure, Heading, Para, Table
+from .document import Badge, Badges, Block, Bullets, Columns, Figure, Heading, Para, Table
 from .meta import RunMeta
 from .output import parquet_bytes
 from .stats import fmt, num
@@ -63,39 +63,111 @@ def and_list(items: list[str]) -> str:
 
 
 # ------------------------------------------------------------------------ Fig. 4 / the paper
-def paper(ctx: Context) -> list[Block]:
+@dataclass
+class TestResults:
+    """The test stage's errors, per level (with the paper's) and per word; None where no
+    replication reached the test."""
+
+    levels: pl.DataFrame  # fig4.level_table
+    per_rep: pl.DataFrame  # fig4.test_levels
+    words: pl.DataFrame  # fig4.word_table
+
+
+PAPER_HEADING = "Against the paper: errors after training (Fig. 4)"
+
+
+def test_results(ctx: Context) -> TestResults | None:
     scored = ctx.data.cat("scored")
-    blocks: list[Block] = [Heading("Against the paper: errors after training (Fig. 4)")]
     if not scored.height or not scored.filter(pl.col("stage") == TEST).height:
+        return None
+    levels = fig4.level_table(scored, ctx.data.run.summary)
+    ctx.table("fig4_levels", levels, "Fig. 4 values per level (ours, the paper's, summary.json)")
+    words = fig4.word_table(scored, ctx.meta)
+    ctx.table("test_words", words, "per-word errors and success rate at test")
+    return TestResults(levels, fig4.test_levels(scored), words)
+
+
+def _learned(words: pl.DataFrame) -> pl.DataFrame:
+    return words.filter(pl.col("success_mean") >= 1.0)
+
+
+def verdict(ctx: Context, res: TestResults | None) -> list[Block]:
+    """The first question a reader asks: did the robot learn its words?  Per level and per
+    word, by the success rule (every driven joint within the tolerance at the last step)."""
+    blocks: list[Block] = [Heading("Did the robot learn its words?")]
+    if res is None:
+        return blocks + [Para("No replication reached the test stage, so no word was tested.")]
+    words = res.words
+    n_reps = int(words["n_replications"].max() or 0)
+    every = " in every replication" if n_reps > 1 else ""
+    per_level = []
+    for level in levels_in(words):
+        at = words.filter(pl.col("level") == level)
+        per_level.append(f"{level_name(level)} {_learned(at).height} of {at.height}")
+    blocks.append(Para(
+        f"**{_learned(words).height} of {words.height} words learned**{every}: "
+        f"{and_list(per_level)}. A word is learned when every one of its "
+        f"{len(ctx.meta.outputs.names)} driven joints ends within "
+        f"{ctx.meta.success_tolerance} rad of the demonstrator's at the action's last "
+        "step (the paper does not define success)."))
+    badges = []
+    for r in words.iter_rows(named=True):
+        share = r["success_mean"]
+        detail = f"{level_name(r['level'])} · {fmt(r['final_mean'], None)} rad"
+        if share is not None and n_reps > 1 and 0 < share < 1:
+            detail += f" · {100 * share:.0f} %"
+        badges.append(Badge(r["word_name"], detail, None if share is None else share >= 1.0))
+    blocks.append(Badges(badges))
+    return blocks
+
+
+def paper(ctx: Context, res: TestResults | None) -> list[Block]:
+    """The levels' errors beside the paper's, Fig. 4 beside the table, and where the run
+    departs from the paper and why (analysis/model.py)."""
+    blocks: list[Block] = [Heading(PAPER_HEADING)]
+    if res is None:
         return blocks + [Para("No replication reached the test stage, so there are no errors "
                               "after training to compare with the paper's.")]
-    table = fig4.level_table(scored, ctx.data.run.summary)
-    per_rep = fig4.test_levels(scored)
-    ctx.table("fig4_levels", table, "Fig. 4 values per level (ours, the paper's, summary.json)")
+    table = res.levels
     rows = []
     for r in table.iter_rows(named=True):
         rows.append([r["level_name"], fmt(r["final_mean"], r["final_sd"]),
                      "–" if r["paper_final"] is None else f"{r['paper_final']:.2f}",
                      fmt(r["average_mean"], r["average_sd"]), "not reported",
                      str(r["n_replications"])])
-    blocks.append(Table(["level", "final RMS (rad), ours", "final, paper", "average RMS (rad), "
+    level_table = Table(["level", "final RMS (rad), ours", "final, paper", "average RMS (rad), "
                          "ours", "average, paper", "replications"], rows,
                         "Test stage, mean ± sd over replications of the mean over the level's "
-                        "words. The paper (section 3) gives the final errors in its text and the "
-                        "average errors only as the bars of Fig. 4 (no numbers)."))
+                        "words. The paper (section 3) gives the final errors in its text and "
+                        "the average errors only as the bars of Fig. 4 (no numbers).")
+    path = fig4.plot_fig4(table, res.per_rep, ctx.figure("fig4", "Fig. 4: errors after training"))
+    figure = Figure(path.name, "Fig. 4 reproduced: average (left) and final (right) posture "
+                               "error at test per level; bars mean ± sd, dots one replication "
+                               "each, grey the paper's reported final values.")
+    why = model.departures(ctx.meta.config, _outcome(table, res.words))
+    left: list[Block] = [level_table]
+    if why:
+        left.append(Bullets(why, "**Where this run departs from the paper, and why:**"))
+    blocks.append(Columns([left, [figure]], (5, 6)))
     blocks.append(Para(_paper_sentence(table)))
-    agreement = fig4.summary_agreement(table)
-    if agreement is not None:
-        verdict = ("agree with" if agreement < 1e-5 else "DIFFER from")
-        blocks.append(Para(f"These values, computed here from the logged joint angles, {verdict} "
-                           f"the runner's `summary.json` (largest difference {agreement:.1e} "
-                           "rad)."))
-    path = fig4.plot_fig4(table, per_rep, ctx.figure("fig4", "Fig. 4: errors after training"))
-    blocks.append(Figure(path.name, "Fig. 4 reproduced: average (left) and final (right) "
-                                    "posture error at test per level; bars mean ± sd, dots one "
-                                    "replication each, grey the paper's reported final values."))
-    words = fig4.word_table(scored, ctx.meta)
-    ctx.table("test_words", words, "per-word errors and success rate at test")
+    return blocks
+
+
+def _outcome(levels: pl.DataFrame, words: pl.DataFrame) -> model.Outcome:
+    final = {r["level_name"]: r["final_mean"] for r in levels.iter_rows(named=True)
+             if r["final_mean"] is not None}
+    paper_final = {r["level_name"]: r["paper_final"] for r in levels.iter_rows(named=True)
+                   if r["paper_final"] is not None}
+    composite = words.filter(pl.col("level") > 0)
+    return model.Outcome(final, paper_final, _learned(composite).height, composite.height)
+
+
+def word_errors(ctx: Context, res: TestResults | None) -> list[Block]:
+    """Each word at test, and the check against the runner's summary."""
+    if res is None:
+        return []
+    blocks: list[Block] = [Heading("Each word at test")]
+    words = res.words
     rows = [[r["word_name"], level_name(r["level"]), fmt(r["final_mean"], r["final_sd"]),
              fmt(r["average_mean"], r["average_sd"]),
              "–" if r["success_mean"] is None else f"{100 * r['success_mean']:.0f} %"]
@@ -104,12 +176,18 @@ def paper(ctx: Context) -> list[Block]:
                         rows, f"Each word at test. Success: every joint within "
                               f"{ctx.meta.success_tolerance} rad of the demonstrator's at the "
                               "last step (not a paper measure), share of replications."))
-    ok = words.filter(pl.col("success_mean") >= 1.0).height
+    ok = _learned(words).height
     worst = words.sort("final_mean", descending=True).row(0, named=True)
     blocks.append(Para(f"{ok} of {words.height} words were executed successfully in every "
                        f"replication; the word with the largest final error is "
                        f"{worst['word_name']} ({fmt(worst['final_mean'], worst['final_sd'])} "
                        "rad)."))
+    agreement = fig4.summary_agreement(res.levels)
+    if agreement is not None:
+        verdict_word = ("agree with" if agreement < 1e-5 else "DIFFER from")
+        blocks.append(Para(f"The level values, computed here from the logged joint angles, "
+                           f"{verdict_word} the runner's `summary.json` (largest difference "
+                           f"{agreement:.1e} rad)."))
     return blocks
 
 

@@ -121,7 +121,8 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
     ±sd), the baseline as a black tick; undriven modules pale.  Right: the overall score."""
     words = [w for w in meta.composite if w.name in set(modules["word_name"].to_list())]
     mods = [m for m, _ in meta.modules]
-    fig, axes = plots.figure(2, 1, width=6.4, height=4.0, width_ratios=[2.3, 1])
+    fig, axes = plots.figure(2, 1, height=4.4, width_ratios=[2.3, 1],
+                             margins=plots.Margins(top=0.75, bottom=0.95, wgap=0.45))
     ax, ax2 = axes[0]
     width = 0.8 / len(mods)
     for j, module in enumerate(mods):
@@ -140,14 +141,13 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
             if r["sim_baseline_mean"] is not None:
                 ax.plot([x - width / 2, x + width / 2], [r["sim_baseline_mean"]] * 2,
                         color="black", lw=1.2)
-    ax.set_xticks(range(len(words)), [w.name for w in words], rotation=30, ha="right",
-                  fontsize=8)
+    ax.set_xticks(range(len(words)), [w.name for w in words], rotation=30, ha="right")
     ax.set_ylabel("similarity of module pattern to its driver's")
     ax.set_ylim(0, 1.05)
-    ax.set_title("Per module (pale: left at rest by the definition; hatched: both defining "
-                 "words drive it; black: baseline)", fontsize=9)
+    ax.set_title("Per module (pale: at rest in the definition; hatched: both defining "
+                 "words drive it;\nblack tick: baseline, unrelated words)", fontsize=9)
     ax.legend(handles=[plots.patch(plots.MODULE_COLOURS[j], m) for j, m in enumerate(mods)],
-              fontsize=7, ncol=4, loc="lower left")
+              ncol=4, loc="lower left", fontsize=plots.SMALL)
     ax.grid(axis="y", alpha=0.3)
     by = {r["word_name"]: r for r in scores.iter_rows(named=True)}
     x = np.arange(len(words))
@@ -155,13 +155,14 @@ def plot_signature(modules: pl.DataFrame, scores: pl.DataFrame, meta: RunMeta,
             yerr=[by[w.name]["score_sd"] or 0 for w in words], capsize=2,
             color=[plots.level_colour(w.level) for w in words])
     ax2.bar(x, [by[w.name]["margin_mean"] for w in words], 0.3, color="black", alpha=0.6)
-    ax2.set_xticks(x, [w.name for w in words], rotation=30, ha="right", fontsize=8)
-    ax2.set_ylim(min(0, *[by[w.name]["margin_mean"] for w in words]) - 0.05, 1.05)
+    ax2.set_xticks(x, [w.name for w in words], rotation=30, ha="right")
+    ax2.set_ylim(min(0, *[by[w.name]["margin_mean"] for w in words]) - 0.05, 1.32)
     ax2.set_title("Overall (driven modules)", fontsize=9)
     levels = sorted({w.level for w in words})
     ax2.legend(handles=[plots.patch(plots.level_colour(lv), f"score, {level_name(lv)}")
                         for lv in levels] + [plots.patch("#555555", "margin over baseline")],
-               fontsize=7, loc="lower right")
+               fontsize=plots.SMALL, loc="upper center", ncol=2, handlelength=1,
+               columnspacing=0.6)
     ax2.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"Grounding-transfer signature at test ({plots.over(modules)})", fontsize=11)
+    plots.title(fig, f"Grounding-transfer signature at test ({plots.over(modules)})")
     return plots.save(fig, path)

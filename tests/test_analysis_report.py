@@ -32,7 +32,7 @@ def _grounding_run(out, *extra):
 def _headings(md: str, html: str):
     from_md = [re.sub(r"[`*]", "", line.lstrip("#").strip()) for line in md.splitlines()
                if line.startswith("#")]
-    from_html = [re.sub(r"<[^>]+>", "", h) for h in re.findall(r"<h\d>(.*?)</h\d>", html)]
+    from_html = [re.sub(r"<[^>]+>", "", h) for h in re.findall(r"<h\d[^>]*>(.*?)</h\d>", html)]
     return from_md, [h.replace("&amp;", "&") for h in from_html]
 
 
