@@ -16,3 +16,14 @@ def parquet_bytes(frame: pl.DataFrame) -> bytes:
     buf = io.BytesIO()
     frame.write_parquet(buf)
     return buf.getvalue()
+
+
+def png_bytes(fig) -> bytes:
+    """A matplotlib figure as PNG bytes (closed after), for a file written whole by
+    grounding.core.files."""
+    from . import plots
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=plots.DPI)
+    plots.plt.close(fig)
+    return buf.getvalue()

@@ -25,8 +25,9 @@ Every combination of the --grid values is run --seeds times: task (combination, 
 replication s of that combination's config (seed SeedSequence([config.seed, s]), as in
 `grounding run --replications N`), so its results are the same on any engine.  DIR holds
 sweep.json, one run folder per combination (DIR/<key=value,...>/rep-XXX.mcap, rep-XXX.json),
-results.parquet (one row per task) and report.md.  Running the same command again skips the
-finished tasks.  A failing task is reported with its combination and the others go on."""
+results.parquet (one row per task), and report.html and report.md (the same, with a figure).
+Running the same command again skips the finished tasks.  A failing task is reported with its
+combination and the others go on."""
     common.add_config(parser)
     parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                         help="a config key and the values to sweep, read as TOML "
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
           f"{len(outcome.errors)} failed" + (f", {stopped} left to resume" if stopped else "")
           + f"; {outcome.elapsed_s:.0f} s)")
     print(f"table: {table}")
-    print(f"report: {report}")
+    print(f"report: {report}  (and report.md)")
     if outcome.errors:
         return 1
     return 130 if outcome.status == "interrupted" else 0

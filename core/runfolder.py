@@ -48,6 +48,8 @@ TALK_HISTORY = "talk-history"
 SWEEP = "sweep.json"
 SWEEP_RESULTS = "results.parquet"
 SWEEP_REPORT = "report.md"
+SWEEP_REPORT_HTML = "report.html"
+SWEEP_FIGURE = "errors.png"
 
 _REPLICATION_LOG = re.compile(r"rep-(\d+)\.mcap$")
 # what summary.json keeps of each replication's rep-XXX.json

@@ -16,7 +16,7 @@ The sweep folder::
                             manifest.json, summary.json, rep-XXX.mcap and rep-XXX.json for each
                             seed s, checkpoints/ (``grounding analyze`` reads it as a run)
     DIR/results.parquet     one row per task  } written by grounding.analysis.sweep_table
-    DIR/report.md           mean ± sd, success  } from the tasks' json files
+    DIR/report.html, .md    mean ± sd, success  } from the tasks' json files
 
 ``<combination>`` is ``key=value,...``, e.g. ``network.architecture=full,imitation.alpha=0.4``.
 
