@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
@@ -91,9 +92,12 @@ class Collected:
         return sum(p.n_steps for p in self.partials)
 
 
-def collect(run: Run, workers: int | None = None) -> Collected:
+def collect(run: Run, workers: int | None = None,
+            on_log: Callable[[], None] | None = None) -> Collected:
     """Reduce every replication of ``run``.  ``workers``: processes (default: one per core,
-    at most 2, since each holds a whole log in memory; 1 = in this process)."""
+    at most 2, since each holds a whole log in memory; 1 = in this process); ``on_log`` is
+    called as each log is done (a progress bar)."""
+    done = on_log or (lambda: None)
     started = time.perf_counter()
     if workers is None:
         workers = min(2, os.cpu_count() or 1, len(run.logs))
@@ -101,9 +105,15 @@ def collect(run: Run, workers: int | None = None) -> Collected:
         # spawn, not fork: a forked child of a process whose polars threads hold locks hangs
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            partials = list(pool.map(_reduce_ref, [run] * len(run.logs), run.logs))
+            partials = []
+            for partial in pool.map(_reduce_ref, [run] * len(run.logs), run.logs):
+                partials.append(partial)
+                done()
     else:
-        partials = [_reduce_ref(run, ref) for ref in run.logs]
+        partials = []
+        for ref in run.logs:
+            partials.append(_reduce_ref(run, ref))
+            done()
     for p in partials:
         run.notes += p.notes
     return Collected(run, partials, time.perf_counter() - started)

@@ -14,6 +14,7 @@ and why.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from grounding.core.files import check_new_folder, new_folder
@@ -125,39 +126,67 @@ def _files(ctx: Context) -> list[Block]:
               "`polars.read_parquet`); every ± in them is a `_sd` column.")])]
 
 
+Progress = Callable[[int, int, str], None]  # (parts done, parts in all, what is next)
+
+
+def report_parts(run: Run) -> int:
+    """How many parts ``write_report`` reports progress in: a log each, then each section."""
+    return len(run.logs) + len(SECTIONS) + len(STUDIES) + 1
+
+
 def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
-                 workers: int | None = None, verify: bool = True) -> Path:
+                 workers: int | None = None, verify: bool = True,
+                 progress: Progress | None = None) -> Path:
     """Analyse a run folder (or one .mcap log) and write its report; returns the report
     folder, which must not exist (a report is never overwritten): it is written under a
     temporary name beside it and appears whole.  Raises AnalysisError for input that is not a
-    readable run; ``verify`` checks the logs' CRCs."""
+    readable run; ``verify`` checks the logs' CRCs.  ``progress(done, total, what)`` is called
+    as each log is read and each section drawn (``report_parts`` of them)."""
     started = time.perf_counter()
     run = open_run(run_dir, verify=verify)
     out = Path(out_dir) if out_dir is not None else default_out(run)
     check_new_folder(out, "report")  # before the work
-    data = collect(run, workers=workers)
+    total, done = report_parts(run), [0]
+
+    def step(what: str) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total, what)
+
+    if progress is not None:
+        progress(0, total, "reading the logs")
+    data = collect(run, workers=workers, on_log=lambda: step("reading the logs"))
     if not any(p.scored.height or p.n_steps for p in data.partials):
         raise AnalysisError(f"{run.path}: nothing to analyse, the logs hold no steps and no "
                             "trials (killed before the first chunk was written?)")
     with new_folder(out, "report") as tmp:
-        _write(run, data, tmp, started)
+        _write(run, data, tmp, started, step)
     return out
 
 
-def _write(run: Run, data, out: Path, started: float) -> None:
+SECTIONS = ("the verdict and Fig. 4", "each word", "the transfer excess", "the training curves")
+
+
+def _write(run: Run, data, out: Path, started: float, step: Callable[[str], None]) -> None:
     ctx = Context(data, out)
     results = sections.test_results(ctx)
     lead: list[Block] = sections.verdict(ctx, results) + sections.paper(ctx, results)
+    step(SECTIONS[0])
     body: list[Block] = [Heading("Contents"), Contents()]
     body += sections.word_errors(ctx, results)
+    step(SECTIONS[1])
     body += excess.section(ctx)
+    step(SECTIONS[2])
     body += sections.training_curves(ctx)
+    step(SECTIONS[3])
     body.append(Heading("Hidden-unit studies"))
     for study in STUDIES:
         body += study(ctx)
+        step(study.__name__.replace("_", " "))
     ctx.files["report.md"] = "this report (Markdown)"
     ctx.files["report.html"] = "this report (HTML, same content)"
     tail = _config(ctx) + _files(ctx)
     blocks = _header(ctx, time.perf_counter() - started) + lead + body + tail
     (out / "report.md").write_text(to_markdown(blocks))
     (out / "report.html").write_text(to_html(blocks, f"Report: {run.name}", out))
+    step("written")

@@ -266,10 +266,16 @@ def connect_ray(address: str | None, jobs: int) -> bool:
         kwargs.update(address="local", num_cpus=jobs or os.cpu_count() or 1)
     try:
         ray.init(**kwargs)
-    except (ConnectionError, RuntimeError, ValueError) as e:
-        raise EngineError(f"cannot start Ray ({address or 'local'}): "
-                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+    except Exception as e:  # Ray's own start-up timeout is a bare Exception
+        hint = ("; on a loaded machine Ray may need longer to start than it waits: try again, "
+                "or use --engine local" if "timed out" in str(e) else "")
+        raise EngineError(f"cannot start Ray ({address or 'local'}): {_first_line(e)}{hint}"
+                          ) from None
     return True
+
+
+def _first_line(e: BaseException) -> str:
+    return (str(e).strip().splitlines() or [type(e).__name__])[0]
 
 
 def run_ray(items: list[tuple[Any, Any]], limit: int, on_result: OnResult,
@@ -282,17 +288,21 @@ def run_ray(items: list[tuple[Any, Any]], limit: int, on_result: OnResult,
     limit = limit or len(items) or 1
     try:
         while todo or pending:
-            while todo and len(pending) < limit:
-                key, job = todo.popleft()
-                pending[remote.remote(job)] = (key, job)
-            done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+            try:
+                while todo and len(pending) < limit:
+                    key, job = todo.popleft()
+                    pending[remote.remote(job)] = (key, job)
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
+            except Exception as e:  # the cluster itself went away (a dead head)
+                raise EngineError(f"Ray stopped answering ({type(e).__name__}: "
+                                  f"{_first_line(e)}); {len(pending) + len(todo)} tasks did not "
+                                  "finish") from None
             for ref in done:
                 key, job = pending.pop(ref)
                 try:
                     result = ray.get(ref)
                 except Exception as e:  # the worker died, or Ray could not run the task
-                    first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-                    result = failure(job, f"Ray: {type(e).__name__}: {first}")
+                    result = failure(job, f"Ray: {type(e).__name__}: {_first_line(e)}")
                 on_result(key, job, result)
     except KeyboardInterrupt:
         for ref in pending:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import sys
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ from grounding.learner.replication import (
 from grounding.logging.writer import open_sink
 
 from . import engines
+from .progress import Phase, TrainingBar, compile_notice, uncompiled_kernels
 
 
 # ---------------------------------------------------------------------- worker side
@@ -196,6 +198,7 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
     items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i]))
              for i in range(n)]
     finish = _Finish(folder, config, lexicon.by_unit(), head, created, started, results)
+    preload = _preload(opts) if opts.log == "steps" else None
     try:
         bar = _progress_bar(total_steps(lexicon, config.curriculum) * n, show_progress, n, jobs)
         try:
@@ -214,8 +217,25 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
     with sigint_deferred():
         outcome = finish(completed)
     if opts.log == "steps" and outcome.summary["replications"]:
-        _follow_ups(outcome, folder, config)
+        if preload is not None:
+            preload.join()
+        _follow_ups(outcome, folder, config, show_progress)
     return outcome
+
+
+def _preload(opts) -> threading.Thread:
+    """Import what the report and the replay need while the workers train, on the core the
+    parent leaves idle, so that their phase begins with work, not with imports."""
+    def imports() -> None:
+        with contextlib.suppress(Exception):  # an import that fails here fails again later
+            if opts.report:
+                import grounding.analysis.report  # noqa: F401
+            if opts.replay:
+                import grounding.logging.rerun.export  # noqa: F401
+
+    thread = threading.Thread(target=imports, name="preload", daemon=True)
+    thread.start()
+    return thread
 
 
 @dataclass
@@ -265,7 +285,8 @@ class _Finish:
         return RunOutcome(folder.path, summary, status, errors)
 
 
-def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig) -> None:
+def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig,
+                show: bool = True) -> None:
     """The report and the replay, from the logs.  The run is done and kept whatever happens
     here: what there is nothing to make from (say, an interrupted run never reached the test)
     is noted as skipped; a file that cannot be written (a full disk) is an error of the run."""
@@ -283,19 +304,26 @@ def _follow_ups(outcome: RunOutcome, folder: RunFolder, config: ExperimentConfig
     if config.run.report:
         from grounding.analysis.report import write_report
 
-        outcome.report = follow("report", lambda: write_report(folder.path))
+        with Phase("writing report", show) as phase:
+            outcome.report = follow("report", lambda: write_report(folder.path,
+                                                                   progress=phase.parts))
     if config.run.replay:
         from grounding.logging.rerun.export import write_replay
 
-        outcome.replay = follow("replay", lambda: write_replay(folder.path, folder.replay))
+        with Phase("writing replay", show, unit="step") as phase:
+            outcome.replay = follow("replay", lambda: write_replay(folder.path, folder.replay,
+                                                                   progress=phase.parts))
 
 
-def _progress_bar(total: int, show: bool, n: int, jobs: int):
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="step", unit_scale=True, disable=not show, file=sys.stderr,
-                desc=f"{n} replication{'s' if n > 1 else ''} on {jobs} process"
-                     f"{'es' if jobs > 1 else ''}", smoothing=0.1)
+def _progress_bar(total: int, show: bool, n: int, jobs: int) -> TrainingBar:
+    """The training's bar; before the first step it says what the run waits for."""
+    compiling = bool(uncompiled_kernels())
+    if compiling and show:
+        print(compile_notice(jobs), file=sys.stderr, flush=True)
+    waiting = "compiling kernels" if compiling else "starting the worker" + \
+        ("s" if jobs > 1 else "")
+    return TrainingBar(total, show, f"{n} replication{'s' if n > 1 else ''} on {jobs} process"
+                                    f"{'es' if jobs > 1 else ''}", waiting)
 
 
 # ---------------------------------------------------------------------- what it says
@@ -322,12 +350,14 @@ def levels_table(summary: dict) -> str:
     levels = summary.get("levels", {})
     if not levels:
         return "no replication finished"
+    one = summary.get("replications_completed", 2) == 1  # no spread to show
     rows = ["level  final RMS (rad)   average RMS (rad)   paper final"]
     for name, m in levels.items():
         f, a = m["final_rms"], m["average_rms"]
         paper = PAPER_FINAL_RMS.get(name, float("nan"))
-        rows.append(f"{name:5s}  {f['mean']:.3f} ± {f['sd']:.3f}     "
-                    f"{a['mean']:.3f} ± {a['sd']:.3f}       {paper:.2f}")
+        cells = [f"{v['mean']:.3f}" if one else f"{v['mean']:.3f} ± {v['sd']:.3f}"
+                 for v in (f, a)]
+        rows.append(f"{name:5s}  {cells[0]:16s}  {cells[1]:18s}  {paper:.2f}")
     words = summary.get("words", {})
     failed = [w for w, r in words.items() if r["success_rate"] < 1]
     rows.append(f"words executed successfully in every replication: "

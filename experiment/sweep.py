@@ -246,6 +246,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
                     f"{'s' if len(plan.combinations) > 1 else ''} x {plan.seeds} seed"
                     f"{'s' if plan.seeds > 1 else ''} on {where}")
     failed = 0
+    engine_error = ""
 
     def on_result(task: Task, job: Job, result: dict) -> None:
         nonlocal failed
@@ -274,10 +275,14 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
             bar.close()
     except KeyboardInterrupt:  # what finished is kept; the folders say interrupted
         completed = False
+    except engines.EngineError as e:  # Ray went away mid-sweep: what finished is kept
+        completed, engine_error = False, str(e)
     elapsed = time.perf_counter() - started
 
     results = [outcomes[id(t)] for t in tasks]
     errors = [f"{o.task.label}: {o.error}" for o in results if o.status == "failed"]
+    if engine_error:
+        errors.append(f"{engine_error} (the same command runs them)")
     if errors:
         status = "failed"
     elif not completed or any(o.status in ("interrupted", "not run") for o in results):

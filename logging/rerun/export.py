@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 from typing import Unpack
 
@@ -37,6 +38,7 @@ def write_replay(
     out_path: str | os.PathLike | None = None,
     *,
     verify: bool = True,
+    progress: Callable[[int, int], None] | None = None,
     **choice: Unpack[Choice],
 ) -> Path:
     """Write the ``.rrd`` replay of a selection of one replication (default: its TEST stage).
@@ -49,7 +51,8 @@ def write_replay(
     ``verify``: check the log's CRCs (grounding.logging.reader.read_log).  Raises
     ReplaySelectionError (one line listing what exists) for a selection the run does not have,
     LogWriteError if the file exists (a replay is never overwritten) or cannot be written
-    (checked before the log is read).  Returns the path written.
+    (checked before the log is read).  ``progress(steps sent, steps in all)`` is called
+    as each block is sent.  Returns the path written.
     """
     if out_path is None:  # beside the log, or in the run folder
         name = runfolder.replay_name(*_asked(choice))
@@ -69,6 +72,8 @@ def write_replay(
         for a in range(0, len(index), SEND_ROWS):
             rows = index[a : a + SEND_ROWS]
             scene.send_steps(rec, steps[rows], times[rows])
+            if progress is not None:
+                progress(a + len(rows), len(index))
         _send_replay_events(rec, log, episode.selected, index, label, scene)
         return file.finish()
 
