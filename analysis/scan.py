@@ -27,7 +27,9 @@ Columns: ``replication`` (Int16), ``log_time_ns`` (Int64, sim time), every logge
 its schema name and type (``hidden`` is an ``Array(Float32, 8)``, codes stay integers), then
 ``stage_name`` and ``phase_name`` (Enums of the stage and phase names), ``word_name`` (an Enum
 of the log's words in input-unit order), ``level`` (Int8: 0 basic, 1 HG1, 2 HG2) and
-``global_epoch`` (Int32: epochs counted across the stages), as in ``frames``.
+``global_epoch`` (Int32: epochs counted across the stages), as in ``frames``; on /step,
+``joint_error`` (demonstrator − imitator, analysis/columns.py).  A filter comparing an Enum
+column with a name it cannot hold raises (``columns.check_enum_filters``).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.errors import IncompleteLogWarning
 from grounding.logging.selective import INF, KEY_BITS, KeyFilter, LogScan, Stream
 
+from .columns import JOINT_ERROR, JOINT_ERROR_FIELDS, check_enum_filters, joint_error
 from .frames import context_columns, lookup
 from .meta import RunMeta
 from .source import LogRef, Run, open_run
@@ -58,7 +61,8 @@ __all__ = ["ScanStats", "scan_run", "scan_trials"]
 KEY_COLUMNS = frozenset({"replication", "stage", "stage_name", "epoch", "global_epoch"})
 # derived column -> the logged fields it is computed from
 DERIVED = {"replication": (), "stage_name": ("stage",), "phase_name": ("phase",),
-           "word_name": ("word",), "level": ("word",), "global_epoch": ("stage", "epoch")}
+           "word_name": ("word",), "level": ("word",), "global_epoch": ("stage", "epoch"),
+           JOINT_ERROR: JOINT_ERROR_FIELDS}
 LOGS_AHEAD = min(2, os.cpu_count() or 1)  # logs decoded at once by a full scan
 _POLARS = {"u1": pl.UInt8, "u2": pl.UInt16, "u4": pl.UInt32, "f4": pl.Float32,
            "f8": pl.Float64}
@@ -135,15 +139,26 @@ class _Source:
     def fields(self) -> list[str]:
         return list(self.stream.layout.names)
 
+    @property
+    def has_angles(self) -> bool:
+        return set(JOINT_ERROR_FIELDS) <= set(self.fields)
+
     def schema(self) -> dict[str, pl.DataType]:
-        words = pl.Enum([w.name for w in self.run.meta.words])
+        enums = self.enums()
         return {"replication": pl.Int16, "log_time_ns": pl.Int64,
                 **{name: _dtype(self.stream, name) for name in self.fields},
-                "stage_name": pl.Enum(STAGES), "phase_name": pl.Enum(PHASES),
-                "word_name": words, "level": pl.Int8, "global_epoch": pl.Int32}
+                **{name: pl.Enum(values) for name, values in enums.items()},
+                "level": pl.Int8, "global_epoch": pl.Int32,
+                **({JOINT_ERROR: _dtype(self.stream, "imitator_angles")}
+                   if self.has_angles else {})}
+
+    def enums(self) -> dict[str, list[str]]:
+        return {"stage_name": list(STAGES), "phase_name": list(PHASES),
+                "word_name": [w.name for w in self.run.meta.words]}
 
     def __call__(self, with_columns: list[str] | None, predicate: pl.Expr | None,
                  n_rows: int | None, batch_size: int | None) -> Iterator[pl.DataFrame]:
+        check_enum_filters(predicate, self.enums())  # a name no row can hold: say so
         columns = list(self.schema() if with_columns is None else with_columns)
         needed = set(columns) | set(predicate.meta.root_names() if predicate is not None
                                     else ())
@@ -200,7 +215,7 @@ class _Source:
         """One log's frames, each with its height before the predicate.  ``read_ahead``: its
         chunks are read in threads of their own (not while other logs are decoded at once,
         whose threads already keep the cores busy, nor under a row limit)."""
-        derived = _derived(self.run.meta, ref.replication)
+        derived = {**_derived(self.run.meta, ref.replication), JOINT_ERROR: joint_error()}
         for data in self._read(ref.path, filt, query.fields, query.batch_size, limit, warn,
                                read_ahead and limit is None):
             if stop is not None and stop.is_set():

@@ -41,15 +41,18 @@ def add_run(parser: argparse.ArgumentParser, *, live: bool = True) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def add_selection(parser: argparse.ArgumentParser, *, out_metavar: str, out_help: str) -> None:
+def add_selection(parser: argparse.ArgumentParser, *, out_metavar: str, out_help: str,
+                  everything: str = "") -> None:
     """RUN and the episode choice of ``grounding replay`` and ``grounding export``, which
-    logging/select.py carries out."""
+    logging/select.py carries out.  ``everything`` names a mode in which no choice means the
+    whole run (``export --to parquet``): --replication is then None unless given."""
+    also = f"; {everything}: all" if everything else ""
     parser.add_argument("run", metavar="RUN",
                         help="a run folder (with manifest.json) or one replication's .mcap log")
-    parser.add_argument("--replication", type=int, default=0, metavar="I",
-                        help="which replication of the run (default 0)")
+    parser.add_argument("--replication", type=int, default=None if everything else 0,
+                        metavar="I", help=f"which replication of the run (default 0{also})")
     parser.add_argument("--stage", metavar="S",
-                        help="BG, HG1, HG2, TEST or all (default TEST)")
+                        help=f"BG, HG1, HG2, TEST or all (default TEST{also})")
     parser.add_argument("--epoch", metavar="E",
                         help="an epoch of the stage, or 'last' (default: all of its epochs)")
     parser.add_argument("--word", metavar="W", help="only the trials of this word, e.g. GRAB")

@@ -50,6 +50,9 @@ SWEEP_RESULTS = "results.parquet"
 SWEEP_REPORT = "report.md"
 SWEEP_REPORT_HTML = "report.html"
 SWEEP_FIGURE = "errors.png"
+PARQUET = "parquet"  # `grounding export --to parquet`: a folder of the two files below
+STEPS_PARQUET = "steps.parquet"
+TRIALS_PARQUET = "trials.parquet"
 
 _REPLICATION_LOG = re.compile(r"rep-(\d+)\.mcap$")
 # what summary.json keeps of each replication's rep-XXX.json
