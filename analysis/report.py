@@ -111,8 +111,11 @@ def _provenance(ctx: Context) -> Table:
     rows = [[f"`{k}`", str(v)] for k, v in sorted(ctx.meta.run.items())]
     manifest = ctx.data.run.manifest or {}
     for key in ("command", "created", "commit", "host"):
-        if manifest.get(key):
-            rows.append([f"manifest `{key}`", str(manifest[key])])
+        value = manifest.get(key)
+        if isinstance(value, dict):
+            value = ", ".join(f"{k} {v}" for k, v in value.items())
+        if value:
+            rows.append([f"manifest `{key}`", str(value)])
     for key, value in sorted((manifest.get("versions") or {}).items()):
         rows.append([f"manifest version `{key}`", str(value)])
     return Table(["record", "value"], rows or [["–", "the logs carry no run record"]],

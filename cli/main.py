@@ -36,11 +36,23 @@ def build_parser() -> argparse.ArgumentParser:
         description="Cangelosi & Riga (2006): robots that learn action names by imitation and "
                     "new words by grounding transfer, in pybullet, logged to MCAP.",
     )
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="the version, and the commit when run from a git checkout")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, help_ in SUBCOMMANDS.items():
         module = importlib.import_module(f"grounding.cli.{name}")
         module.add(sub.add_parser(name, help=help_, description=help_))
     return parser
+
+
+class _Version(argparse.Action):
+    """``--version``: asks git only when given (argparse's own would at every parse)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from grounding.core.provenance import version_line
+
+        print(version_line())
+        parser.exit()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -32,6 +32,7 @@ from typing import Any
 from . import files, shapes
 from .errors import GroundingError
 from .names import LEVELS, STAGES, TEST
+from .provenance import provenance
 
 RUN_FORMAT = "grounding-run"
 RUN_FORMAT_VERSION = 1
@@ -264,7 +265,7 @@ def manifest(*, replications: int, seed: int, log_level: str, status: str, comma
         "replications": replications, "seed": seed, "log_level": log_level,
         "logs": [log_name(i) for i in range(replications)] if log_level != "off" else [],
         "status": status, "created": created or time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "command": command, "versions": versions(), **extra,
+        "command": command, "versions": versions(), **provenance(), **extra,
     }
 
 
