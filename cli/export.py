@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from grounding.cli.args import add_selection, say_written
+from grounding.cli.args import add_selection
 from grounding.core.errors import UsageError
 
 EPILOG = """\
@@ -22,8 +22,11 @@ grounding.analysis.scan_run and scan_trials, for DuckDB, pandas or any parquet r
   /tf, /tf_static              tf2_msgs/TFMessage: every link, the bases and the boxes, in
                                frame 'world' (as robot_state_publisher would publish them)
   /step, /trial                the log's own messages for the chosen steps
-<robot> is demonstrator or imitator.  The training log itself stays as it is: this is
-derived from it.  Nothing existing is overwritten.
+<robot> is demonstrator or imitator.  Time starts at the episode's first step; latched
+topics are offered transient local (offered_qos_profiles, as rosbag2 writes them).  Beside
+it, FILE.rrd is the same as rerun imports it, with a layout: both robots in 3D (their visual
+geometry) and each robot's joint states plotted.  The training log itself stays as it is:
+this is derived from it.  Nothing existing is overwritten.
 
 examples:
   grounding export runs/first --to parquet
@@ -57,7 +60,10 @@ def run(args: argparse.Namespace) -> int:
     written = write_ros2(Path(args.run), args.out,
                          replication=0 if args.replication is None else args.replication,
                          stage=args.stage, epoch=args.epoch, word=args.word, every=args.every)
-    say_written(written, time.perf_counter() - start, " (or in Foxglove)")
+    size = written.stat().st_size / 1e6
+    print(f"wrote {written} ({size:.1f} MB, {time.perf_counter() - start:.1f} s) for ROS 2 "
+          f"tools and Foxglove, and {written.with_suffix('.rrd')}: open it with rerun "
+          f"{written.with_suffix('.rrd')} (the same, laid out, time from the episode's start)")
     return 0
 
 

@@ -78,7 +78,8 @@ def test_joint_states_equal_the_logs_angles(decoded, log):
     assert len(moving) == DOF
     for role in ROLES:
         states = decoded[f"/{role}/joint_states"]
-        assert [t for t, _, _ in states] == log.step_log_time_ns[rows].tolist()
+        origin = int(log.step_log_time_ns[rows][0])  # the export's time starts at the episode
+        assert [t for t, _, _ in states] == (log.step_log_time_ns[rows] - origin).tolist()
         for _, _, msg in states:
             assert list(msg.name) == moving and not msg.velocity and not msg.effort
         got = np.array([msg.position for _, _, msg in states])
@@ -96,8 +97,10 @@ def test_step_and_trial_messages_are_the_logs_own(decoded, log):
     from mcap.reader import make_reader
 
     rows = _test_steps(log)
+    origin = int(log.step_log_time_ns[rows][0])
     with open(log.path, "rb") as f:
-        original = {m.log_time: m.data for _, c, m in make_reader(f).iter_messages(["/step"])
+        original = {m.log_time - origin: m.data
+                    for _, c, m in make_reader(f).iter_messages(["/step"])
                     if m.log_time in set(log.step_log_time_ns[rows].tolist())}
     copied = decoded["/step"]
     assert [msg.step for *_, msg in copied] == log.steps["step"][rows].tolist()
@@ -110,8 +113,31 @@ def test_step_and_trial_messages_are_the_logs_own(decoded, log):
 
 def test_the_export_still_reads_as_a_log_of_its_steps(exported, log):
     back = read_log(exported)
-    assert back.steps.tobytes() == log.steps[_test_steps(log)].tobytes()  # NaN targets too
+    rows = _test_steps(log)
+    assert back.steps.tobytes() == log.steps[rows].tobytes()  # NaN targets too
     assert back.metadata["ros2_export"]["selection"] == "TEST"
+    origin = int(back.metadata["ros2_export"]["time_origin_ns"])
+    assert origin == log.step_log_time_ns[rows][0] and back.step_log_time_ns[0] == 0
+
+
+def test_latched_topics_are_offered_transient_local_as_rosbag2_writes_it(exported):
+    from mcap.reader import make_reader
+
+    with open(exported, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    for c in channels:
+        qos = c.metadata["offered_qos_profiles"]
+        assert qos.startswith("- history: 1\n  depth: ") and "avoid_ros_namespace_conventions" \
+            in qos
+        latched = c.topic == "/tf_static" or c.topic.endswith("robot_description")
+        assert ("  durability: 1\n" in qos) == latched, c.topic  # 1 transient local, 2 volatile
+        assert ("  depth: 1\n" in qos) == latched, c.topic
+
+
+def test_the_rerun_view_beside_it_has_its_layout(exported):
+    view = exported.with_suffix(".rrd")
+    assert view.read_bytes()[:4] == b"RRF2"  # an rrd file
+    assert b"joint positions" in view.read_bytes()  # the blueprint, stored with it
 
 
 def _world_poses(tf_messages) -> dict[str, np.ndarray]:

@@ -14,7 +14,9 @@ would, and writes them beside the selected /step and /trial messages, copied thr
 - ``/step`` and ``/trial``: the log's own messages (same schemas, same bytes), and the log's
   metadata records, so the export still reads as a log of those steps.
 
-Log time is the log's sim time, and every header stamp is its message's log time.  The file is
+Log time is sim time from the episode's first step (the training log's time of that step is
+the ``ros2_export`` record's ``time_origin_ns``), and every header stamp is its message's log
+time; channels carry rosbag2's ``offered_qos_profiles`` (qos.py).  The file is
 written under a temporary name and linked into place, never over an existing file, with MCAP's
 chunk, data-section and summary CRCs.
 """
@@ -38,8 +40,9 @@ from grounding.logging.reader import LogData
 from grounding.logging.select import Choice, choose, trials_ending_in
 from grounding.logging.world import OBJECT_COLOR, ROLES, object_size
 
-from . import wire
+from . import qos, wire
 from .bodies import WORLD_FRAME, RobotState, object_description, object_frame
+from .view import view_path, write_view
 
 STEP_TOPIC, TRIAL_TOPIC = "/step", "/trial"
 TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
@@ -50,6 +53,8 @@ EXPORT_RECORD = "ros2_export"  # the metadata record that says what this file is
 def write_ros2(
     run_or_log: str | os.PathLike | LogData,
     out_path: str | os.PathLike | None = None,
+    *,
+    rerun_view: bool = True,
     **choice: Unpack[Choice],
 ) -> Path:
     """Write the ROS 2 export of a selection of one replication (default: its TEST stage).
@@ -60,7 +65,8 @@ def write_ros2(
     to ``ros2-<selection>.mcap`` beside the log (core.runfolder.ros2_name).  Raises
     ReplaySelectionError for a selection the run does not have, LogFormatError for a file that
     is not a log (or a log without a URDF), LogExistsError if ``out_path`` exists and
-    LogWriteError if it cannot be written.  Returns the path written.
+    LogWriteError if it cannot be written.  With ``rerun_view`` the same file as rerun opens
+    it ready to read is written beside it (``<name>.rrd``: view.py).  Returns the MCAP's path.
     """
     episode = choose(run_or_log, **choice)
     log = episode.log
@@ -76,17 +82,25 @@ def write_ros2(
     if robots[0].missing:
         notes.append(f"the URDF lacks driven joints {', '.join(robots[0].missing)}: not posed")
     record = {"source": str(log.path), "selection": episode.label, "steps": str(len(index)),
-              "notes": "; ".join(notes)}
+              "time_origin_ns": str(episode_start(log, index)), "notes": "; ".join(notes)}
+    view = _checked_out(view_path(out)) if rerun_view else None
     tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.tmp")
     try:
         with open(tmp, "xb") as f:
             _write(f, log, index, trials_ending_in(log, episode.selected), robots, record)
+        if view is not None:  # rerun's own import of the file, with its layout
+            write_view(tmp, view)
         _link_into_place(tmp, out)
     except OSError as exc:
         raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
     finally:
         tmp.unlink(missing_ok=True)
     return out
+
+
+def episode_start(log: LogData, index: np.ndarray) -> int:
+    """The training log's time of the episode's first step: the export's time 0."""
+    return int(log.step_log_time_ns[index[0]]) if len(index) else 0
 
 
 def _checked_out(out: Path) -> Path:
@@ -126,11 +140,12 @@ class _Channels:
         self._schemas: dict[str, int] = {}
         self.ids: dict[str, int] = {}
 
-    def add(self, topic: str, name: str, definition: str) -> int:
+    def add(self, topic: str, name: str, definition: str, latched: bool = False) -> int:
         if name not in self._schemas:
             self._schemas[name] = self.writer.register_schema(name, "ros2msg",
                                                               definition.encode())
-        self.ids[topic] = self.writer.register_channel(topic, "cdr", self._schemas[name])
+        self.ids[topic] = self.writer.register_channel(topic, "cdr", self._schemas[name],
+                                                       metadata=qos.channel_metadata(latched))
         return self.ids[topic]
 
     def put(self, topic: str, time: int, data: bytes, sequence: int = 0) -> None:
@@ -146,18 +161,21 @@ def _write(f: BinaryIO, log: LogData, index: np.ndarray, trials: np.ndarray,
     ch.add(STEP_TOPIC, schema.SCHEMA_NAME, schema.ros2msg_text(schema.STEP_FIELDS))
     ch.add(TRIAL_TOPIC, schema.TRIAL_SCHEMA_NAME, schema.ros2msg_text(schema.TRIAL_FIELDS))
     ch.add(TF_TOPIC, wire.TF_NAME, wire.TF_DEFINITION)
-    ch.add(TF_STATIC_TOPIC, wire.TF_NAME, wire.TF_DEFINITION)
+    ch.add(TF_STATIC_TOPIC, wire.TF_NAME, wire.TF_DEFINITION, latched=True)
     for r in robots:
-        ch.add(f"/{r.role}/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION)
-        ch.add(f"/{r.role}/object/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION)
+        ch.add(f"/{r.role}/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION,
+               latched=True)
+        ch.add(f"/{r.role}/object/robot_description", wire.STRING_NAME, wire.STRING_DEFINITION,
+               latched=True)
         ch.add(f"/{r.role}/joint_states", wire.JOINT_STATE_NAME, wire.JOINT_STATE_DEFINITION)
     for name in sorted(log.metadata):
         writer.add_metadata(name, dict(log.metadata[name]))
     writer.add_metadata(EXPORT_RECORD, record)
 
-    times = log.step_log_time_ns[index].astype(np.int64)
-    start = int(times[0]) if len(times) else 0
-    _write_latched(ch, robots, log.metadata, start)
+    # time from the episode's first step: the training log's sim time of it is the record's
+    start = episode_start(log, index)
+    times = log.step_log_time_ns[index].astype(np.int64) - start
+    _write_latched(ch, robots, log.metadata, 0)
     tf = wire.tf_message(
         [(WORLD_FRAME, r.root_frame) for r in robots]
         + [f for r in robots for f in r.moving_frames()]
@@ -165,7 +183,7 @@ def _write(f: BinaryIO, log: LogData, index: np.ndarray, trials: np.ndarray,
     )
     joint_states = {r.role: wire.joint_state(r.joint_names) for r in robots}
     # each trial goes after the last kept step at or before its own log time
-    trial_times = log.trial_log_time_ns[trials].astype(np.int64)
+    trial_times = log.trial_log_time_ns[trials].astype(np.int64) - start
     after = np.searchsorted(times, trial_times, side="right")
     trial_payloads = cdr.encode(log.trials[trials], cdr.TRIAL_LAYOUT)
     t = 0
