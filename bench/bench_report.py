@@ -11,9 +11,11 @@ replication's report, each timed as the command a user types, and split into its
    end to end, then in one process split into the imports, reading the logs (``collect``),
    drawing and saving the figures (``plots.save``, summed) and the rest (the tables and the
    sentences).
+3. A 100-step episode of that run (GRAB at test) exported to ROS 2 MCAP, with its rerun view.
 
 The budgets these answer to: the smoke command within 6 s warm on 2 idle cores, report and
-replay included, and one paper replication's report within 5 s.  Every figure is a wall time
+replay included; one paper replication's report within 5 s; a 100-step episode's export
+within 3 s.  Every figure is a wall time
 on this machine, so the load average is printed before and after: on a shared machine the
 times stretch with it, and the shares (report / total, figures / report) hold better.
 
@@ -131,6 +133,14 @@ def one_replication(tmp: Path, run: Path, repeat: int) -> None:
           f"(figures / report {best['figures_s'] / best['report_s']:.2f})")
 
 
+def ros2_export(tmp: Path, run: Path, repeat: int) -> None:
+    """A 100-step episode (GRAB at test) exported to ROS 2 MCAP and its rerun view."""
+    times = [_timed([*GROUNDING, "export", str(run), "--to", "ros2", "--word", "GRAB",
+                     "--out", str(tmp / f"grab-{k}.mcap")]) for k in range(repeat)]
+    print(f"a 100-step episode's ROS 2 export (grounding export --to ros2 --word GRAB): "
+          f"{_stats(times)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--from", dest="run", metavar="RUN",
@@ -150,6 +160,7 @@ def main() -> None:
         smoke(tmp, repeat)
         run = tmp / "smoke-0" if args.quick and not args.run else paper_run(tmp, args.run)
         one_replication(tmp, run, repeat)
+        ros2_export(tmp, run, repeat)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"load average at the end: {_load()}")

@@ -13,7 +13,7 @@ def add(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = """\
 examples:
-  grounding run                          the paper's config, one replication (~1.5 min)
+  grounding run                          the paper's config, one replication (about a minute)
   grounding run --replications 10        the paper's experiment (10 replications)
   grounding run --preset smoke           a seconds-long run, for a first look
   grounding run --set curriculum.transfer=sequential --set network.architecture=full
@@ -21,7 +21,10 @@ examples:
 The run folder holds config.toml, manifest.json, one MCAP log per replication (rep-000.mcap),
 rep-000.json, summary.json, checkpoints/, report/ and replay.rrd.  It is never overwritten.
 How a run is carried out is the config's [run] table (jobs, log, live, report, replay); the
-flags below set it."""
+flags --jobs, --log, --rerun, --no-report and --no-replay above set it.
+
+The first run after an install compiles the kernels (numba) before its first step, and says
+so; the compiled code is cached, and later runs start at once."""
     common.add_config(parser)
     parser.add_argument("--replications", type=int, metavar="N",
                         help="independent replications (paper: 10; default: config's, 1)")
