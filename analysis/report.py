@@ -50,7 +50,7 @@ def default_out(run: Run) -> Path:
     return run.path.parent / f"{run.path.stem}-report"
 
 
-def _header(ctx: Context, seconds: float) -> list[Block]:
+def _header(ctx: Context) -> list[Block]:
     run, data = ctx.data.run, ctx.data
     reached = sum(1 for p in data.partials if p.test_states.height or
                   (p.scored.height and (p.scored["stage"] == sections.TEST).any()))
@@ -61,8 +61,7 @@ def _header(ctx: Context, seconds: float) -> list[Block]:
         Para(f"`{run.path}`: "
              f"{f'a run folder, {run.status}' if run.is_folder else 'a single log'}; "
              f"{n} replication{'s' if n != 1 else ''} analysed, {reached} reached the test; "
-             f"{data.n_steps:,} logged steps; epochs {epochs}; this report written in "
-             f"{seconds:.1f} s by `grounding.analysis`."),
+             f"{data.n_steps:,} logged steps; epochs {epochs}."),
         Para(model.model_sentence(ctx.meta.config)),
     ]
     if run.notes:
@@ -103,7 +102,8 @@ def _config(ctx: Context) -> list[Block]:
             Details("The full resolved configuration (config.toml)", [
                 Para("The full resolved configuration, as every log carries it:"),
                 Code(meta.config_toml, "toml")]),
-            Details("Provenance", [_provenance(ctx)])]
+            Details("Provenance", [_provenance(ctx), Para(
+                f"This report was written by `grounding.analysis` in {ctx.seconds:.1f} s.")])]
 
 
 def _provenance(ctx: Context) -> Table:
@@ -188,8 +188,9 @@ def _write(run: Run, data, out: Path, started: float, step: Callable[[str], None
         step(study.__name__.replace("_", " "))
     ctx.files["report.md"] = "this report (Markdown)"
     ctx.files["report.html"] = "this report (HTML, same content)"
+    ctx.seconds = time.perf_counter() - started
     tail = _config(ctx) + _files(ctx)
-    blocks = _header(ctx, time.perf_counter() - started) + lead + body + tail
+    blocks = _header(ctx) + lead + body + tail
     (out / "report.md").write_text(to_markdown(blocks))
     (out / "report.html").write_text(to_html(blocks, f"Report: {run.name}", out))
     step("written")

@@ -31,6 +31,7 @@ class Context:
     data: Collected
     out: Path
     files: dict[str, str] = field(default_factory=dict)  # file name -> what it holds
+    seconds: float = 0.0  # the report's time so far, for its provenance
 
     @property
     def meta(self) -> RunMeta:

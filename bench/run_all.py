@@ -37,6 +37,7 @@ from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent
 RESULTS = BENCH / "RESULTS.md"
+NOTES = "Notes"  # a hand-written section every rewrite keeps, at the end
 # small sizes for the scripts that have no --quick flag of their own
 QUICK_ARGS = {
     "bench_sim.py": ["--steps", "300", "--repeat", "1"],
@@ -198,8 +199,13 @@ def main() -> int:
     lines += [f"| {k} | {v} |" for k, v in machine()]
     lines += ["", f"Last written {stamp}: {', '.join(done)} in "
                   f"{time.perf_counter() - started:.0f} s."]
+    kept.pop(NOTES, None)
     for name in sorted({**kept, **done}):
         lines += ["", f"## {name}", "", *(done[name] if name in done else kept[name])]
+    # the hand-written notes (figures quoted in other pages, with their commits) stay
+    notes = sections(output.read_text()).get(NOTES) if output.exists() else None
+    if notes:
+        lines += ["", f"## {NOTES}", "", *notes]
     output.parent.mkdir(parents=True, exist_ok=True)
     partial = output.with_name(f".{output.name}.partial")  # a whole file, or the old one
     partial.write_text("\n".join(lines) + "\n")
@@ -220,7 +226,7 @@ def sections(text: str) -> dict[str, list[str]]:
             fenced = not fenced
         if line.startswith("## ") and not fenced:
             name = line[3:].strip()
-            body = found[name] = [] if name.startswith("bench_") else None
+            body = found[name] = [] if name.startswith("bench_") or name == NOTES else None
         elif body is not None:
             body.append(line)
     for lines in (v for v in found.values() if v is not None):
