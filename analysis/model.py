@@ -49,6 +49,18 @@ CHOICES = (
                      "motor simulations\")",
             "sequential": "one recall and one training cycle per defining word, in turn"},
            "Fig. 3 runs one recall and one training cycle per defining word"),
+    Choice("curriculum.cycle_teaches", None,
+           {"all": "every transfer cycle teaching all 8 outputs",
+            "driven": "each transfer cycle teaching the outputs its own defining word drives",
+            "strongest": "each transfer cycle teaching the outputs its word holds strongest",
+            "joint_map": "transfer cycles taught from the demonstrator's joint map (an oracle "
+                         "control)"},
+           {"all": "each output ends between its defining words' values, the last cycle "
+                   "weighing most",
+            "driven": "an output is taught by the one cycle whose word, in the learner's own "
+                      "recall, drives it"},
+           "section 2.3.2 does not say which outputs a cycle corrects",
+           only_if=("curriculum.transfer", "sequential")),
     Choice("network.architecture", "modular",
            {"modular": "a modular network", "full": "a fully connected network"},
            {"modular": "each pair of hidden units feeds one pair of outputs",
@@ -174,17 +186,19 @@ def departures(config: dict[str, Any], outcome: Outcome) -> list[str]:
                if motor == "torque" else
                f"with `sim.motor = \"{motor}\"` the joints end farther from the demonstrator's")
         out.append(f"The final errors are {_times(*above)} larger than the paper's: {why}.")
+    teaches = get(config, "curriculum.cycle_teaches")  # None: a log from before the choice
     if outcome.composite_total and outcome.composite_learned < outcome.composite_total:
-        if transfer == "sequential":
+        if transfer == "sequential" and teaches in (None, "all"):
             out.append(f"Only {outcome.composite_learned} of {outcome.composite_total} words "
                        "learned by description succeed: with sequential transfer (Fig. 3 as "
                        "printed) each defining word's cycle trains every output toward its own "
                        "recall, so the word ends nearer its last defining word than the sum of "
                        "both.")
         else:
+            teaching = "" if teaches is None else f", `curriculum.cycle_teaches = \"{teaches}\"`"
             out.append(f"Only {outcome.composite_learned} of {outcome.composite_total} words "
                        f"learned by description succeed (`curriculum.transfer = "
-                       f"\"{transfer}\"`, `sim.motor = \"{motor}\"`).")
+                       f"\"{transfer}\"`{teaching}, `sim.motor = \"{motor}\"`).")
     elif outcome.composite_total and transfer == "merge":
         out.append("Every word learned by description succeeds, and the transfer that taught "
                    "them is a departure: it merges the defining words output by output (the "
