@@ -23,8 +23,9 @@ DISTRIBUTION = "grounding-transfer"
 
 def _git(*args: str) -> str | None:
     try:
-        done = subprocess.run(["git", "-C", str(SOURCE), *args], capture_output=True,
-                              text=True, timeout=5)
+        # --no-optional-locks: a status must not take the index's lock from a user's commit
+        done = subprocess.run(["git", "--no-optional-locks", "-C", str(SOURCE), *args],
+                              capture_output=True, text=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
