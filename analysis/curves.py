@@ -112,7 +112,7 @@ def plot_level_curves(curves: pl.DataFrame, meta: RunMeta, path: Path) -> Path:
         ax.set_ylabel("RMS error, rad")
         ax.set_title(title, pad=14)
         ax.grid(alpha=0.3, which="both")
-        ax.legend(title="words of level")
+        ax.legend(title="words of level", loc="upper right")
     plots.title(fig, f"Posture error by level over training (mean and range over "
                      f"{plots.over(curves)})")
     return plots.save(fig, path)

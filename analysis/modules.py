@@ -94,7 +94,7 @@ def plot_modules(words: pl.DataFrame, table: pl.DataFrame, meta: RunMeta, path: 
                    label=next(iter(sub.values()))["level_name"] if sub else None)
         ax.set_xticks(range(len(mods)), mods, rotation=30, ha="right")
         ax.set_title(f"{title} by level")
-        ax.legend()
+        ax.legend(loc="upper left")
         ax.grid(axis="y", alpha=0.3)
     plots.title(fig, f"Module activity at test by word level ({plots.over(table)})")
     return plots.save(fig, path)

@@ -24,6 +24,6 @@ def png_bytes(fig) -> bytes:
     from . import plots
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=plots.DPI)
+    fig.savefig(buf, format="png", dpi=plots.DPI, pil_kwargs=plots.PNG)
     plots.plt.close(fig)
     return buf.getvalue()

@@ -195,8 +195,12 @@ def spread_labels(ax, xs, ys, texts, fontsize: float = SMALL, colours=None) -> N
                                 "shrinkA": 0, "shrinkB": 2} if far else None)
 
 
+# zlib level 3 instead of PIL's 6: somewhat larger files for about half the encoding
+PNG = {"compress_level": 3}
+
+
 def save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, pil_kwargs=PNG)
     plt.close(fig)
     return path
 
