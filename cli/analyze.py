@@ -32,6 +32,10 @@ def run(args: argparse.Namespace) -> int:
     if len(run.logs) > 1:
         print(f"analysing {len(run.logs)} logs of {run.path} (about a second each)...",
               file=sys.stderr)
-    out = write_report(args.run, args.out, workers=args.jobs, verify=verify)
+    from grounding.experiment.progress import Phase
+
+    with Phase("writing report", sys.stderr.isatty()) as phase:  # a bar on a terminal
+        out = write_report(args.run, args.out, workers=args.jobs, verify=verify,
+                           progress=phase.parts)
     print(f"report: {out / 'report.html'} (and report.md, figures and tables in {out})")
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from . import args as common
@@ -27,10 +28,13 @@ def run(args: argparse.Namespace) -> int:
     if args.spawn:
         find_viewer()  # fail before the work, not after it
     verify = common.verify(args, "replay")
+    from grounding.experiment.progress import Phase
+
     start = time.perf_counter()
-    written = write_replay(Path(args.run), args.out, replication=args.replication,
-                           stage=args.stage, epoch=args.epoch, word=args.word, every=args.every,
-                           verify=verify)
+    with Phase("writing replay", sys.stderr.isatty(), unit="step") as phase:
+        written = write_replay(Path(args.run), args.out, replication=args.replication,
+                               stage=args.stage, epoch=args.epoch, word=args.word,
+                               every=args.every, verify=verify, progress=phase.parts)
     size = say_written(written, time.perf_counter() - start)
     if size > 300 and args.every == 1:
         print("that is a large file for the viewer: --every K keeps one step in K")
