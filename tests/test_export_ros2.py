@@ -293,7 +293,9 @@ def test_cli_writes_the_default_name_and_says_how_to_open_it(cli, run):
     r = cli("export", str(run), "--to", "ros2", "--stage", "HG1", "--epoch", "last")
     assert r.returncode == 0, r.stderr
     written = run / "ros2-rep000-HG1-elast.mcap"
-    assert written.is_file() and f"rerun {written}" in r.stdout
+    view = written.with_suffix(".rrd")  # rerun's import of it, laid out
+    assert written.is_file() and view.is_file()
+    assert f"wrote {written}" in r.stdout and f"rerun {view}" in r.stdout
     help_ = cli("export", "--help")
     assert help_.returncode == 0
     for word in ("/tf_static", "joint_states", "robot_description", "--to", "--every"):
