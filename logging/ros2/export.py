@@ -88,13 +88,13 @@ def write_ros2(
     try:
         with open(tmp, "xb") as f:
             _write(f, log, index, trials_ending_in(log, episode.selected), robots, record)
-        if view is not None:  # rerun's own import of the file, with its layout
-            write_view(tmp, view)
         _link_into_place(tmp, out)
     except OSError as exc:
         raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
     finally:
         tmp.unlink(missing_ok=True)
+    if view is not None:  # rerun's own import of the file, with its layout, beside it
+        write_view(out, view)
     return out
 
 
