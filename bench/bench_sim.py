@@ -32,6 +32,7 @@ from grounding.logging.sink import NullSink
 from grounding.sim import physics_clock
 from grounding.sim.config import SimConfig
 from grounding.sim.demonstrator import BASIC_PROGRAMS, combined_program
+from grounding.sim.stepio.pyapi import PythonStepIO
 from grounding.sim.world import World
 
 WORDS = list(BASIC_PROGRAMS)
@@ -71,15 +72,17 @@ def control_loop(world: World, steps: int, replay: bool, physics: list | None = 
     list ``physics``, also appends the physics' steps/s in that same loop, from the world's
     own clock (sim/physics_clock.py: the loop's own physics, whose robot moves, so that a step
     costs more than an idle one).  ``python_io``: the loop through pybullet's Python
-    functions, not the compiled one of sim/direct.py; the physics is the same either way."""
+    functions (sim/stepio/pyapi.py), not the C API's compiled one (sim/stepio/capi.py); the
+    physics is the same either way."""
     cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
     session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
+    io = world.step_io
     for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
         session.imitate(TrialContext("BG", 0, i, word), 0.05)
     if python_io:
-        world.direct_io = lambda role: None
+        world.step_io = PythonStepIO(world)
     try:
         n = 0
         clock = world.clock.copy()
@@ -91,7 +94,7 @@ def control_loop(world: World, steps: int, replay: bool, physics: list | None = 
         rate = n / (time.perf_counter() - t)
         spent = world.clock - clock
     finally:
-        vars(world).pop("direct_io", None)
+        world.step_io = io
     if physics is not None:
         physics.append(spent[physics_clock.STEPS] / (spent[physics_clock.TOTAL_NS] / 1e9))
     return rate
@@ -137,7 +140,7 @@ def main() -> None:
           "as the loop steps it (its robot moving), timed in place by the world's clock in "
           "the loop's fastest round;\nloop: the imitation "
           "loop replaying the demonstrator's recordings (the default, sim.demonstrator_replay),"
-          "\ncompiled with its I/O through pybullet's C API (sim/direct.py, the default); "
+          "\ncompiled with its I/O through pybullet's C API (sim/stepio/capi.py, the default); "
           "py-loop: the same loop\nthrough pybullet's Python functions (same data to the "
           "bit).\n"
           "loop/asleep is the control loop against bare stepping of the world it steps; "

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from log_sides import add_epochs, epochs_config
 
+from grounding.learner import transfer
 from grounding.learner.config import to_toml
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
@@ -27,9 +28,9 @@ from grounding.learner.replication import run_replication
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
-CALLS = [(Session, "_emit", "a block's step records"),
-         (Session, "_trial_record", "a trial's record"),
-         (Session, "_recall", "a recall (its block included)"),
+CALLS = [(Session, "emit", "a block's step records"),
+         (Session, "trial_record", "a trial's record"),
+         (transfer, "recall", "a recall (its block included)"),
          (McapLogWriter, "write_batch", "a batch to the writer")]
 
 
@@ -70,7 +71,7 @@ def main() -> None:
         ns, n = totals[name]
         print(f"  {name:14s} {n:6d} calls  {ns / 1e3 / max(n, 1):7.1f} µs a call  "
               f"{ns / 1e9 / total:6.2%} of the thread   ({what})")
-    share = sum(totals[n][0] for n in ("_emit", "_trial_record")) / 1e9 / total
+    share = sum(totals[n][0] for n in ("emit", "trial_record")) / 1e9 / total
     print(f"  the log's calls in all (blocks, recalls' blocks and trials): {share:.2%}")
 
 

@@ -228,7 +228,7 @@ def read_json(path: Path, shape: Any = dict) -> dict:
 # What a replication's result carries that is a measurement of this run, not a result of its
 # seed and config: summary.json adds it up, rep-XXX.json leaves it out, so that the same seed
 # and config give the same file.
-MEASURED = ("physics_s",)
+MEASURED = ("physics_s", "step_io")
 
 
 def seeded(result: dict) -> dict:

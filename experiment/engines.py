@@ -12,7 +12,8 @@ crash, the OOM killer) the tasks that were in flight are the suspects: each is r
 (a task is a pure function of its job, and clears what its aborted attempt left), and one that
 kills its worker alone is reported as failed, while the others go on.  An exception out of a
 task, of any type, fails that task only.  Workers may report progress (``report_progress``,
-e.g. steps done), which the parent hands to ``progress``.
+e.g. steps done), which the parent hands to ``progress``, and notes (``report_note``), which it
+says once each.
 
 Ray.  ``connect_ray`` joins a running cluster (checked first with a short TCP connect, because
 Ray itself waits minutes for a missing head) or starts a local instance; ``run_ray`` runs the
@@ -81,6 +82,21 @@ def report_progress(key: Any, n: int) -> None:
     _unsent[key] = _unsent.get(key, 0) + n
     if time.monotonic() - _sent_at >= PROGRESS_EVERY_S:
         _send_progress()
+
+
+def report_note(text: str) -> None:
+    """From a task: a note for the user (a world that cannot step through pybullet's C API,
+    say), said once in the parent however many tasks report it; outside a pool that asked for
+    progress, once a process on stderr."""
+    if _progress is None:
+        if text not in _noted:
+            _noted.add(text)
+            _stderr(f"note: {text}")
+        return
+    _progress.put((None, text))
+
+
+_noted: set[str] = set()
 
 
 def _send_progress() -> None:
@@ -205,7 +221,7 @@ class _Pass:
                 self._interrupt()
 
     def _drain(self) -> None:
-        """Hand on the progress the workers reported so far."""
+        """Hand on the progress the workers reported so far, and say their notes once."""
         if self.updates is None:
             return
         while True:
@@ -213,7 +229,12 @@ class _Pass:
                 _, n = self.updates.get_nowait()
             except queue_mod.Empty:
                 return
-            self.progress(n)
+            if isinstance(n, str):
+                if n not in _noted:
+                    _noted.add(n)
+                    self.notice(f"note: {n}")
+            else:
+                self.progress(n)
 
 
 # ---------------------------------------------------------------------- Ray

@@ -19,6 +19,7 @@ import sys
 import threading
 import time
 import traceback
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from grounding.learner.curriculum import load_lexicon, total_steps
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import (
     ReplicationResult,
+    open_world,
     replication_seed,
     robot_description,
     run_replication,
@@ -59,14 +61,16 @@ class Job:
     live: str = ""  # live view target for this replication (grounding.logging.rerun.live)
 
 
-def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int) -> dict:
-    """The metadata records of a replication's log: what a reader needs besides the steps."""
+def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int,
+                 step_io: str = "") -> dict:
+    """The metadata records of a replication's log: what a reader needs besides the steps,
+    and how the world stepped (``step_io``, the step backend's name: sim/stepio/)."""
     return {
         "config": {"toml": to_toml(config)},
         "lexicon": {"toml": lexicon.to_toml()},
         "run": {"seed": str(config.seed), "replication": str(index),
                 "replication_seed": str(replication_seed(config.seed, index)),
-                **runfolder.versions()},
+                **runfolder.versions(), **({"step_io": step_io} if step_io else {})},
         BODY_RECORD: body_record(),
     }
 
@@ -81,7 +85,6 @@ def replicate(job: Job) -> dict:
     seed = replication_seed(config.seed, job.index)
     urdf = robot_description(config)
     words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
-    metadata = log_metadata(config, lexicon, job.index)
     clear_attempt(folder, job.index)
 
     def progress(n: int) -> None:
@@ -95,18 +98,21 @@ def replicate(job: Job) -> dict:
     error = tb = ""
     result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0)
     try:
-        with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
-                       metadata=metadata) as sink:
-            if job.live:
-                from grounding.logging.rerun.live import LiveSink
+        with open_world(config, announce=engines.report_note) as world:
+            metadata = log_metadata(config, lexicon, job.index, world.step_io.name)
+            with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
+                           metadata=metadata) as sink:
+                if job.live:
+                    from grounding.logging.rerun.live import LiveSink
 
-                sink = LiveSink(sink, job.live, urdf=urdf, words=words, metadata=metadata,
-                                replication=job.index)
-            result, _ = run_replication(config, lexicon, job.index, sink,
-                                        log_steps=job.log_level == "steps" or bool(job.live),
-                                        progress=progress,
-                                        should_stop=engines.stop_requested,
-                                        on_stage_end=on_stage_end)
+                    sink = LiveSink(sink, job.live, urdf=urdf, words=words,
+                                    metadata=metadata, replication=job.index)
+                result, _ = run_replication(config, lexicon, job.index, sink,
+                                            log_steps=job.log_level == "steps"
+                                            or bool(job.live),
+                                            progress=progress,
+                                            should_stop=engines.stop_requested,
+                                            on_stage_end=on_stage_end, world=world)
     except GroundingError as e:  # a NaN weight, a full disk: this replication failed
         error = str(e)
     except Exception as e:  # a bug: this replication fails, the others go on
@@ -275,6 +281,8 @@ class _Finish:
             # cores it ran on (bench/bench_experiment.py)
             physics_steps=sum(r.get("physics_steps", 0) for r in ordered),
             physics_s=round(sum(r.get("physics_s", 0.0) for r in ordered), 2),
+            # how the worlds stepped (sim/stepio/): replications per step backend
+            step_io=dict(Counter(r["step_io"] for r in ordered if r.get("step_io"))),
             **config_facts(self.config))
         # the manifest first: its temporary copy frees the old one's space again, so on a
         # nearly full disk both fit in that order, and the status never stays at running

@@ -7,6 +7,7 @@ the initial weights and the trial order are drawn from it, and the physics has n
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import statistics
 from collections.abc import Callable
@@ -32,9 +33,10 @@ def replication_seed(run_seed: int, index: int) -> int:
     return int(np.random.SeedSequence([run_seed, index]).generate_state(1)[0])
 
 
-def open_world(config: ExperimentConfig) -> World:
-    """The world a replication of ``config`` (or a talk with its imitator) acts in."""
-    return World(config.sim)
+def open_world(config: ExperimentConfig, announce=None) -> World:
+    """The world a replication of ``config`` (or a talk with its imitator) acts in;
+    ``announce``: where its notes go (sim/world.py)."""
+    return World(config.sim, announce=announce)
 
 
 def robot_description(config: ExperimentConfig) -> str:
@@ -71,6 +73,9 @@ class ReplicationResult:
     # seconds are a measurement, not a result (runfolder.MEASURED: not in rep-XXX.json).
     physics_steps: int = 0
     physics_s: float = 0.0
+    # How the world stepped (sim/stepio/: "c_api" or "python"): a fact of the machine, not of
+    # the seed (runfolder.MEASURED).
+    step_io: str = ""
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -81,15 +86,27 @@ def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink
                     progress: Callable[[int], None] | None = None,
                     should_stop: Callable[[], bool] | None = None,
                     on_stage_end: Callable[[str, Network, np.random.Generator], None]
-                    | None = None) -> tuple[ReplicationResult, Network]:
+                    | None = None, world: World | None = None
+                    ) -> tuple[ReplicationResult, Network]:
+    """Replication ``index`` of ``config``, in ``world`` (None: a world of its own, closed
+    at the end; a world given is the caller's to close)."""
+    with contextlib.ExitStack() as owned:
+        if world is None:
+            world = owned.enter_context(open_world(config))
+        return _replicate(config, lexicon, index, sink, log_steps, progress, should_stop,
+                          on_stage_end, world)
+
+
+def _replicate(config, lexicon, index, sink, log_steps, progress, should_stop, on_stage_end,
+               world: World) -> tuple[ReplicationResult, Network]:
     seed = replication_seed(config.seed, index)
     rng = np.random.default_rng(seed)
     network = new_network(config, rng)
-    result = ReplicationResult(index=index, seed=seed, completed=False, steps=0)
+    result = ReplicationResult(index=index, seed=seed, completed=False, steps=0,
+                               step_io=world.step_io.name)
     cur = config.curriculum
     span = physics_clock.Span()
-    with (open_world(config) as world,
-          Session(world, network, lexicon, config, sink, log_steps=log_steps) as session):
+    with Session(world, network, lexicon, config, sink, log_steps=log_steps) as session:
         # What exists now (the modules, numba's dispatchers, the world) lives as long as the
         # replication: out of the collector's sight, a full collection no longer walks it
         # (~0.5 % of a replication's time; issue 16).  Garbage is collected first, so that

@@ -1,18 +1,134 @@
-"""Grounding transfer's choices that are not the curriculum's: how a composite word's targets
-are merged from its defining words' recalls, which outputs each of Fig. 3's cycles teaches,
-and where a new word's input column starts (README "Departures"; section 2.3, Fig. 3, and the
-Discussion)."""
+"""Grounding transfer (section 2.3.2, Fig. 3): a described word learned from its definition.
+
+Fig. 3 runs, per defining word, a recall (the network's output for the defining word,
+recorded for the action's steps without moving and without learning) and then a training
+cycle, in which the new word's recorded target is that recall.  ``transfer_trial`` is that
+procedure; what it leaves open is each a config value:
+
+- ``curriculum.transfer``: "sequential" is the figure as printed; "merge" (a departure: the
+  Discussion's "merge the results of the two motor simulations") runs every recall and one
+  cycle whose target takes each output from the defining word that drives it (``merge``);
+- ``curriculum.cycle_teaches``: which outputs each sequential cycle teaches (``taught``:
+  every one, or those the cycle's own defining word drives, ``drives``, or an oracle's
+  ``joint_map_masks``);
+- ``curriculum.transfer_learns``: every weight, or the new word's input column alone;
+- ``curriculum.new_word_start``: where a new word's input column starts
+  (``start_from_definition``).
+
+The demonstrator performs the described word only so that the action can be scored: it never
+teaches (section 3: its angles "are never used by the imitator during back propagation").
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.names import Word
 from grounding.sim.demonstrator import basic_spec
+from grounding.sim.stepio.base import Poses
 
+from .action import (
+    COL_HIDDEN,
+    COL_OUT,
+    COL_PE,
+    COL_TARGET,
+    COL_X,
+    COL_Y,
+    ActionBuffer,
+    ActionScore,
+    TrialContext,
+)
 from .lexicon import Lexicon
 from .network import Network
+
+# ``session`` below is the Session (learner/episode.py) whose actions the procedure is made of.
+
+
+def transfer_trial(session, ctx: TrialContext, lr: float) -> ActionScore:
+    """One transfer trial of the described word ``ctx.word`` (the module's text)."""
+    lexicon, curriculum = session.lexicon, session.config.curriculum
+    first = session.step
+    word = lexicon.words[ctx.word]
+    parts = [lexicon.words[p] for p in word.parts]
+    if word.name in session.unstarted:
+        session.unstarted.discard(word.name)
+        start_from_definition(session.net, lexicon, word)
+    own = session.transfer_learns == "word_input"
+    if curriculum.transfer == "sequential":
+        score = None
+        taught = taught_outputs(session, word, parts)
+        for cycle, part in enumerate(parts):
+            target = recall(session, ctx, part.unit, cycle)
+            if taught is not None:
+                target[:, ~taught[cycle]] = math.nan  # not this cycle's to teach
+            score = session.act(ctx, word.unit, word.name, "transfer", lr, target, cycle,
+                                word_input=own)
+    else:
+        targets = [recall(session, ctx, part.unit, cycle) for cycle, part in enumerate(parts)]
+        score = session.act(ctx, word.unit, word.name, "transfer", lr, merge(targets),
+                            word_input=own)
+    session.trial_record(ctx, "transfer", first, score)
+    session.check_finite(ctx)
+    return score
+
+
+def recall(session, ctx: TrialContext, unit: int, cycle: int) -> np.ndarray:
+    """Fig. 3's first phase: the defining word's output, recorded for the action's steps
+    without moving and without learning.  With no learning the network's output is the
+    same at every step, so one forward pass serves them all; returns (steps, 8).  Nothing
+    moves, so every logged row holds the robots at rest after a reset (``at_rest``)."""
+    h, o = session.controller.recall(unit)
+    n = session.steps_per_action
+    if session.log_steps:
+        row, still = at_rest(session)
+        action = ActionBuffer(n, len(h))
+        a = action.a
+        a[:, :COL_OUT] = row
+        a[1:, COL_OUT:COL_OUT + 8] = o
+        a[1:, COL_TARGET:COL_TARGET + 8] = math.nan
+        a[1:, COL_PE] = math.nan
+        a[1:, COL_HIDDEN:] = h
+        session.emit(action, n, ctx, "recall", unit, cycle, 0.0, still)
+    else:
+        session.step += n
+    return np.tile(np.array(o), (n, 1))
+
+
+def at_rest(session) -> tuple[np.ndarray, Poses]:
+    """Both robots' 8 angles (demonstrator, imitator) after a reset, and an action's poses
+    that hold them there: the same every time (the reset is exact), so read once a session."""
+    if session.rest is None:
+        w, n = session.world, session.steps_per_action
+        w.reset()
+        row = np.empty(COL_OUT)
+        w.read(0, row[COL_X:COL_X + 8])
+        w.read(1, row[COL_Y:COL_Y + 8])
+        demonstrator, imitator, demonstrator_object, imitator_object = (
+            np.broadcast_to(np.array(pose), (n, 7)) for pose in w.poses())
+        session.rest = (row, Poses(imitator, imitator_object, demonstrator,
+                                   demonstrator_object))
+    return session.rest
+
+
+def taught_outputs(session, word: Word, parts: list[Word]) -> np.ndarray | None:
+    """Which outputs each of Fig. 3's cycles teaches (``curriculum.cycle_teaches``), a
+    (cycles, outputs) mask, or None for all of them.  Decided once, before the first
+    cycle, from a recall (a forward pass, nothing learned) of each defining word and, for
+    "driven", of every other word the agent knows of a lower level than ``word``."""
+    rule = session.config.curriculum.cycle_teaches
+    if rule == "all":
+        return None
+    if rule == "joint_map":
+        return joint_map_masks(session.lexicon, word)
+    remember = session.controller.recall
+    recalled = [remember(p.unit)[1] for p in parts]
+    known = [] if rule == "strongest" else [
+        remember(w.unit)[1] for w in session.lexicon.words.values()
+        if w.level < word.level and w.name not in word.parts]
+    return drives(np.array(recalled), np.array(known))
 
 
 def merge(records: list[list[list[float]]]) -> list[list[float]]:

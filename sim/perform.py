@@ -16,6 +16,8 @@ import numpy as np
 import pybullet as p
 
 from .body import OUTPUT_NAMES
+from .programs import program_for
+from .stepio.base import Demonstration, Live, Replay
 from .world import World
 
 MOVED_RAD = 0.05  # a joint "moved" in an action if its angle changed by more than this
@@ -51,6 +53,45 @@ def record(world: World, role: int, program: np.ndarray) -> Recording:
         obj.append(world.pose_tuple(oid))
     touching = {side: world.contact(role, f"forearm_{side}") for side in ("left", "right")}
     return Recording(start, angles, base, obj, base0, obj0, touching)
+
+
+class Demonstrator:
+    """The demonstrator's performances in one world, word by word: its program (the motor's:
+    sim/programs.py) and, under ``sim.demonstrator_replay``, its recording, made alone the
+    first time the word is needed and replayed from then on."""
+
+    def __init__(self, world: World, steps: int):
+        self.world = world
+        self.steps = steps
+        self.replay = world.config.demonstrator_replay
+        self._programs: dict[str, np.ndarray] = {}
+        self._recordings: dict[str, Recording] = {}
+        self._demonstrations: dict[str, Demonstration] = {}
+
+    def program(self, word: str, basic_words: list[str]) -> np.ndarray:
+        """The (steps, 8) program of ``word``, made of ``basic_words``."""
+        if word not in self._programs:
+            self._programs[word] = program_for(self.world, basic_words, self.steps)
+        return self._programs[word]
+
+    def recording(self, word: str, basic_words: list[str]) -> Recording | None:
+        """The recorded performance of ``word``, or None when it performs live."""
+        if not self.replay:
+            return None
+        if word not in self._recordings:
+            self._recordings[word] = record(self.world, 0, self.program(word, basic_words))
+        return self._recordings[word]
+
+    def demonstration(self, word: str, basic_words: list[str]) -> Demonstration:
+        """What the demonstrator does while the imitator acts (sim/stepio/base.py)."""
+        if word not in self._demonstrations:
+            rec = self.recording(word, basic_words)
+            if rec is None:
+                self._demonstrations[word] = Live(self.program(word, basic_words))
+            else:
+                self._demonstrations[word] = Replay(np.array([rec.start, *rec.angles]),
+                                                    np.array(rec.base), np.array(rec.object))
+        return self._demonstrations[word]
 
 
 @dataclass

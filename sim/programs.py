@@ -32,9 +32,11 @@ import math
 import numpy as np
 
 from .body import OUTPUT_KINDS, OUTPUT_NAMES
-from .demonstrator import basic_spec, combined_program
-from .motor import per_kind
-from .world import World
+from .config import per_kind
+from .demonstrator import basic_spec
+
+# Every function here takes the world (sim/world.py) it derives a program in; the world's motor
+# asks this module for its programs, so the world's module is not imported here.
 
 # Derived force programs by (world config, body, words, steps): deriving one takes ~20
 # performances of the word (the wheel push's bisection), and every replication a process runs
@@ -43,10 +45,14 @@ from .world import World
 _DERIVED: dict[tuple, np.ndarray] = {}
 
 
-def program_for(world: World, basic_words: list[str], steps: int) -> np.ndarray:
-    """The demonstrator's (steps, 8) program for a word made of ``basic_words``."""
-    if world.config.motor != "torque":
-        return combined_program(basic_words, steps, world.config)
+def program_for(world, basic_words: list[str], steps: int) -> np.ndarray:
+    """The demonstrator's (steps, 8) program for a word made of ``basic_words``, as the
+    world's motor has it (sim/motor.py: the servo's pushes, or forces derived here)."""
+    return world.motor.program(world, basic_words, steps)
+
+
+def derived_program(world, basic_words: list[str], steps: int) -> np.ndarray:
+    """The force program of a word, derived the first time it is asked for (``_DERIVED``)."""
     key = (world.config, world.body, tuple(basic_words), steps)
     if key not in _DERIVED:
         _DERIVED[key] = force_program(world, basic_words, steps)
@@ -64,7 +70,7 @@ def _ease(steps: int, fraction: float) -> np.ndarray:
     return 0.5 * (1.0 - np.cos(math.pi * t))
 
 
-def reference(world: World, basic_words: list[str], start: list[float],
+def reference(world, basic_words: list[str], start: list[float],
               steps: int) -> np.ndarray:
     """The (steps, 8) angles a word should follow from the ``start`` angles."""
     cfg = world.config
@@ -86,7 +92,7 @@ def reference(world: World, basic_words: list[str], start: list[float],
     return ref
 
 
-def force_program(world: World, basic_words: list[str], steps: int,
+def force_program(world, basic_words: list[str], steps: int,
                   role: int = 0) -> np.ndarray:
     """The derived program; under ``wheel_program = "push"`` its wheel columns are replaced by
     the one constant torque that rolls the same distance (found by bisection in the world);
@@ -119,7 +125,7 @@ def force_program(world: World, basic_words: list[str], steps: int,
 ARRIVED = 0.01  # rad short of its stop at which an arm or lift joint counts as there
 
 
-def steady_program(world: World, basic_words: list[str], computed: np.ndarray,
+def steady_program(world, basic_words: list[str], computed: np.ndarray,
                    role: int = 0) -> np.ndarray:
     """One constant force per joint for the whole action (``force_program = "steady"``).
 
@@ -158,7 +164,7 @@ def steady_program(world: World, basic_words: list[str], computed: np.ndarray,
     return program
 
 
-def _bisect(world: World, program: np.ndarray, signs: dict[int, float],
+def _bisect(world, program: np.ndarray, signs: dict[int, float],
             goals: dict[int, tuple[int, float]], role: int) -> None:
     """Size the constant columns ``signs`` of ``program`` in place, each in [0, 1] of full
     force in its sign's direction, so that its joint is at its goal from its goal's step to
@@ -180,7 +186,7 @@ def _bisect(world: World, program: np.ndarray, signs: dict[int, float],
         program[:, i] = sign * high[i]
 
 
-def _perform_angles(world: World, program: np.ndarray, role: int) -> np.ndarray:
+def _perform_angles(world, program: np.ndarray, role: int) -> np.ndarray:
     world.reset()
     world.pause(1 - role)
     out = []
@@ -191,7 +197,7 @@ def _perform_angles(world: World, program: np.ndarray, role: int) -> np.ndarray:
     return np.array(out)
 
 
-def _tracked_program(world: World, basic_words: list[str], steps: int,
+def _tracked_program(world, basic_words: list[str], steps: int,
                      role: int = 0) -> np.ndarray:
     """Derive a word's force program by tracking its reference once, the other robot asleep.
 

@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import pybullet as p
 
-from .motor import TorqueMotor
 
-
-def free(client: int, rid: int, driven: list[int], motor: TorqueMotor) -> None:
+def free(client: int, rid: int, driven: list[int], damping: list[float],
+         friction: list[float]) -> None:
     """The engine's default velocity motors give way to dry friction of the configured
     strength (a zero-speed motor that can push no harder), plus damping."""
-    for j, damping in zip(driven, motor.damping, strict=True):
-        p.changeDynamics(rid, j, jointDamping=damping, physicsClientId=client)
+    for j, d in zip(driven, damping, strict=True):
+        p.changeDynamics(rid, j, jointDamping=d, physicsClientId=client)
     p.setJointMotorControlArray(rid, driven, p.VELOCITY_CONTROL,
                                 targetVelocities=[0.0] * len(driven),
-                                forces=motor.friction, physicsClientId=client)
+                                forces=friction, physicsClientId=client)
 
 
 def chain_wheels(client: int, rid: int, names: dict[str, int]) -> None:

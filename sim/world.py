@@ -10,19 +10,31 @@ from __future__ import annotations
 
 import os
 import tempfile
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
 
 from grounding.core.errors import GroundingError
 
-from . import direct, kernels, physics_clock, torque_joints
+from . import kernels, physics_clock
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
 from .config import SimConfig
-from .motor import Motor, TorqueMotor
+from .motor import MOTORS, Motor, command
+from .stepio.choice import open_step_io
 from .urdf import UrdfOptions, robot_urdf
 
 ROLES = ("demonstrator", "imitator")
+
+
+class Readout(NamedTuple):
+    """How a robot's 8 angles are read from its driven joints' positions (sim/kernels.py
+    readout): per output, its first and last driven joint, and its angle at the action's
+    start (a wheel side's; 0 for the others), which ``World.reset`` sets."""
+
+    first: np.ndarray  # int64
+    second: np.ndarray  # int64
+    start: np.ndarray
 
 
 class DisplayError(GroundingError):
@@ -30,8 +42,11 @@ class DisplayError(GroundingError):
 
 
 class World:
+    """``announce``: what is told a note of the world's making (sim/stepio/choice.py: why it
+    does not step through pybullet's C API, where it wanted to); None: stderr, once."""
+
     def __init__(self, config: SimConfig | None = None, body: BodySpec = PAPER_BODY,
-                 gui: bool = False):
+                 gui: bool = False, announce=None):
         self.config = config = config or SimConfig()
         self.body = body
         if gui and not os.environ.get("DISPLAY"):
@@ -45,18 +60,16 @@ class World:
         # every physics step this world takes, and its time (sim/physics_clock.py)
         self.clock = physics_clock.new_clock()
         self._build()
+        # how an action's steps run here (sim/stepio/), decided once
+        self.step_io = open_step_io(self, *([announce] if announce else []))
 
     # ------------------------------------------------------------------ setup
     def _build(self) -> None:
         c, cfg = self.client, self.config
         p.resetSimulation(physicsClientId=c)
-        torque = cfg.motor == "torque"
-        p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step,
-                                    numSolverIterations=cfg.torque_solver_iterations if torque
-                                    else cfg.solver_iterations,
-                                    deterministicOverlappingPairs=1, physicsClientId=c)
-        if torque:  # the engine's stops hold a pressed joint only without split impulse
-            p.setPhysicsEngineParameter(useSplitImpulse=0, physicsClientId=c)
+        motor = MOTORS[cfg.motor]  # the one place sim.motor is read
+        p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step, deterministicOverlappingPairs=1,
+                                    **motor.engine(cfg), physicsClientId=c)
         p.setGravity(0, 0, cfg.gravity, physicsClientId=c)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self.ground = p.createMultiBody(0, plane, physicsClientId=c)
@@ -93,22 +106,20 @@ class World:
             limits.append((info[8], info[9]))
         # Per output, its joints' (lower, upper) range; lower > upper: no limit (wheels).
         self.output_limits = [limits[list(spread).index(i)] for i in range(len(OUTPUT_JOINTS))]
-        self.torque = cfg.motor == "torque"
-        self.motor = (TorqueMotor if self.torque else Motor)(cfg, spread, limits)
-        self.velocity_gains = [1.0] * len(self.driven)
+        self.motor: Motor = motor.build(cfg, spread, limits)
         # Reading the 8 angles: per output, the mean of its (one or two) driven-joint columns,
         # as a pair of columns ((q + q) / 2 is q exactly; sim/kernels.py readout).
         columns = [[c for c, o in enumerate(spread) if o == out]
                    for out in range(len(OUTPUT_JOINTS))]
         assert all(len(c) <= 2 for c in columns)
         self._wheel_outputs = [i for i, g in enumerate(OUTPUT_JOINTS) if g[0].startswith("wheel")]
-        self.readout_pairs = np.array([[c[0] for c in columns], [c[-1] for c in columns]],
-                                      dtype=np.int64)
+        first, second = (np.array(ends, dtype=np.int64) for ends in
+                         ([c[0] for c in columns], [c[-1] for c in columns]))
         # Per robot, its motor state (sim/kernels.py rows: the servo's reference and memory,
-        # the joints' positions at the last readout, what the motors were last told) and each
-        # output's angle at the action's start (the wheels'; 0 for the others).
+        # the joints' positions at the last readout, what the motors were last told) and its
+        # readout.
         self.motor_state = [np.zeros((kernels.STATE_ROWS, len(self.driven))) for _ in range(2)]
-        self.start_angles = [np.zeros(len(OUTPUT_JOINTS)) for _ in range(2)]
+        self.readouts = [Readout(first, second, np.zeros(len(OUTPUT_JOINTS))) for _ in range(2)]
         self.undriven = [names[n] for n in ("torso_neck", "neck_head")]
         for rid in self.robots:
             for j in range(p.getNumJoints(rid, physicsClientId=c)):
@@ -117,10 +128,7 @@ class World:
             for wheel in (n for n in names if n.startswith("wheel")):
                 p.changeDynamics(rid, names[wheel], lateralFriction=cfg.wheel_friction,
                                  physicsClientId=c)
-            if self.torque:
-                torque_joints.free(c, rid, self.driven, self.motor)
-                if cfg.wheel_chain:
-                    torque_joints.chain_wheels(c, rid, names)
+            self.motor.prepare(c, rid, self.driven, names, cfg)
 
         sx, sy, sz = cfg.object_size
         box = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2),
@@ -208,14 +216,13 @@ class World:
                                         targetPositions=[0.0, 0.0],
                                         forces=[self.config.hold_force] * 2,
                                         physicsClientId=c)
-        first, second = self.readout_pairs
         for role, rid in enumerate(self.robots):
             state = self.motor_state[role]
             state[:] = 0.0
             state[kernels.CURRENT] = self._joint_positions(rid)
             state[kernels.REFERENCE] = state[kernels.CURRENT]
             self.command(role, np.zeros(len(OUTPUT_JOINTS)))
-            start = self.start_angles[role]
+            first, second, start = self.readouts[role]
             start[:] = 0.0
             angles = np.empty(len(OUTPUT_JOINTS))
             kernels.readout(state[kernels.CURRENT], first, second, start, angles)
@@ -229,74 +236,15 @@ class World:
         control loop takes every step anyway.  A torque lasts one physics step: send it
         before every step.
         """
-        state = self.motor_state[role]
-        if self.torque:
-            self.motor.torques(output, state)
-        else:
-            self.motor.targets(output, state)
+        command(self.motor, output, self.motor_state[role])
         self.send(role)
 
     def send(self, role: int) -> None:
         """Pass what robot ``role``'s motor state says to its joints' motors."""
-        state = self.motor_state[role]
-        if self.torque:
-            p.setJointMotorControlArray(self.robots[role], self.driven, p.TORQUE_CONTROL,
-                                        forces=state[kernels.TORQUE].tolist(),
-                                        physicsClientId=self.client)
-            return
-        p.setJointMotorControlArray(self.robots[role], self.driven, p.POSITION_CONTROL,
-                                    targetPositions=state[kernels.REFERENCE].tolist(),
-                                    targetVelocities=state[kernels.VELOCITY].tolist(),
-                                    positionGains=state[kernels.GAINS].tolist(),
-                                    velocityGains=self.velocity_gains,
-                                    forces=self.motor.forces, physicsClientId=self.client)
+        self.motor.send(self.client, self.robots[role], self.driven, self.motor_state[role])
 
     def step(self) -> None:
         physics_clock.timed_step(self.clock, p.stepSimulation, self.client)
-
-    def stepper(self, role: int, base: list | None = None, obj: list | None = None):
-        """One control step's I/O for robot ``role`` as one call: send its motor state to its
-        motors, step the physics, read its joints back (into CURRENT) and, given lists, append
-        its base and object poses.  The hot loop's form of ``send``, ``step``, ``read_joints``
-        and ``pose_tuple``: the same pybullet calls, bound once, in one Python frame."""
-        c, rid, joints, oid = self.client, self.robots[role], self.driven, self.objects[role]
-        state = self.motor_state[role]
-        reference, velocity = state[kernels.REFERENCE], state[kernels.VELOCITY]
-        gains, torque, current = state[kernels.GAINS], state[kernels.TORQUE], \
-            state[kernels.CURRENT]
-        control, step, states = p.setJointMotorControlArray, p.stepSimulation, p.getJointStates
-        pose = p.getBasePositionAndOrientation
-        velocity_gains = self.velocity_gains
-        forces = getattr(self.motor, "forces", None)
-        position, torque_mode = p.POSITION_CONTROL, p.TORQUE_CONTROL
-        keep, torque_motor = base is not None, self.torque
-        clock, timed_step = self.clock, physics_clock.timed_step
-        if keep:
-            extend_base, extend_object = base.extend, obj.extend
-
-        def once() -> None:
-            if torque_motor:
-                control(rid, joints, torque_mode, forces=torque.tolist(), physicsClientId=c)
-            else:
-                control(rid, joints, position, targetPositions=reference.tolist(),
-                        targetVelocities=velocity.tolist(), positionGains=gains.tolist(),
-                        velocityGains=velocity_gains, forces=forces, physicsClientId=c)
-            timed_step(clock, step, c)
-            current[:] = [s[0] for s in states(rid, joints, physicsClientId=c)]
-            if keep:
-                position_, orientation = pose(rid, physicsClientId=c)
-                extend_base(position_)
-                extend_base(orientation)
-                position_, orientation = pose(oid, physicsClientId=c)
-                extend_object(position_)
-                extend_object(orientation)
-
-        return once
-
-    def direct_io(self, role: int):
-        """Robot ``role``'s step I/O through pybullet's C API (sim/direct.py), or None where
-        it is not to be had: the loop then uses ``stepper``, which gives the same data."""
-        return direct.robot_io(self, role)
 
     def pause(self, role: int) -> None:
         """Put one robot and its object to sleep until the next reset.
@@ -323,9 +271,8 @@ class World:
         """The 8 driven angles in output order, into ``angles``; a wheel side's angle counts
         from the reset."""
         self.read_joints(role)
-        first, second = self.readout_pairs
-        kernels.readout(self.motor_state[role][kernels.CURRENT], first, second,
-                        self.start_angles[role], angles)
+        first, second, start = self.readouts[role]
+        kernels.readout(self.motor_state[role][kernels.CURRENT], first, second, start, angles)
 
     def angles_list(self, role: int) -> list[float]:
         angles = np.empty(len(OUTPUT_JOINTS))
@@ -360,6 +307,8 @@ class World:
                                        physicsClientId=self.client))
 
     def close(self) -> None:
+        if hasattr(self, "step_io"):
+            self.step_io.close()
         if self._model is not None:
             self._model.close()
         if p.isConnected(self.client):

@@ -1,6 +1,6 @@
 """Helpers of the tests of one action in process (test_mutants_episode.py,
-test_direct_io.py): a short action of the tiny lexicon, and a sink that keeps what it is
-given."""
+test_step_io.py): a short action of the tiny lexicon, a sink that keeps what it is given, and
+every world's actions through pybullet's Python functions."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from grounding.learner.config import load_config
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import new_network
+from grounding.sim.stepio.capi import CapiStepIO
 
 TINY = Lexicon.load("tiny")
 STEPS = 20
@@ -51,3 +52,9 @@ def session(world, cfg=None, seed=0, **kwargs):
 
 def ctx(stage="BG", word="CLOSE_LEFT_ARM", epoch=2, trial=1):
     return TrialContext(stage, epoch, trial, word)
+
+
+def python_loop(monkeypatch) -> None:
+    """Every world's actions through pybullet's Python functions (sim/stepio/pyapi.py), where
+    a patch reaches every step; the C API's loop gives the same data (tests/test_step_io.py)."""
+    monkeypatch.setattr(CapiStepIO, "_steps", lambda self, *args: self._python._steps(*args))

@@ -19,9 +19,9 @@ import pytest
 
 from grounding.sim import kernels
 from grounding.sim.body import OUTPUT_KINDS, OUTPUT_NAMES
-from grounding.sim.config import SimConfig
-from grounding.sim.motor import per_kind
+from grounding.sim.config import SimConfig, per_kind
 from grounding.sim.perform import record
+from grounding.sim.stepio.pyapi import PythonStepIO
 from grounding.sim.world import World
 
 BAND = 0.05  # README: "a joint whose output is below sim.deadband (0.05) is held"
@@ -159,15 +159,15 @@ SMALL = [0.001, -0.01, 0.04, -0.049, 0.06, 0.3, -1.0, 1.0]
 @pytest.mark.parametrize("command", [SMALL, [-v for v in SMALL[::-1]], [1e-6] * 8])
 def test_the_torque_is_output_times_max_torque_small_commands_included(torque, sent, command):
     """No deadband and no scaling of its own: what reaches pybullet for each driven joint
-    (both wheels of a side) is output * its kind's max torque, by ``command`` and by the hot
-    loop's ``stepper`` alike."""
+    (both wheels of a side) is output * its kind's max torque, by ``command`` and by the
+    Python step backend's step alike."""
     scale = per_kind(torque.config, "max_torque")
     want = [command[out] * scale[OUTPUT_KINDS[out]] for out in torque.motor.spread]
     torque.reset()
     torque.pause(0)
     sent.clear()
     torque.command(1, command)
-    torque.stepper(1)()
+    PythonStepIO(torque).physics(0, None, None)
     assert len(sent) == 2
     for body, joints, forces in sent:
         assert body == torque.robots[1] and joints == torque.driven

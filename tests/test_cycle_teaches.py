@@ -101,7 +101,7 @@ def _teach_grab(world, rule: str):
     sink = Keep()
     s = Session(world, net, TINY, cfg, sink)
     cycles = []
-    act = s._act
+    act = s.act
 
     def watched(*args, **kwargs):
         before = net.weights()
@@ -109,7 +109,7 @@ def _teach_grab(world, rule: str):
         cycles.append((before, net.weights()))
         return score
 
-    s._act = watched
+    s.act = watched
     s.transfer(ctx(stage="HG1", word="GRAB"), 0.05)
     steps = sink.steps()
     transfer = PHASES.index("transfer")

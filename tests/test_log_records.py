@@ -11,12 +11,21 @@ with a zero stride (a recall's), and inputs numpy would have refused.
 import numpy as np
 import pytest
 
-from grounding.learner import kernels
-from grounding.learner.action import ActionBuffer, TrialContext
+from grounding.learner.action import (
+    COL_HIDDEN,
+    COL_OUT,
+    COL_PE,
+    COL_TARGET,
+    COL_X,
+    COL_Y,
+    ActionBuffer,
+    TrialContext,
+)
 from grounding.logging import cdr, message_records
 from grounding.logging.mcap_layout import MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps
 from grounding.logging.writer import McapLogWriter
+from grounding.sim.stepio.base import Poses
 
 OPCODE = 0x05  # MCAP's Message
 
@@ -101,8 +110,8 @@ def test_writer_refuses_rows_of_another_dtype(tmp_path):
 
 
 # ------------------------------------------------------------------ the step records
-def _block_reference(action, rows, first_step, ctx, phase, unit, cycle, lr, demo):
-    """learner/action.py's numpy block before issue 16's compiled fill."""
+def _block_reference(action, rows, first_step, ctx, phase, unit, cycle, lr, poses):
+    """learner/action.py's numpy block, before its compiled fill."""
     b = empty_steps(rows)
     b["step"] = np.arange(first_step, first_step + rows)
     b["stage"] = STAGE_CODE[ctx.stage]
@@ -112,42 +121,36 @@ def _block_reference(action, rows, first_step, ctx, phase, unit, cycle, lr, demo
     b["phase"] = PHASE_CODE[phase]
     b["word"] = unit
     b["cycle"] = cycle
-    b["demonstrator_angles"] = action.column(kernels.COL_X, rows)
-    b["imitator_angles"] = action.column(kernels.COL_Y, rows)
-    out, target = action.column(kernels.COL_OUT, rows), action.column(kernels.COL_TARGET, rows)
+    b["demonstrator_angles"] = action.column(COL_X, rows)
+    b["imitator_angles"] = action.column(COL_Y, rows)
+    out, target = action.column(COL_OUT, rows), action.column(COL_TARGET, rows)
     b["output"] = out
     b["target"] = target
-    b["hidden"] = action.column(kernels.COL_HIDDEN, rows, action.n_hidden)
+    b["hidden"] = action.column(COL_HIDDEN, rows, action.n_hidden)
     b["error"] = target - out
-    b["posture_error"] = action.a[1:rows + 1, kernels.COL_PE]
+    b["posture_error"] = action.a[1:rows + 1, COL_PE]
     b["learning_rate"] = lr
-    if action.poses:
-        base, obj = demo
-        b["demonstrator_base_pose"] = base[:rows]
-        b["imitator_base_pose"] = action.pose_rows(action.base, rows)
-        b["demonstrator_object_pose"] = obj[:rows]
-        b["imitator_object_pose"] = action.pose_rows(action.object, rows)
+    if poses is not None:
+        b["demonstrator_base_pose"] = poses.demonstrator_base[:rows]
+        b["imitator_base_pose"] = poses.imitator_base[:rows]
+        b["demonstrator_object_pose"] = poses.demonstrator_object[:rows]
+        b["imitator_object_pose"] = poses.imitator_object[:rows]
     return b
 
 
-def _action(poses, pose_form, seed=0):
+def _action(pose_form, seed=0):
     rng = np.random.default_rng(seed)
     n = 30
-    action = ActionBuffer(n, 8, poses)
+    action = ActionBuffer(n, 8)
     action.a[:] = rng.normal(0, 3, action.a.shape)
-    action.a[5:9, kernels.COL_TARGET:kernels.COL_TARGET + 8] = np.nan  # no teacher there
-    action.a[3, kernels.COL_OUT] = np.inf
-    action.a[4, kernels.COL_Y] = 1e300  # beyond float32: inf, as numpy rounds it
-    if pose_form == "lists":  # the Python loop's flat lists
-        action.base, action.object = list(rng.random(7 * n)), list(rng.random(7 * n))
-        demo = (rng.random((n, 7)), rng.random((n, 7)))
-    elif pose_form == "broadcast":  # a recall's: one pose for every step
-        action.base, action.object = (np.broadcast_to(rng.random(7), (n, 7)) for _ in "ab")
-        demo = tuple(np.broadcast_to(rng.random(7), (n, 7)) for _ in "ab")
-    else:  # the compiled loop's arrays
-        action.base, action.object = rng.random((n, 7)), rng.random((n, 7))
-        demo = (rng.random((n, 7)), rng.random((n, 7)))
-    return action, demo
+    action.a[5:9, COL_TARGET:COL_TARGET + 8] = np.nan  # no teacher there
+    action.a[3, COL_OUT] = np.inf
+    action.a[4, COL_Y] = 1e300  # beyond float32: inf, as numpy rounds it
+    if pose_form is None:  # not logged
+        return action, None
+    if pose_form == "broadcast":  # a recall's: one pose for every step
+        return action, Poses(*(np.broadcast_to(rng.random(7), (n, 7)) for _ in range(4)))
+    return action, Poses(*(rng.random((n, 7)) for _ in range(4)))  # the backends' rows
 
 
 def _filled(action, rows, first_step, *rest, dt_ns=10_000_000):
@@ -158,13 +161,12 @@ def _filled(action, rows, first_step, *rest, dt_ns=10_000_000):
 
 
 @pytest.mark.filterwarnings("ignore:overflow encountered in cast")  # numba off: the 1e300
-@pytest.mark.parametrize("poses, pose_form", [(True, "arrays"), (True, "lists"),
-                                              (True, "broadcast"), (False, "arrays")])
+@pytest.mark.parametrize("pose_form", ["arrays", "broadcast", None])
 @pytest.mark.parametrize("rows", [30, 17, 1])
-def test_block_is_numpys_block(poses, pose_form, rows):
-    action, demo = _action(poses, pose_form)
+def test_block_is_numpys_block(pose_form, rows):
+    action, poses = _action(pose_form)
     ctx = TrialContext("HG2", 149, 12, "GRAB")
-    args = (rows, 2**32 + 5, ctx, "transfer", 11, 1, 0.05, demo)
+    args = (rows, 2**32 + 5, ctx, "transfer", 11, 1, 0.05, poses)
     with np.errstate(over="ignore", invalid="ignore"):
         expect = _block_reference(action, *args)
     block, times = _filled(action, *args)
@@ -174,11 +176,11 @@ def test_block_is_numpys_block(poses, pose_form, rows):
 
 
 def test_block_refuses_what_numpy_refused():
-    action, demo = _action(True, "arrays")
+    action, poses = _action("arrays")
     ctx = TrialContext("BG", 0, 0, "W")
-    with pytest.raises(ValueError, match="poses"):
-        _filled(action, 30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:20], demo[1]))
-    with pytest.raises(ValueError, match="poses"):
-        _filled(action, 30, 0, ctx, "imitate", 0, 0, 0.1, (demo[0][:, :6], demo[1]))
+    for cut in (poses.demonstrator_base[:20], poses.demonstrator_base[:, :6]):
+        bad = Poses(poses.imitator_base, poses.imitator_object, cut, poses.demonstrator_object)
+        with pytest.raises(ValueError, match="poses"):
+            _filled(action, 30, 0, ctx, "imitate", 0, 0, 0.1, bad)
     with pytest.raises(ValueError, match="hidden"):
-        _filled(ActionBuffer(30, 6, True), 30, 0, ctx, "imitate", 0, 0, 0.1, demo)
+        _filled(ActionBuffer(30, 6), 30, 0, ctx, "imitate", 0, 0, 0.1, poses)

@@ -11,10 +11,9 @@ import math
 
 import numpy as np
 import pytest
-from episode_support import STEPS, TINY, config, ctx, session
+from episode_support import STEPS, TINY, config, ctx, python_loop, session
 
 from grounding.core.names import PHASES, STAGES
-from grounding.learner import kernels
 from grounding.learner.action import ActionScore
 from grounding.learner.config import load_config
 from grounding.learner.curriculum import Trial
@@ -24,6 +23,8 @@ from grounding.learner.replication import open_world
 from grounding.sim import kernels as sim_kernels
 from grounding.sim import world as world_module
 from grounding.sim.perform import summarise
+from grounding.sim.stepio import base as stepio_base
+from grounding.sim.stepio.pyapi import PythonStepIO
 
 STAGE = {name: i for i, name in enumerate(STAGES)}
 PHASE = {name: i for i, name in enumerate(PHASES)}
@@ -309,28 +310,16 @@ def test_success_is_judged_per_joint_not_on_the_rms():
     assert ActionScore(0.0, 0.0, [-0.1] * 8).success(0.1)
 
 
-def python_loop(monkeypatch) -> None:
-    """The loop through pybullet's Python functions (``World.stepper``), where a patch
-    reaches every step; the compiled loop gives the same data (tests/test_direct_io.py)."""
-    monkeypatch.setattr(world_module.World, "direct_io", lambda self, role: None)
-
-
 def fail_at_physics_step(monkeypatch, n: int) -> None:
     """pybullet failing at the ``n``-th physics step of every action from now on."""
-    stepper = world_module.World.stepper
+    physics = PythonStepIO.physics
 
-    def failing(self, role, *args, **kwargs):
-        once, calls = stepper(self, role, *args, **kwargs), [0]
+    def failing(self, t, *args):
+        if t + 1 == n:
+            raise RuntimeError("physics server lost")
+        physics(self, t, *args)
 
-        def step():
-            calls[0] += 1
-            if calls[0] == n:
-                raise RuntimeError("physics server lost")
-            once()
-
-        return step
-
-    monkeypatch.setattr(world_module.World, "stepper", failing)
+    monkeypatch.setattr(PythonStepIO, "physics", failing)
     python_loop(monkeypatch)
 
 
@@ -440,15 +429,15 @@ def test_a_nan_weight_before_the_first_step_logs_nothing(world):
 def _poison_at(monkeypatch, step_index):
     """A NaN output bias from step ``step_index`` on (a patch of the Python loop's step)."""
     python_loop(monkeypatch)
-    step = kernels.control_step
+    between = stepio_base.between
 
-    def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
-        ok = step(t, w_in_t, b_h, w_out, b_o, *rest)
+    def poisoned(t, controller, *rest):
+        ok = between(t, controller, *rest)
         if t == step_index:
-            b_o[0] = math.nan
+            controller.b_o[0] = math.nan
         return ok
 
-    monkeypatch.setattr(kernels, "control_step", poisoned)
+    monkeypatch.setattr(stepio_base, "between", poisoned)
 
 
 def test_a_live_action_with_a_nan_weight_keeps_the_steps_before_it(monkeypatch):
@@ -480,23 +469,19 @@ def test_a_weight_that_becomes_nan_at_the_last_step_is_named_by_its_trial(world,
 
 
 def _nan_physics_at(monkeypatch, calls_from, calls_to=10**9):
-    stepper = world_module.World.stepper
+    """The imitator's joints read back as NaN from the ``calls_from``-th physics step of the
+    session on, to the ``calls_to``-th."""
+    physics = PythonStepIO.physics
     calls = [0]
 
-    def unstable(self, role, *args, **kwargs):
-        once = stepper(self, role, *args, **kwargs)
-        current = self.motor_state[role][sim_kernels.CURRENT]
+    def unstable(self, *args):
+        physics(self, *args)
+        calls[0] += 1
+        if calls_from <= calls[0] <= calls_to:
+            self.world.motor_state[1][sim_kernels.CURRENT] = math.nan
 
-        def step():
-            once()
-            calls[0] += 1
-            if role == 1 and calls_from <= calls[0] <= calls_to:
-                current[:] = math.nan
-
-        return step
-
-    monkeypatch.setattr(world_module.World, "stepper", unstable)
     python_loop(monkeypatch)
+    monkeypatch.setattr(PythonStepIO, "physics", unstable)
 
 
 def test_the_physics_error_names_the_step_it_happened_at(world, monkeypatch):

@@ -10,7 +10,6 @@ import math
 import numpy as np
 import pytest
 
-from grounding.learner import kernels
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network, Weights, connection_mask
 from grounding.learner.transfer import merge, start_from_definition
@@ -156,24 +155,21 @@ def test_copy_input_copies_only_the_given_hidden_units():
     np.testing.assert_array_equal(w.w_in[:, 3], before.w_in[:, 3])
 
 
-def test_control_step_without_a_teacher_or_with_lr_0_learns_nothing():
+def test_a_step_without_a_teacher_or_with_lr_0_learns_nothing():
     """A TEST step and a step at learning rate 0 move no weight."""
-    from grounding.sim import kernels as sk
+    from grounding.learner.action import COL_HIDDEN
+    from grounding.learner.config import ImitationConfig
+    from grounding.learner.controller import NetworkController
 
-    for mode, lr in ((kernels.NO_TEACHER, 0.05), (kernels.IMITATE, 0.0)):
+    for teacher, lr in ((None, 0.05), ("imitate", 0.0)):
         net = _net(12)
         before = net.weights()
-        a = np.zeros((3, kernels.COL_HIDDEN + 8))
-        a[0, :8] = 0.3
-        state = np.zeros((sk.STATE_ROWS, 8))
-        table = np.zeros((sk.TABLE_ROWS, 8))
-        table[sk.MAX_TORQUE] = 1.0
-        fpar = np.array([0.5, 0.5, lr, 0, 0, 0, 0, 0, *np.zeros(8)])
-        ipar = np.array([3, mode, 1, 1, *range(8), *range(8)], dtype=np.int64)
-        assert kernels.control_step(0, net.w_in_t, net.b_h, net.w_out, net.b_o, net.links,
-                                    net.n_links, net.back, a, np.arange(8), table, state,
-                                    fpar, ipar)
-        assert _same(net.weights(), before), mode
+        a = np.zeros((3, COL_HIDDEN + 8))
+        kernel = NetworkController(net, ImitationConfig()).kernel(a, 3, lr, teacher)
+        kernel.observe(0, np.full(8, 0.3), np.zeros(8))
+        kernel.act(0)
+        kernel.learn(0)
+        assert _same(net.weights(), before), teacher
 
 
 # ------------------------------------------------------------------ grounding transfer

@@ -18,6 +18,7 @@ from grounding.learner.config import load_config
 from grounding.learner.curriculum import steps_through, total_steps
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
+from grounding.sim.motor import TorqueMotor
 
 TINY = Lexicon.load("tiny")
 CONFIG = load_config(preset="learning", overrides={"seed": 3, "curriculum": {
@@ -162,7 +163,7 @@ def test_the_world_and_the_network_are_the_configs():
     config = load_config(preset="learning", overrides={
         "sim": {"motor": "torque"}, "network": {"module_size": 4}})
     with rep.open_world(config) as w:
-        assert w.config == config.sim and w.torque
+        assert w.config == config.sim and isinstance(w.motor, TorqueMotor)
     assert "<robot" in rep.robot_description(config)
     net = rep.new_network(config, np.random.default_rng(0))
     np.testing.assert_array_equal(net.weights().mask, np.kron(np.eye(2), np.ones((4, 4))))

@@ -7,14 +7,13 @@ import time
 
 import pybullet
 import pytest
-from episode_support import STEPS, config, ctx, session
+from episode_support import STEPS, config, ctx, python_loop, session
 
 from grounding.learner.config import load_config
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import open_world, run_replication
 from grounding.logging.sink import NullSink
 from grounding.sim import physics_clock
-from grounding.sim import world as world_module
 
 
 @pytest.fixture(scope="module")
@@ -34,10 +33,6 @@ def counting_steps(monkeypatch) -> list[int]:
 
     monkeypatch.setattr(pybullet, "stepSimulation", counting)
     return calls
-
-
-def python_loop(monkeypatch) -> None:
-    monkeypatch.setattr(world_module.World, "direct_io", lambda self, role: None)
 
 
 def imitation_steps(world) -> tuple[int, int]:
@@ -69,7 +64,8 @@ def test_a_replication_reports_what_pybullet_stepped(monkeypatch):
     calls = counting_steps(monkeypatch)
     cfg = load_config(preset="smoke")
     result, _ = run_replication(cfg, Lexicon.load(), 0, NullSink(), log_steps=False)
-    assert result.physics_steps == calls[0] > result.steps // 2
+    # and the one step the world's C API was checked with took (sim/stepio/capi.py's probe)
+    assert result.physics_steps == calls[0] + 1 > result.steps // 2
     assert 0 < result.physics_s
 
 

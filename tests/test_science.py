@@ -192,9 +192,9 @@ def test_grounding_transfer_never_learns_from_the_demonstrator(monkeypatch):
     show the errors; they "are never used by the imitator during back propagation".  With
     every composite word's demonstrator program replaced by zeros, the weights after the
     whole curriculum are the same to the bit."""
-    from grounding.learner import episode
     from grounding.learner.replication import run_replication
     from grounding.logging.sink import NullSink
+    from grounding.sim import perform
 
     config = load_config(preset="learning", overrides={"curriculum": {
         "bg_epochs": 3, "hg1_epochs": 3, "hg2_epochs": 3}})
@@ -204,13 +204,13 @@ def test_grounding_transfer_never_learns_from_the_demonstrator(monkeypatch):
         return net.weights()
 
     normal = weights()
-    real = episode.program_for
+    real = perform.program_for
 
     def still(world, parts, steps):
         program = real(world, parts, steps)
         return program * 0.0 if len(parts) > 1 else program
 
-    monkeypatch.setattr(episode, "program_for", still)
+    monkeypatch.setattr(perform, "program_for", still)
     blind = weights()
     for name in ("w_in", "b_hidden", "w_out", "b_out"):
         assert np.array_equal(getattr(normal, name), getattr(blind, name)), name

@@ -36,50 +36,44 @@ def _sigint() -> None:
 
 def _python_loop() -> None:
     """The imitator's loop through pybullet's Python functions, where a patch reaches every
-    step; the compiled loop (sim/direct.py) gives the same data (tests/test_direct_io.py)."""
-    from grounding.sim import world
+    step; the C API's loop gives the same data (tests/test_step_io.py)."""
+    from grounding.sim.stepio.capi import CapiStepIO
 
-    world.World.direct_io = lambda self, role: None
+    CapiStepIO._steps = lambda self, *args: self._python._steps(*args)
 
 
 def _nan_weight(lr_text: str) -> None:
-    from grounding.learner import kernels
+    from grounding.sim.stepio import base
 
     _python_loop()
 
     rate = float(lr_text)
-    step = kernels.control_step
+    between = base.between
 
-    def poisoned(t, w_in_t, b_h, w_out, b_o, *rest):
-        ok = step(t, w_in_t, b_h, w_out, b_o, *rest)
-        fpar = rest[-2]
-        if fpar[2] == rate:  # a step that learns at the poisoned rate
-            b_o[0] = float("nan")
+    def poisoned(t, controller, *rest):
+        ok = between(t, controller, *rest)
+        if controller.learning_rate == rate:  # a step that learns at the poisoned rate
+            controller.b_o[0] = float("nan")
         return ok
 
-    kernels.control_step = poisoned
+    base.between = poisoned
 
 
 def _nan_physics(count: str) -> None:
-    from grounding.sim import kernels, world
+    from grounding.sim import kernels
+    from grounding.sim.stepio.pyapi import PythonStepIO
 
     _python_loop()
-    stepper = world.World.stepper
+    physics = PythonStepIO.physics
     calls = [0]
 
-    def unstable(self, role, *args, **kwargs):
-        once = stepper(self, role, *args, **kwargs)
-        current = self.motor_state[role][kernels.CURRENT]
+    def unstable(self, *args) -> None:
+        physics(self, *args)
+        calls[0] += 1
+        if calls[0] >= int(count):
+            self.world.motor_state[1][kernels.CURRENT] = float("nan")  # the joints read NaN
 
-        def step() -> None:
-            once()
-            calls[0] += 1
-            if role == 1 and calls[0] >= int(count):
-                current[:] = float("nan")  # the joints read back as NaN
-
-        return step
-
-    world.World.stepper = unstable
+    PythonStepIO.physics = unstable
 
 
 def _in_replication(index: str, act) -> None:
