@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from grounding.core.names import LEVELS, TEST
+from grounding.core.names import LEVELS
 from grounding.logging.sink import StepSink
 from grounding.sim import physics_clock
 from grounding.sim.urdf import UrdfOptions, robot_urdf
@@ -23,7 +23,7 @@ from grounding.sim.world import World
 
 from .action import ActionScore
 from .config import ExperimentConfig
-from .curriculum import learning_rate, trials
+from .curriculum import epochs, learning_rate, stage_words, trials
 from .episode import Session
 from .lexicon import Lexicon
 from .network import Network
@@ -113,13 +113,12 @@ def _replicate(config, lexicon, index, sink, log_steps, progress, should_stop, o
         # none of it is frozen for good.
         gc.collect()
         gc.freeze()
-        stage = None
+        # a stage ends with its last trial, before the curriculum draws the next stage's
+        # first shuffle: its checkpoint is the imitator of a run that stops there
+        ends = {stage: (n - 1, len(stage_words(stage, lexicon, cur)) - 1)
+                for stage, n in epochs(cur).items()}
         last = 0
         for trial in trials(lexicon, cur, rng):
-            if trial.stage != stage:
-                if stage is not None and on_stage_end:
-                    on_stage_end(stage, network, rng)
-                stage = trial.stage
             if should_stop and should_stop():
                 result.stopped_at = f"{trial.stage} epoch {trial.epoch}"
                 break
@@ -129,10 +128,10 @@ def _replicate(config, lexicon, index, sink, log_steps, progress, should_stop, o
             if progress:
                 progress(session.step - last)
                 last = session.step
+            if on_stage_end and (trial.epoch, trial.index) == ends[trial.stage]:
+                on_stage_end(trial.stage, network, rng)
         else:
             result.completed = True
-            if on_stage_end:
-                on_stage_end(TEST, network, rng)
         result.steps = session.step
         result.physics_steps = physics_clock.steps(world.clock)
         result.physics_s = round(span.physics_cpu_s(world.clock), 3)
