@@ -18,11 +18,14 @@ from dataclasses import dataclass, field
 
 import polars as pl
 
+from grounding.logging.schema import STAGE_CODE
+
 from . import categorical, curves, hidden, projection
 from .frames import ReplicationFrames, load
 from .source import LogRef, Run
 
 STEP_COLUMNS = ("hidden", "output", "posture_rms", "max_joint_error")
+TEST = STAGE_CODE["TEST"]
 
 
 @dataclass
@@ -53,11 +56,21 @@ def reduce_replication(frames: ReplicationFrames, run: Run) -> Partial:
         if frames.trials.height:
             notes.append(f"Replication {frames.replication} logged trials only (no steps): its "
                          "curves use the runner's /trial scores and it has no hidden states.")
+    test_states = hidden.test_states(steps)
+    tested = scored.filter(pl.col("stage") == TEST)["word"].n_unique()
+    if 0 < tested < len(meta.words) and not meta.session:
+        # stopped or killed during its test: a level's mean over the words it reached would
+        # stand beside the others' over all of them (summary.json leaves it out too)
+        notes.append(f"Replication {frames.replication}'s test was cut short ({tested} of "
+                     f"{len(meta.words)} words tested): it is left out of the test-stage "
+                     "tables and studies, as summary.json leaves it out.")
+        scored = scored.filter(pl.col("stage") != TEST)
+        test_states = test_states.clear()
     return Partial(
         replication=frames.replication, complete=frames.complete, n_steps=steps.height,
-        scored=scored, trials=frames.trials, check=check,
-        test_states=hidden.test_states(steps), word_epochs=categorical.word_epochs(steps),
-        early_late=projection.early_late(steps), notes=notes)
+        scored=scored, trials=frames.trials, check=check, test_states=test_states,
+        word_epochs=categorical.word_epochs(steps), early_late=projection.early_late(steps),
+        notes=notes)
 
 
 def scored_from_trials(trials: pl.DataFrame) -> pl.DataFrame:

@@ -46,6 +46,9 @@ class RunMeta:
     success_tolerance: float
     run: dict[str, str]
     outputs: OutputMap  # the log's map of outputs to joints, and of output pairs to names
+    # a `grounding talk` session's log (it carries a "talk" record, talk/log.py): no
+    # curriculum, and its tests are the words the operator asked for, not every word
+    session: bool = False
 
     @property
     def offsets(self) -> dict[int, int]:
@@ -157,4 +160,5 @@ def run_meta(metadata: dict[str, dict[str, str]], where: str) -> RunMeta:
         success_tolerance=float(_get(config, "scoring.success_tolerance", where)),
         run=dict(metadata.get("run", {})),
         outputs=OutputMap.from_metadata(metadata),
+        session="talk" in metadata,
     )
