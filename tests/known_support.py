@@ -169,10 +169,10 @@ def _rows(v, n: int) -> np.ndarray:
 
 
 def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
-                    stop_after: tuple[str, int] | None = None) -> dict:
+                    stop_after: tuple[str, int, int] | None = None) -> dict:
     """One replication's log; returns its rep-NNN.json (the test results computed here).
-    ``stop_after`` = (stage, epoch): the curriculum ends after that epoch, as an interrupted
-    replication's does (no test)."""
+    ``stop_after`` = (stage, epoch, trial): the replication stops after that trial, as one
+    stopped by Ctrl-C does (its log closed, its result not completed)."""
     n, names = plan.steps, list(plan.words)
     levels = plan.levels()
     epochs = dict(zip(("BG", "HG1", "HG2", "TEST"), (*plan.epochs, 1), strict=True))
@@ -224,11 +224,13 @@ def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
                             "average_rms": float(rms.mean()),
                             "success": bool(np.abs(last).max() <= plan.tolerance),
                             "final_joint_errors": [float(x) for x in last]}
-                if stop_after == (stage, epoch):
-                    stopped = True
+                    if stop_after == (stage, epoch, trial):
+                        stopped = True
+                        break
+                if stopped:
                     break
             if stopped:
-                result["stopped_at"] = f"{stage} epoch {stop_after[1] + 1}"
+                result["stopped_at"] = f"{stage} epoch {epoch}"
                 break
     result["completed"] = not stopped
     result["steps"] = step
@@ -241,10 +243,10 @@ def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
 
 
 def write_known_run(folder: Path, plan: Plan, act: Act, *,
-                    stopped: dict[int, tuple[str, int]] | None = None,
+                    stopped: dict[int, tuple[str, int, int]] | None = None,
                     status: str | None = None) -> Path:
     """A run folder of ``plan`` whose actions ``act`` fills; ``stopped``: replication ->
-    (stage, epoch) after which it stopped (an interrupted replication: no test)."""
+    (stage, epoch, trial) after which it stopped (an interrupted replication)."""
     folder = runfolder.RunFolder(Path(folder))
     folder.path.mkdir(parents=True)
     runfolder.write_text(folder.config, plan.config_toml())
@@ -279,8 +281,8 @@ def unit(i: int, value: float = 1.0) -> np.ndarray:
 # The demonstrator stands still; the imitator's joints move away from it along a fixed vector
 # (demonstrator - imitator = -e * (k + 1) / n at step k of n), so an action's final error is
 # RMS(e), its largest joint error max|e|, and its average RMS(e) * (n + 1) / (2 n).  At test
-# e is TEST_ERRORS[word] (x 1.5 in replication 1); in training, that x (7 - 2 stage - epoch),
-# the global epoch of the default plan's 2 epochs a stage.
+# e is TEST_ERRORS[word] (x 1.5 in replication 1, x 2 in 2); in training that x (7 - epoch),
+# the epoch counted across stages as the default plan's 2 epochs a stage count it.
 TEST_ERRORS = {
     "CLOSE_LEFT_ARM": unit(0, 0.15),  # RMS 0.053 within the tolerance, one joint 0.15 beyond
     "CLOSE_RIGHT_ARM": np.full(8, 0.05),  # every joint within: success
@@ -288,7 +290,7 @@ TEST_ERRORS = {
     "GRAB": np.array([0.06, -0.06, 0.06, -0.06, 0, 0, 0, 0]),  # within: success
     "CARRY": np.full(8, 0.3),  # every joint beyond
 }
-REPLICATION_SCALE = (1.0, 1.5)
+REPLICATION_SCALE = (1.0, 1.5, 2.0)
 
 
 def error_vector(a: Action) -> np.ndarray:
@@ -298,12 +300,60 @@ def error_vector(a: Action) -> np.ndarray:
     e = TEST_ERRORS[a.word] * REPLICATION_SCALE[a.replication]
     if a.stage == "TEST":
         return e
-    ge = {"BG": 0, "HG1": 2, "HG2": 4}[a.stage] + a.epoch
-    return e * (7 - ge)
+    return e * (7 - global_epoch(a))
 
 
-def error_act(a: Action, steps: int = 4) -> tuple:
+# What the network does at test: GRAB has exactly its defining words' codes on the modules
+# they drive (left arm CLOSE_LEFT_ARM's, right arm CLOSE_RIGHT_ARM's) and is unlike every other
+# word; CARRY's codes are its own.  Replication 1's network is replication 0's with hidden unit
+# 0's sign flipped and the right arm's two units swapped: the same function, relabelled.
+TEST_HIDDEN = {"CLOSE_LEFT_ARM": [.6, -.4, 0, 0, 0, 0, 0, 0],
+               "CLOSE_RIGHT_ARM": [0, 0, .3, .7, 0, 0, 0, 0],
+               "MOVE_FORWARD": [-.6, .4, -.3, -.7, 0, 0, .5, .5],
+               "GRAB": [.6, -.4, .3, .7, 0, 0, 0, 0],
+               "CARRY": [-.2, .1, .1, -.3, .9, .9, .5, .5]}
+TEST_OUTPUT = {"CLOSE_LEFT_ARM": [.8, .8, 0, 0, 0, 0, 0, 0],
+               "CLOSE_RIGHT_ARM": [0, 0, .7, .7, 0, 0, 0, 0],
+               "MOVE_FORWARD": [0, 0, 0, 0, 0, 0, .6, .6],
+               "GRAB": [.8, .8, .7, .7, 0, 0, 0, 0],
+               "CARRY": [.8, .8, .7, .7, 0, 0, .6, .6]}
+
+
+def relabelled_hidden(word: str, replication: int) -> np.ndarray:
+    h = np.array(TEST_HIDDEN[word], float)
+    if replication == 1:
+        h[0] = -h[0]
+        h[[2, 3]] = h[[3, 2]]
+    return h
+
+
+# In training, word i's hidden states lie about the centre 0.3 i on unit 0, alternately
+# +s and -s on unit 7, s = 0.4 / 2^(global epoch): each word's dispersion about its centroid
+# is s and halves every epoch, the centroids are 0.3 |i - j| apart, and all the variance of the
+# states lies in the plane of units 0 and 7.
+def spread(global_epoch: int) -> float:
+    return 0.4 / 2.0 ** global_epoch
+
+
+def training_hidden(word: str, global_epoch: int, steps: int) -> np.ndarray:
+    h = np.zeros((steps, 8))
+    h[:, 0] = 0.3 * list(PAPER_WORDS).index(word)
+    h[:, 7] = spread(global_epoch) * np.where(np.arange(steps) % 2 == 0, 1.0, -1.0)
+    return h
+
+
+def global_epoch(a: Action) -> int:
+    """The default plan's (2 epochs a stage) global epoch of ``a``."""
+    return {"BG": 0, "HG1": 2, "HG2": 4, "TEST": 6}[a.stage] + a.epoch
+
+
+def known_act(a: Action, steps: int = 4) -> tuple:
+    """The run of known answers: errors (``error_vector``), hidden states and outputs as
+    above."""
     e = error_vector(a)
     k = (np.arange(steps)[:, None] + 1) / steps
-    hidden = np.full(8, 0.1 * (list(PAPER_WORDS).index(a.word) + 1))
-    return np.zeros(8), e * k, hidden, np.clip(e, -1, 1)
+    if a.stage == "TEST":
+        hidden, output = relabelled_hidden(a.word, a.replication), TEST_OUTPUT[a.word]
+    else:
+        hidden, output = training_hidden(a.word, global_epoch(a), steps), np.zeros(8)
+    return np.zeros(8), e * k, hidden, output
