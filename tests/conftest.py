@@ -68,8 +68,8 @@ def shared(tmp_path_factory, name: str, make: Callable[[Path], object]) -> Path:
     return target
 
 
-def _smoke_run(out: Path, *extra: str) -> None:
-    r = run_cli("run", "--preset", "smoke", *extra, "--no-report", "--no-replay", "--quiet",
+def _smoke_run(out: Path, *extra: str, preset: str = "smoke") -> None:
+    r = run_cli("run", "--preset", preset, *extra, "--no-report", "--no-replay", "--quiet",
                 "--out", str(out), timeout=300)
     assert r.returncode == 0, r.stderr
 
@@ -91,6 +91,16 @@ def logged_run(tmp_path_factory):
     made once per session by `grounding run`: for the tests that read or damage a log (copy
     it first to change it)."""
     return shared(tmp_path_factory, "logged-run/run", _smoke_run)
+
+
+@pytest.fixture(scope="session")
+def learned(tmp_path_factory):
+    """The learning fixture (``--preset learning``: three basic words, GRAB and CARRY, every
+    word learned), run by `grounding run` with its log and checkpoints (no report, no
+    replay), once per session: tests/test_science.py's contracts and tests/test_oracle.py's
+    comparisons read it."""
+    return shared(tmp_path_factory, "learned/run",
+                  lambda out: _smoke_run(out, preset="learning"))
 
 
 @pytest.fixture(scope="session")
@@ -160,7 +170,7 @@ def undrawn_figures(monkeypatch):
 # to its group.  (The things many modules read are made once for all workers: ``shared``.)
 GROUPS = {
     "smoke_report": "smoke-report",  # a report with its figures drawn, ~10 s
-    "learned": "science", "sequential": "science",  # tests/test_science.py: learning runs
+    "sequential": "science",  # tests/test_science.py's sequential learning run
     "demo": "sim-demo",  # tests/test_sim_demo.py: `grounding demo` under each motor
     "smoke_logs": "demonstrator-replay",  # tests/test_demonstrator_replay.py
     "local_sweep": "local-sweep",  # tests/test_sweep.py

@@ -8,7 +8,6 @@ scoring rule, a curriculum or a transfer that departs from the paper fails here.
 
 import json
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,15 +24,6 @@ PHASE = {name: i for i, name in enumerate(PHASES)}
 TINY = Lexicon.load("tiny")
 UNIT = {name: w.unit for name, w in TINY.words.items()}
 CFG = load_config(preset="learning")
-
-
-@pytest.fixture(scope="module")
-def learned(cli, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("science") / "run"
-    r = cli("run", "--preset", "learning", "--out", str(out), "--no-replay", "--no-report",
-            "--quiet")
-    assert r.returncode == 0, r.stderr
-    return out
 
 
 @pytest.fixture(scope="module")
