@@ -1,5 +1,5 @@
 """The posture errors the report is built on (analysis/frames.py, curves.py, fig4.py, stats.py)
-on a run whose every error is set by hand (tests/known_support.py ``error_act``).
+on a run whose every error is set by hand (tests/known_support.py ``known_act``).
 
 Each action moves the imitator away from a still demonstrator along a fixed vector e, so its
 final error is RMS(e), its largest joint error max |e| and its average RMS(e) (n + 1) / (2 n).
@@ -19,7 +19,7 @@ from known_support import (
     REPLICATION_SCALE,
     TEST_ERRORS,
     Plan,
-    error_act,
+    known_act,
     known_meta,
     rms,
     write_known_run,
@@ -38,7 +38,7 @@ LEVEL = {"CLOSE_LEFT_ARM": 0, "CLOSE_RIGHT_ARM": 0, "MOVE_FORWARD": 0, "GRAB": 1
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    return write_known_run(tmp_path_factory.mktemp("known") / "run", PLAN, error_act)
+    return write_known_run(tmp_path_factory.mktemp("known") / "run", PLAN, known_act)
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +112,7 @@ def test_a_sequential_transfer_is_scored_on_its_last_cycle(tmp_path):
     plan = Plan(transfer="sequential", epochs=(1, 1, 1))
 
     def act(a):
-        demo, imit, h, o = error_act(a)
+        demo, imit, h, o = known_act(a)
         return demo, imit * (10 if a.phase == "transfer" and a.cycle == 0 else 1), h, o
 
     opened = open_run(write_known_run(tmp_path / "run", plan, act))
@@ -175,7 +175,7 @@ def test_the_level_curves_follow_each_epoch_from_the_levels_first(scored):
     first = dict(levels.group_by("level").agg(pl.col("global_epoch").min()).iter_rows())
     assert first == {0: 0, 1: 2, 2: 4}
     hg2 = levels.filter(pl.col("level") == 2).sort("global_epoch")
-    carry = [rms(TEST_ERRORS["CARRY"] * s) for s in REPLICATION_SCALE]
+    carry = [rms(TEST_ERRORS["CARRY"] * s) for s in REPLICATION_SCALE[:2]]
     assert hg2["final_mean"].to_list() == pytest.approx(
         [np.mean(carry) * (7 - ge) for ge in (4, 5)] + [np.mean(carry)], abs=1e-6)
     assert hg2["final_sd"][-1] == pytest.approx(np.std(carry, ddof=1), abs=1e-6)

@@ -13,21 +13,12 @@ import math
 import numpy as np
 import polars as pl
 import pytest
-from known_support import Plan, known_meta, states
+from known_support import TEST_HIDDEN, TEST_OUTPUT, Plan, known_meta, states
 
 from grounding.analysis import signature
 
 META = known_meta()
-HID = {"CLOSE_LEFT_ARM": [.6, -.4, 0, 0, 0, 0, 0, 0],
-       "CLOSE_RIGHT_ARM": [0, 0, .3, .7, 0, 0, 0, 0],
-       "MOVE_FORWARD": [-.6, .4, -.3, -.7, 0, 0, .5, .5],
-       "GRAB": [.6, -.4, .3, .7, 0, 0, 0, 0],
-       "CARRY": [-.2, .1, .1, -.3, .9, .9, .5, .5]}
-OUT = {"CLOSE_LEFT_ARM": [.8, .8, 0, 0, 0, 0, 0, 0],
-       "CLOSE_RIGHT_ARM": [0, 0, .8, .8, 0, 0, 0, 0],
-       "MOVE_FORWARD": [0, 0, 0, 0, 0, 0, .8, .8],
-       "GRAB": [.8, .8, .8, .8, 0, 0, 0, 0],
-       "CARRY": [.8, .8, .8, .8, 0, 0, .8, .8]}
+HID, OUT = TEST_HIDDEN, TEST_OUTPUT
 ROOT8 = 2 * math.sqrt(2)  # the largest distance between two points of [-1, 1]^2
 
 
