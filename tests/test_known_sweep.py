@@ -1,0 +1,162 @@
+"""A sweep's table and report (analysis/sweep_table.py) from a sweep folder written by hand.
+
+Two combinations (``network.architecture`` modular and full) x 3 seeds; the tasks' results are
+chosen so that every cell is known: in ``modular`` all three finished, in ``full`` one
+finished, one failed (a NaN) and one was never run (no rep-NNN.json), and a fourth
+combination's task was interrupted.  Words A and B are basic, AB first-order.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+
+import polars as pl
+import pytest
+
+from grounding.analysis.errors import AnalysisError
+from grounding.analysis.sweep_table import sweep_report, sweep_table, write_sweep_results
+from grounding.core.runfolder import SWEEP_FORMAT, SWEEP_FORMAT_VERSION
+
+GRID = {"network.architecture": ["modular", "full"], "seed": [7]}
+COMBOS = ["network.architecture=modular,seed=7", "network.architecture=full,seed=7"]
+# (combination, seed) -> {word: (final, average, success)} and whether it completed
+RESULTS = {
+    (0, 0): {"A": (0.1, 0.2, True), "B": (0.3, 0.4, False), "AB": (0.5, 0.6, True)},
+    (0, 1): {"A": (0.2, 0.3, True), "B": (0.5, 0.6, True), "AB": (0.7, 0.8, False)},
+    (0, 2): {"A": (0.3, 0.1, False), "B": (0.1, 0.2, False), "AB": (0.3, 0.4, True)},
+    (1, 0): {"A": (0.05, 0.1, True), "B": (0.05, 0.1, True), "AB": (0.2, 0.3, True)},
+}
+LEVEL = {"A": "BG", "B": "BG", "AB": "HG1"}
+
+
+def _result(c: int, s: int) -> dict:
+    words = RESULTS[c, s]
+    ws = {w: {"level": LEVEL[w], "final_rms": f, "average_rms": a, "success": ok,
+              "final_joint_errors": [0.0] * 8} for w, (f, a, ok) in words.items()}
+    levels = {lv: {k: statistics.fmean(ws[w][k] for w in ws if LEVEL[w] == lv)
+                   for k in ("final_rms", "average_rms")} for lv in ("BG", "HG1")}
+    return {"index": s, "seed": 1000 * c + s, "completed": True, "steps": 100 + s,
+            "words": ws, "levels": levels, "stopped_at": "", "error": ""}
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "sweep"
+    out.mkdir()
+    tasks = []
+    for c, name in enumerate(COMBOS):
+        (out / name).mkdir()
+        for s in range(3):
+            tasks.append({"combination": name, "seed": s, "result": f"{name}/rep-00{s}.json",
+                          "log": f"{name}/rep-00{s}.mcap"})
+            if (c, s) in RESULTS:
+                data = _result(c, s)
+            elif (c, s) == (1, 1):
+                data = {"index": 1, "seed": 1001, "completed": False, "steps": 5, "words": {},
+                        "levels": {}, "error": "a weight became NaN in HG1 epoch 0"}
+            else:
+                continue  # (1, 2): never run
+            (out / name / f"rep-00{s}.json").write_text(json.dumps(data))
+    meta = {"format": SWEEP_FORMAT, "format_version": SWEEP_FORMAT_VERSION, "grid": GRID,
+            "seeds": 3, "combinations": [
+                {"name": COMBOS[0], "values": {"network.architecture": "modular", "seed": 7}},
+                {"name": COMBOS[1], "values": {"network.architecture": "full", "seed": 7}}],
+            "tasks": tasks, "base_config": "", "log_level": "trials", "status": "failed",
+            "command": "grounding sweep --grid ..."}
+    (out / "sweep.json").write_text(json.dumps(meta))
+    return out, meta
+
+
+def test_one_row_per_task_with_its_combination_status_and_seeds(sweep):
+    out, _ = sweep
+    table = sweep_table(out)
+    assert table.height == 6
+    assert table["combination"].to_list() == [COMBOS[0]] * 3 + [COMBOS[1]] * 3
+    assert table["network.architecture"].to_list() == ["modular"] * 3 + ["full"] * 3
+    assert table["run_seed"].to_list() == [7] * 6  # a grid over the config's seed
+    assert table["seed"].to_list() == [0, 1, 2, 0, 1, 2]
+    assert table["status"].to_list() == ["complete"] * 4 + ["failed", "not run"]
+    assert table["replication_seed"].to_list() == [0, 1, 2, 1000, 1001, None]
+    assert table["steps"].to_list() == [100, 101, 102, 100, 5, None]
+    assert table["error"].to_list() == [""] * 4 + ["a weight became NaN in HG1 epoch 0", ""]
+
+
+def test_each_tasks_levels_words_and_success_rates(sweep):
+    out, _ = sweep
+    row = sweep_table(out).row(0, named=True)
+    assert row["final_rms_BG"] == pytest.approx(0.2) and row["average_rms_HG1"] == 0.6
+    assert row["success_rate_BG"] == 0.5 and row["success_rate_HG1"] == 1.0
+    assert row["success_rate"] == pytest.approx(2 / 3)
+    assert (row["final_rms_A"], row["success_A"], row["success_B"]) == (0.1, True, False)
+    assert "final_rms_HG2" not in sweep_table(out).columns  # no task has that level
+    failed = sweep_table(out).row(4, named=True)
+    assert failed["final_rms_BG"] is None and failed["success_A"] is None
+    assert failed["success_rate"] is None
+    assert sweep_table(out).schema["success_AB"] == pl.Boolean
+
+
+def test_the_report_gives_each_combinations_mean_and_sd_over_its_complete_seeds(sweep):
+    out, meta = sweep
+    text = sweep_report(sweep_table(out), meta)
+    assert text.startswith("# Sweep: 2 combinations × 3 seeds\n")
+    assert "6 tasks: 4 complete, 1 failed, 1 not run." in text
+    assert "Command: `grounding sweep --grid ...`." in text
+    assert "Grid: `network.architecture` = modular, full; `seed` = 7." in text
+    assert "the paper's final errors: BG 0.08, HG1 0.05." in text
+    bg = [statistics.fmean(RESULTS[0, s][w][0] for w in ("A", "B")) for s in range(3)]
+    bga = [statistics.fmean(RESULTS[0, s][w][1] for w in ("A", "B")) for s in range(3)]
+    hg1 = [RESULTS[0, s]["AB"][0] for s in range(3)]
+    hg1a = [RESULTS[0, s]["AB"][1] for s in range(3)]
+    cells = [f"{statistics.fmean(v):.3f} ± {statistics.stdev(v):.3f}"
+             for v in (bg, bga, hg1, hg1a)]
+    assert f"| modular | 7 | 3 | {' | '.join(cells)} |" in text
+    assert "| full | 7 | 1 | 0.050 | 0.100 | 0.200 | 0.300 |" in text  # one seed: no sd
+    assert ("| network.architecture | run_seed | n | BG final | BG average | HG1 final | "
+            "HG1 average |") in text
+
+
+def test_the_report_gives_the_success_rates_over_the_complete_seeds(sweep):
+    out, meta = sweep
+    text = sweep_report(sweep_table(out), meta)
+    # modular: BG 1/2, 2/2, 0/2 -> 50 %; HG1 1, 0, 1 -> 67 %; all 2/3, 2/3, 1/3 -> 56 %
+    assert "| modular | 7 | 3 | 50 % | 67 % | 56 % |" in text
+    assert "| full | 7 | 1 | 100 % | 100 % | 100 % |" in text
+    assert "## Failed tasks\n\n- `network.architecture=full,seed=7` seed 1: a weight became NaN" \
+        in text
+
+
+def test_a_combination_without_a_complete_seed_prints_dashes(sweep):
+    out, meta = sweep
+    table = sweep_table(out).with_columns(
+        status=pl.when(pl.col("network.architecture") == "full").then(pl.lit("interrupted"))
+        .otherwise(pl.col("status")))
+    text = sweep_report(table, meta)
+    assert "| full | 7 | 0 | – | – | – | – |" in text
+    assert "| full | 7 | 0 | – | – | – |" in text
+    assert "## Failed tasks" not in text
+    assert "6 tasks: 3 complete, 3 interrupted." in text
+
+
+def test_the_results_are_written_beside_the_sweep_and_rewritten_on_resume(sweep):
+    out, _ = sweep
+    table, report = write_sweep_results(out)
+    assert table == out / "results.parquet" and report == out / "report.md"
+    assert pl.read_parquet(table).equals(sweep_table(out))
+    again, _ = write_sweep_results(out)  # the sweep's own files, replaced whole
+    assert pl.read_parquet(again).height == 6
+
+
+def test_a_sweep_folder_of_the_wrong_shape_is_one_line(sweep, tmp_path):
+    out, meta = sweep
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "sweep.json").write_text(json.dumps(meta | {"format": "something else"}))
+    with pytest.raises(AnalysisError, match="not a grounding-sweep file"):
+        sweep_table(bad)
+    (bad / "sweep.json").write_text(json.dumps({k: v for k, v in meta.items() if k != "grid"}))
+    with pytest.raises(AnalysisError, match="grid"):
+        sweep_table(bad)
+    (bad / "sweep.json").write_text(json.dumps(meta | {"tasks": []}))
+    with pytest.raises(AnalysisError, match="the sweep has no tasks"):
+        sweep_table(bad)
