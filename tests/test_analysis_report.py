@@ -1,11 +1,14 @@
 """The report of a real (smoke) run: every section and figure, the same content in Markdown and
-HTML, the table equal to summary.json (conftest's ``smoke_report``, the suite's one report with
-its figures drawn); and reports of killed runs, with notes (their figures built, not drawn:
-``undrawn_figures``, tests/report_support.py)."""
+HTML, the table equal to summary.json, report.md's levels, words and counts against
+summary.json, rep-NNN.json and the logs (conftest's ``smoke_report``, the suite's one report
+with its figures drawn); and reports of killed runs, with notes (their figures built, not
+drawn: ``undrawn_figures``, tests/report_support.py).  A constructed run's report, number by
+number, is tests/test_known_report.py's."""
 
 import json
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -13,9 +16,11 @@ from pathlib import Path
 import polars as pl
 import pytest
 from polars.testing import assert_frame_equal
+from report_reading import paragraph, section, shows_mean_sd, table
 
 from grounding.analysis.report import write_report
 from grounding.analysis.synthetic import FakeRun, write_fake_run
+from grounding.logging.reader import read_log
 
 FIGURES = ["fig4", "curves_levels", "curves_words", "hidden_at_test", "signature",
            "categorical", "pca", "modules"]
@@ -49,8 +54,8 @@ def test_report_has_every_section_figure_and_table(smoke_report):
     assert "Against the paper: errors after training (Fig. 4)" in md_heads
     separators = [line for line in md.splitlines() if line.startswith("|---")]
     assert len(separators) >= 7 and html.count("<table>") == len(separators)
-    for table in out.glob("*.parquet"):
-        assert pl.read_parquet(table).height > 0, table.name
+    for parquet in out.glob("*.parquet"):
+        assert pl.read_parquet(parquet).height > 0, parquet.name
     assert "not reported" in md  # the paper gives no numbers for the average panel
     assert "resolved configuration" in md and "steps_per_action = 20" in md
 
@@ -79,6 +84,54 @@ def test_sentences_are_computed_from_the_data(logged_smoke, smoke_report):
     summary = json.loads((logged_smoke / "summary.json").read_text())
     bg = summary["levels"]["BG"]["final_rms"]["mean"]
     assert f"BG {bg:.3f}" in md  # the Fig. 4 sentence quotes this run's numbers
+
+
+# ------------------------------------------------------------------ its numbers, by other routes
+def test_a_real_runs_report_prints_the_summarys_level_means_and_sds(logged_smoke, smoke_report):
+    md = (smoke_report.folder / "report.md").read_text()
+    summary = json.loads((logged_smoke / "summary.json").read_text())
+    rows = table(section(md, "Against the paper: errors after training (Fig. 4)"), "level")
+    assert list(rows) == list(summary["levels"])
+    for level, row in rows.items():
+        s = summary["levels"][level]
+        assert shows_mean_sd(row["final RMS (rad), ours"], s["final_rms"]["mean"],
+                             s["final_rms"]["sd"])
+        assert shows_mean_sd(row["average RMS (rad), ours"], s["average_rms"]["mean"],
+                             s["average_rms"]["sd"])
+        assert row["replications"] == str(summary["replications_completed"])
+
+
+def test_a_real_runs_report_prints_each_words_errors_and_success_from_the_results(
+        logged_smoke, smoke_report):
+    """The per-word table against the replications' own rep-NNN.json: the mean and sd of
+    each word's final and average errors, the share of replications whose every joint was
+    within the tolerance (the runner's ``success``, from its joint errors)."""
+    md = (smoke_report.folder / "report.md").read_text()
+    results = [json.loads(p.read_text()) for p in sorted(logged_smoke.glob("rep-*.json"))]
+    tol = 0.1
+    rows = table(section(md, "Against the paper: errors after training (Fig. 4)"), "word")
+    assert set(rows) == set(results[0]["words"])
+    for word, row in rows.items():
+        ws = [r["words"][word] for r in results]
+        assert all(w["success"] == all(abs(e) <= tol for e in w["final_joint_errors"])
+                   for w in ws)
+        assert row["success"] == f"{100 * statistics.fmean(w['success'] for w in ws):.0f} %"
+        for key, column in (("final_rms", "final RMS (rad)"),
+                            ("average_rms", "average RMS (rad)")):
+            values = [w[key] for w in ws]
+            assert shows_mean_sd(row[column], statistics.fmean(values),
+                                 statistics.stdev(values)), word
+
+
+def test_a_real_runs_report_counts_its_logs_steps_and_trials(logged_smoke, smoke_report):
+    md = (smoke_report.folder / "report.md").read_text()
+    logs = [read_log(p) for p in sorted(logged_smoke.glob("rep-*.mcap"))]
+    steps = sum(len(log.steps) for log in logs)
+    assert f"2 replication logs analysed, 2 of them reached the test; {steps:,} logged " in md
+    text = paragraph(section(md, "Posture error over training"), "All values")
+    trials = sum(len(log.trials) for log in logs)
+    assert f"Of {trials} scored trials, {trials} have a /trial row from the runner" in text
+
 
 
 def test_report_of_a_killed_real_run(logged_smoke, tmp_path, undrawn_figures):
