@@ -169,10 +169,13 @@ def _rows(v, n: int) -> np.ndarray:
 
 
 def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
-                    stop_after: tuple[str, int, int] | None = None) -> dict:
+                    stop_after: tuple[str, int, int] | None = None,
+                    chunk_size: int | None = None,
+                    extra: dict[str, dict[str, str]] | None = None) -> dict:
     """One replication's log; returns its rep-NNN.json (the test results computed here).
     ``stop_after`` = (stage, epoch, trial): the replication stops after that trial, as one
-    stopped by Ctrl-C does (its log closed, its result not completed)."""
+    stopped by Ctrl-C does (its log closed, its result not completed).  ``chunk_size``: the
+    writer's (small ones make a log of many chunks); ``extra``: more metadata records."""
     n, names = plan.steps, list(plan.words)
     levels = plan.levels()
     epochs = dict(zip(("BG", "HG1", "HG2", "TEST"), (*plan.epochs, 1), strict=True))
@@ -182,7 +185,8 @@ def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
                     "physics_steps": 0}
     stopped = False
     with McapLogWriter(path, urdf=FAKE_URDF, words=names + [""] * (26 - len(names)),
-                       metadata=plan.log_metadata(replication)) as writer:
+                       metadata=plan.log_metadata(replication) | (extra or {}),
+                       chunk_size=chunk_size) as writer:
         for code, stage in enumerate(STAGES):
             for epoch in range(epochs[stage]):
                 for trial, word in enumerate(_stage_words(plan, stage)):
@@ -244,14 +248,14 @@ def write_known_log(path: Path, plan: Plan, act: Act, replication: int = 0,
 
 def write_known_run(folder: Path, plan: Plan, act: Act, *,
                     stopped: dict[int, tuple[str, int, int]] | None = None,
-                    status: str | None = None) -> Path:
+                    status: str | None = None, chunk_size: int | None = None) -> Path:
     """A run folder of ``plan`` whose actions ``act`` fills; ``stopped``: replication ->
     (stage, epoch, trial) after which it stopped (an interrupted replication)."""
     folder = runfolder.RunFolder(Path(folder))
     folder.path.mkdir(parents=True)
     runfolder.write_text(folder.config, plan.config_toml())
     stopped = stopped or {}
-    results = [write_known_log(folder.log(i), plan, act, i, stopped.get(i))
+    results = [write_known_log(folder.log(i), plan, act, i, stopped.get(i), chunk_size)
                for i in range(plan.replications)]
     for i, r in enumerate(results):
         runfolder.write_json(folder.result(i), r)
