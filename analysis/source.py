@@ -142,7 +142,7 @@ def open_run(path: str | Path, *, verify: bool = True) -> Run:
     logs = sorted((LogRef(_replication(h, p, i), p) for i, (p, h) in
                    enumerate(zip(paths, heads, strict=True))), key=lambda r: r.replication)
     if len({r.replication for r in logs}) != len(logs):
-        logs = [LogRef(i, r.path) for i, r in enumerate(logs)]
+        logs = [LogRef(i, p) for i, p in enumerate(paths)]
         notes.append("Logs disagree on their replication numbers; numbered them in file order.")
     meta = run_meta(heads[0], str(paths[0]))
     if meta.outputs.note:
