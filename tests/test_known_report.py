@@ -36,6 +36,7 @@ from report_reading import paragraph, section, shows, shows_mean_sd, table
 from report_support import undrawn_save
 
 from grounding.analysis import plots
+from grounding.analysis.errors import AnalysisError
 from grounding.analysis.report import write_report
 from grounding.logging.reader import read_log
 
@@ -508,3 +509,36 @@ def test_a_word_never_rehearsed_in_hg2_ends_its_curve_in_hg1(single):
     assert text.endswith("At the last training epoch the average error is above the final for "
                          "0 of 1 levels.")
 
+
+
+# ------------------------------------------------------------------ the report's own files
+def test_the_files_table_lists_every_file_of_the_report_and_nothing_else(known):
+    rows = table(section(known["md"], "Files of this report"), "file")
+    listed = {name.strip("`") for name in rows}
+    assert listed == {p.name for p in known["out"].iterdir()}
+    assert rows["`report.md`"]["contents"] == "this report (Markdown)"
+    assert rows["`fig4_levels.parquet`"]["contents"] == (
+        "Fig. 4 values per level (ours, the paper's, summary.json)")
+    html = (known["out"] / "report.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") and "<title>Report: run</title>" in html
+
+
+def test_a_report_is_never_written_over_and_needs_something_to_analyse(known, tmp_path):
+    from mcap.opcode import Opcode
+
+    from grounding.core.errors import GroundingError
+    from grounding.logging.records import Records
+
+    with pytest.raises(GroundingError, match="exists"):
+        write_report(known["run"], known["out"], workers=1)
+    empty = write_known_run(tmp_path / "empty", PLAN, known_act,
+                            stopped={0: ("BG", 0, 0), 1: ("BG", 0, 0)})
+    for i in range(2):  # logs cut before their first chunk: no steps, no trials
+        log = empty / f"rep-00{i}.mcap"
+        data = log.read_bytes()
+        body = next(at for op, at, _ in Records(data) if op == Opcode.CHUNK)
+        chunk = body - 9  # the record starts with its opcode and length
+        log.write_bytes(data[:chunk])
+    with pytest.raises(AnalysisError, match="nothing to analyse"):
+        write_report(empty, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out").exists()
