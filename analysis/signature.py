@@ -86,10 +86,12 @@ def module_table(per_rep: pl.DataFrame) -> pl.DataFrame:
     """Per word and module, mean and sd over replications; the driver as most often found."""
     values = ["sim_driver", "sim_other", "sim_baseline", "drive", "driver_rank"]
     table = spread(per_rep, ["word_name", "level", "module"], values)
+    # a tie (as many replications for two drivers) goes to the one first in the alphabet,
+    # so that two reports of one run name the same driver
     mode = (per_rep.group_by("word_name", "module", "driver").len()
-            .sort("len", descending=True).unique(["word_name", "module"], keep="first")
-            .select("word_name", "module", "driver",
-                    driver_share=pl.col("len") / per_rep["replication"].n_unique()))
+            .group_by("word_name", "module")
+            .agg(pl.col("driver").sort_by("len", "driver", descending=[True, False]).first(),
+                 driver_share=pl.col("len").max() / per_rep["replication"].n_unique()))
     driven = per_rep.group_by("word_name", "module").agg(
         driven_share=pl.col("driven").cast(pl.Float64).mean(),
         mixed_share=pl.col("mixed").cast(pl.Float64).mean())
