@@ -145,3 +145,30 @@ def test_epoch_table_spreads_each_epoch_over_replications_leaving_nan_out():
     assert first["ratio_mean"] == pytest.approx(5.0)
     assert second["ratio_mean"] == pytest.approx(6.0)  # replication 0's NaN left out
     assert second["n_replications"] == 2
+
+
+def test_one_word_in_an_epoch_gives_no_warning():
+    import warnings
+
+    words = categorical.word_epochs(_steps({(0, 0, 0): [[1, 0], [-1, 0]]}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "Mean of empty slice" would be an error here
+        (row,) = categorical.per_epoch(words).iter_rows(named=True)
+    assert math.isnan(row["between"])
+
+
+def test_a_ratio_is_taken_for_any_dispersion_above_zero():
+    """Spreads 0.5 about centroids 2 apart: ratio 4."""
+    words = categorical.word_epochs(_steps({(0, 0, 0): [[0.5, 0], [-0.5, 0]],
+                                            (0, 0, 1): [[2.5, 0], [1.5, 0]]}))
+    (row,) = categorical.per_epoch(words).iter_rows(named=True)
+    assert (row["within"], row["between"], row["ratio"]) == (0.5, 2.0, 4.0)
+
+
+def test_each_replication_starts_a_stage_at_its_own_first_epoch():
+    """Replication 1's HG1 has no epoch 2 (say its log holds none of it): its start is 3."""
+    epochs = _epochs({(0, 1, 2): (0.4, 1.0), (0, 1, 3): (0.2, 1.0),
+                      (1, 1, 3): (0.8, 1.0), (1, 1, 4): (0.2, 1.0)})
+    (hg1,) = categorical.stage_table(epochs).iter_rows(named=True)
+    assert hg1["compression_mean"] == pytest.approx((0.5 + 0.25) / 2)
+    assert hg1["within_mean"] == pytest.approx((0.4 + 0.8) / 2)

@@ -145,3 +145,15 @@ def test_the_test_state_is_the_mean_over_the_words_test_action():
         assert [r[h] for h in H] == [i + r["word"] + 1.0 for i in range(8)]
         assert [r[f"o{i}"] for i in range(8)] == [-float(i) for i in range(8)]
     assert got.schema["h0"] == pl.Float64
+
+
+def test_the_test_states_are_in_replication_then_input_unit_order():
+    rows = [{"replication": r, "stage": 3, "word": w, "word_name": WORDS[w], "level": 0,
+             "hidden": [float(r)] * 8, "output": [0.0] * 8}
+            for w in (2, 0, 1) for r in (1, 0)]
+    steps = pl.DataFrame(rows, schema_overrides={"hidden": pl.Array(pl.Float32, 8),
+                                                 "output": pl.Array(pl.Float32, 8),
+                                                 "stage": pl.UInt8})
+    got = hidden.test_states(steps)
+    assert got.select("replication", "word").rows() == [(0, 0), (0, 1), (0, 2), (1, 0),
+                                                        (1, 1), (1, 2)]

@@ -8,6 +8,8 @@ known from the positions alone.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import polars as pl
 import pytest
@@ -149,3 +151,47 @@ def test_a_word_with_fewer_states_than_the_cap_keeps_them_all():
     assert states.filter(pl.col("when") == "late")["h1"].to_list() == list(range(40))
     states = projection.early_late(_training_steps({0: [0, 1]}, n=41))
     assert states.filter(pl.col("when") == "late")["h1"].to_list() == list(range(0, 41, 2))
+
+
+def test_one_word_alone_gives_no_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "Mean of empty slice" would be an error here
+        _, n = projection.fit(_on_line({("early", 0): [0.0, 1.0], ("late", 0): [2.0, 4.0]}))
+    assert np.isnan(n["between_early"])
+
+
+def test_the_separation_is_measured_in_the_plane_not_along_a_third_axis():
+    """Spreads 4, 2 and 1 along three axes (variances 16 : 4 : 1 of four points each): the
+    plane is the first two; word 0's points differ only along the third, so in the plane
+    they coincide (within 0), and the centroids are 2 apart along the second."""
+    e = np.eye(8)
+    xs = {("early", 0): [e[0] * 4 + e[2], e[0] * 4 - e[2]],
+          ("early", 1): [-e[0] * 4 + 2 * e[1], -e[0] * 4 + 2 * e[1]],
+          ("late", 0): [e[0] * 4 + e[2], e[0] * 4 - e[2]],
+          ("late", 1): [-e[0] * 4 - 2 * e[1], -e[0] * 4 - 2 * e[1]]}
+    rows = [{"replication": 0, "when": when, "word": w, **dict(zip(H, OFFSET + x, strict=True))}
+            for (when, w), points in xs.items() for x in points]
+    _, n = projection.fit(pl.DataFrame(rows))
+    assert n["explained_pc1"] == pytest.approx(128 / 148) and n["explained_pc2"] == (
+        pytest.approx(16 / 148))
+    assert n["within_early"] == pytest.approx(0.0, abs=1e-12)
+    assert n["between_early"] == pytest.approx(math.hypot(8, 2))
+
+
+def test_a_small_spread_is_explained_in_proportion():
+    """(±0.2, 0), (0, ±0.1): sums of squares 0.08 and 0.02 of 0.1, whatever their scale."""
+    e1, e2 = np.eye(8)[0], np.eye(8)[3]
+    rows = [{"replication": 0, "when": when, "word": w, **dict(zip(H, OFFSET + x, strict=True))}
+            for when in ("early", "late")
+            for w, x in enumerate([0.2 * e1, -0.2 * e1, 0.1 * e2, -0.1 * e2])]
+    _, n = projection.fit(pl.DataFrame(rows))
+    assert n["explained_pc1"] == pytest.approx(0.8, abs=1e-12)
+    assert n["explained_pc2"] == pytest.approx(0.2, abs=1e-12)
+
+
+def test_the_table_has_a_column_set_per_measure_and_none_for_the_replication():
+    table = projection.table([{"replication": 4, "explained_pc1": 0.5}])
+    assert table.columns == ["explained_pc1_mean", "explained_pc1_sd", "explained_pc1_min",
+                             "explained_pc1_max", "n_replications"]

@@ -277,3 +277,14 @@ def test_a_number_is_printed_to_its_digits_or_two_significant_below_001():
     assert stats.num(float("nan")) == "–" and stats.num(0.1234, 2) == "0.12"
     assert stats.plural(1, "replication") == "1 replication"
     assert stats.plural(0, "word") == "0 words" and stats.plural(3, "word") == "3 words"
+
+
+def test_a_joint_exactly_at_the_tolerance_is_within_it():
+    """0.0625 is exact in float32 and float64: at a tolerance of 0.0625 it succeeds."""
+    scored = pl.DataFrame({"replication": [0, 0], "stage": [3, 3], "word": [0, 1],
+                           "word_name": ["A", "B"], "level": [0, 0], "final": [0.02, 0.02],
+                           "average": [0.01, 0.01],
+                           "final_max_joint_error": [0.0625, 0.0625001]},
+                          schema_overrides={"final_max_joint_error": pl.Float32})
+    words = fig4.word_table(scored, SimpleNamespace(success_tolerance=0.0625))
+    assert words["success_mean"].to_list() == [1.0, 0.0]

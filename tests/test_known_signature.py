@@ -16,6 +16,7 @@ import pytest
 from known_support import TEST_HIDDEN, TEST_OUTPUT, Plan, known_meta, states
 
 from grounding.analysis import signature
+from grounding.analysis.signature import DRIVEN
 
 META = known_meta()
 HID, OUT = TEST_HIDDEN, TEST_OUTPUT
@@ -180,3 +181,47 @@ def test_the_similarity_is_one_minus_distance_over_the_largest_distance():
     assert signature._similarity(a, b) == pytest.approx(0.0, abs=1e-15)
     four = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(4)
     assert signature._similarity(*four) == pytest.approx(1 - 1 / 4)  # 2 sqrt(4) = 4
+
+
+def test_a_composite_missing_from_a_replication_leaves_the_others_scored():
+    """Two independent composites; the first never reached the test in replication 0."""
+    plan = Plan(words={"A": (), "B": (), "C": (), "D": (), "AB": ("A", "B"), "CD": ("C", "D")})
+    hid = {"A": [.5, 0, 0, 0, 0, 0, 0, 0], "B": [0, 0, .5, 0, 0, 0, 0, 0],
+           "C": [0, 0, 0, 0, .5, 0, 0, 0], "D": [0, 0, 0, 0, 0, 0, .5, 0],
+           "CD": [0, 0, 0, 0, .5, 0, .5, 0]}
+    out = {w: [abs(x) for x in h] for w, h in hid.items()}
+    frame = states({(0, w): (hid[w], out[w]) for w in hid}, plan)
+    per_rep = signature.per_replication(frame, known_meta(plan))
+    assert set(per_rep["word_name"].cast(pl.String)) == {"CD"}
+
+
+def test_a_module_driven_exactly_at_the_threshold_is_driven():
+    at = dict(OUT) | {"CLOSE_LEFT_ARM": [DRIVEN, DRIVEN, 0, 0, 0, 0, 0, 0]}
+    left = _row(signature.per_replication(_states(out=at), META), "GRAB", "left arm")
+    assert left["driven"] and left["drive"] == DRIVEN
+    both = dict(OUT) | {"CLOSE_LEFT_ARM": [DRIVEN, 0, 0, 0, 0, 0, 0, 0],
+                        "CLOSE_RIGHT_ARM": [0, DRIVEN, .7, .7, 0, 0, 0, 0]}
+    assert _row(signature.per_replication(_states(out=both), META), "GRAB", "left arm")["mixed"]
+
+
+def test_the_per_replication_table_is_typed_for_the_studies_that_read_it():
+    per_rep = signature.per_replication(_states(reps=(0, 1)), META)
+    assert per_rep.schema["replication"] == pl.Int16 and per_rep.schema["level"] == pl.Int8
+    assert per_rep.schema["module"] == pl.Enum(["left arm", "right arm", "lifts", "wheels"])
+    assert per_rep.schema["word_name"] == pl.Enum(list(Plan().words))
+    assert per_rep["replication"].to_list() == [0] * 8 + [1] * 8
+
+
+def test_a_tie_between_drivers_goes_to_the_first_in_the_alphabet_every_time():
+    """Two replications, each arm word the left arm's driver in one: 1 against 1."""
+    swapped = dict(OUT) | {"CLOSE_LEFT_ARM": OUT["CLOSE_RIGHT_ARM"],
+                           "CLOSE_RIGHT_ARM": OUT["CLOSE_LEFT_ARM"]}
+    per_rep = signature.per_replication(pl.concat([_states(reps=(0,)),
+                                                   _states(out=swapped, reps=(1,))]), META)
+    for _ in range(20):  # polars' group order varies from call to call
+        table = signature.module_table(per_rep)
+        left = table.filter(pl.col("word_name") == "GRAB", pl.col("module") == "left arm")
+        assert left["driver"].to_list() == ["CLOSE_LEFT_ARM"]
+        assert left["driver_share"].to_list() == [0.5]
+    assert table.select("word_name", "module").rows() == [
+        (w, m) for w in ("GRAB", "CARRY") for m in ("left arm", "right arm", "lifts", "wheels")]

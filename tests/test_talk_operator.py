@@ -145,8 +145,10 @@ def test_a_full_lexicon_is_refused_and_the_words_so_far_kept(run):
         assert op.command("W9").word == "W9"
 
 
-def test_a_failed_teaching_is_undone(run, monkeypatch):
-    with Operator.open(run, epochs=2) as op:
+@pytest.mark.parametrize("learns", ["word_input", "all"])
+def test_a_failed_teaching_is_undone(run, monkeypatch, learns):
+    """Weights, words and the generator (which a rehearsing teaching has drawn from)."""
+    with Operator.open(run, epochs=2, talk={"transfer_learns": learns}) as op:
         before = _state(op)
         calls = []
 
