@@ -24,6 +24,7 @@ from known_support import (
     rms,
     write_known_run,
 )
+from polars.testing import assert_frame_equal
 
 from grounding.analysis import curves, fig4, frames, stats
 from grounding.analysis.collect import STEP_COLUMNS
@@ -288,3 +289,58 @@ def test_a_joint_exactly_at_the_tolerance_is_within_it():
                           schema_overrides={"final_max_joint_error": pl.Float32})
     words = fig4.word_table(scored, SimpleNamespace(success_tolerance=0.0625))
     assert words["success_mean"].to_list() == [1.0, 0.0]
+
+
+def test_the_test_levels_are_named_per_replication(scored):
+    per_rep = fig4.test_levels(scored).sort("replication", "level")
+    assert per_rep["level_name"].to_list() == ["BG", "HG1", "HG2"] * 2
+    assert per_rep["replication"].to_list() == [0, 0, 0, 1, 1, 1]
+
+
+def test_the_fig4_table_is_typed_even_where_nothing_is_known_beside_ours():
+    """A level the paper does not have (HG3, a word taught at the prompt), and no summary."""
+    scored = pl.DataFrame({"replication": [0], "stage": [3], "global_epoch": [9], "level": [3],
+                           "word": [0], "final": [0.2], "average": [0.3]},
+                          schema_overrides={"level": pl.Int8})
+    table = fig4.level_table(scored, None)
+    assert table["level_name"].to_list() == ["HG3"] and table["paper_final"].to_list() == [None]
+    for column in ("paper_final", "summary_final_mean", "summary_final_sd",
+                   "summary_average_mean", "summary_average_sd"):
+        assert table.schema[column] == pl.Float64, column
+
+
+def test_an_actions_final_error_is_its_last_steps_in_any_row_order(run):
+    opened = open_run(run)
+    (f, _) = frames.replication_frames(opened, STEP_COLUMNS)
+    ordered = curves.scored_actions(f.steps, opened.meta)
+    shuffled = curves.scored_actions(f.steps.sample(fraction=1.0, shuffle=True, seed=3),
+                                     opened.meta)
+    assert_frame_equal(shuffled, ordered, rel_tol=1e-12)  # the mean summed in another order
+    assert ordered.columns == ["action", "replication", "stage", "epoch", "trial", "phase",
+                               "word", "word_name", "level", "global_epoch", "final", "average",
+                               "final_max_joint_error"]
+
+
+def test_an_action_missing_its_first_step_is_not_scored(run):
+    """Its last step is there, but not all its steps: no score (a filtered frame)."""
+    opened = open_run(run)
+    (f, _) = frames.replication_frames(opened, STEP_COLUMNS)
+    first = f.steps.row(0, named=True)  # BG epoch 0, trial 0: one action of 4 steps
+    cut = f.steps.filter(~(pl.col("step") == first["step"]))
+    got = curves.scored_actions(cut, opened.meta)
+    assert got.height == curves.scored_actions(f.steps, opened.meta).height - 1
+    assert got.filter(pl.col("stage") == 0, pl.col("epoch") == 0,
+                      pl.col("trial") == 0).height == 0
+
+
+def test_scores_equal_to_the_runners_to_the_bit_differ_by_zero(run):
+    opened = open_run(run)
+    (f, _) = frames.replication_frames(opened, STEP_COLUMNS)
+    s = curves.scored_actions(f.steps, opened.meta)
+    same = s.select(*curves.TRIAL_KEYS, final_posture_error="final",
+                    average_posture_error="average")
+    check = curves.check_trials(s, same)
+    assert (check["max_final_diff"], check["max_average_diff"]) == (0.0, 0.0)
+    none = curves.check_trials(s, same.clear())
+    assert none == {"matched": 0, "scored": s.height, "trials": 0, "max_final_diff": 0.0,
+                    "max_average_diff": 0.0}
