@@ -1,13 +1,15 @@
-"""Mutation testing of the science modules (issue 18): one command, outside the default suite.
+"""Mutation testing of the science, the analysis and the operator: one command, outside the
+default suite.
 
     .venv/bin/python bench/mutation.py [--fresh] [--jobs N] [--check-equivalent]
                                        [--allow-dirty] [--report-only] [MUTANT ...]
 
 Runs mutmut (the `dev` extra installs it) on the modules [tool.mutmut] only_mutate lists in
 pyproject.toml (the network and its kernels, the success rule, the curriculum, grounding
-transfer, the episode loop, scoring, the motor and its kernels, the MCAP container) against the
-tests [tool.grounding.mutation] tests lists, then prints per module the mutants generated,
-killed, survived, timed out and without tests, and the score:
+transfer, the episode loop, scoring, the motor and its kernels, the MCAP container; the
+analysis's modules that compute a result; the operator) against the tests
+[tool.grounding.mutation] tests lists, then prints per module the mutants generated, killed,
+survived, timed out and without tests, and the score:
 
     score = (killed + timeout) / (generated - equivalent)
 
@@ -16,8 +18,8 @@ reason no test can tell it from the original.  A listed mutant is not tried (it 
 every test that reaches it, for nothing): it is marked skipped before mutmut runs, unless
 ``--check-equivalent``, which tries them all and fails if one is killed.  The same table,
 and every survivor's diff, go to mutants/results.md and mutants/results.json.  Exit status 1
-if the score is below 90 %, or if a mutant listed as equivalent no longer exists or was
-killed (the list is then out of date).
+if a module's score is below 95 % (so the whole run's too), or if a mutant listed as
+equivalent no longer exists or was killed (the list is then out of date).
 
 mutmut keeps its verdicts in mutants/: a second run tries only the mutants of functions that
 changed and re-tries survivors that new or changed tests cover.  ``--fresh`` starts from
@@ -41,6 +43,11 @@ staging copy the ``@jit`` lines are commented out (line numbers unchanged) and N
 is set: the kernels run as the plain Python they are written in, which tests/test_kernels.py
 holds to the bit against its references, and are mutated like everything else.
 
+Why some functions are marked.  The functions [tool.grounding.mutation] not_mutated names (globs:
+the analysis's figure drawing) get ``# pragma: no mutate block`` after their header in the
+staging copy, so that mutmut leaves them whole: a figure is drawn from tables the tests check,
+and a colour or a font size changed is no behaviour a test should pin.
+
 The source tree is only read.  A modified product .py file (a hand-applied mutation, say) stops
 the run before anything is copied, unless ``--allow-dirty``.
 """
@@ -48,8 +55,10 @@ the run before anything is copied, unless ``--allow-dirty``.
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import filecmp
+import fnmatch
 import json
 import os
 import re
@@ -65,7 +74,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 STAGE = ROOT / "mutants"
 EQUIVALENT = ROOT / "bench" / "mutation_equivalent.toml"
-TARGET = 0.90
+TARGET = 0.95  # every module's score, and so the whole run's
 JIT_LINE = re.compile(r"^@jit\s*$")
 STATUS = {  # mutmut's exit codes (mutmut.stats.status_by_exit_code), as counted here
     1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped",
@@ -114,26 +123,59 @@ def _sync_tree(src: Path, dst: Path, transform=None) -> None:
                 path.unlink()
 
 
-def _unjit(path: Path) -> str | None:
-    """A kernel module with its ``@jit`` decorators commented out; None for other files."""
+def _unjit(text: str) -> str:
+    """A kernel module's text with its ``@jit`` decorators commented out."""
+    if "numba" not in text:
+        return text
+    return "".join("# @jit  (off for the mutation run: bench/mutation.py)\n"
+                   if JIT_LINE.match(line) else line for line in text.splitlines(True))
+
+
+def _header_ends(text: str, names: list[str]) -> list[int]:
+    """The line (0-based) on which the header of each function whose name matches one of
+    ``names`` (globs) ends: the line of the colon before its body."""
+    tree = ast.parse(text)
+    ends = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and any(
+                fnmatch.fnmatchcase(node.name, n) for n in names):
+            ends.append(node.body[0].lineno - 2)  # bodies start on the line after the colon
+    return ends
+
+
+def _unmutated(text: str, names: list[str]) -> str:
+    """``text`` with ``# pragma: no mutate block`` after the header of each function that
+    ``names`` matches, so that mutmut leaves the whole function alone (line numbers kept)."""
+    lines = text.splitlines(True)
+    for i in _header_ends(text, names):
+        line = lines[i].rstrip("\n")
+        if "#" in line or not line.rstrip().endswith(":"):
+            raise SystemExit(f"cannot mark the function ending its header on line {i + 1} "
+                             f"as not mutated: {line!r}")
+        lines[i] = line + "  # pragma: no mutate block\n"
+    return "".join(lines)
+
+
+def _staged(path: Path, names: list[str]) -> str | None:
+    """What the staging tree holds of a package file (None: the file as it is)."""
     if path.suffix != ".py":
         return None
     text = path.read_text()
-    if "numba" not in text:
-        return None
-    return "".join("# @jit  (off for the mutation run: bench/mutation.py)\n"
-                   if JIT_LINE.match(line) else line for line in text.splitlines(True))
+    staged = _unmutated(_unjit(text), names) if names else _unjit(text)
+    return None if staged == text else staged
 
 
 def build_stage(pyproject: dict) -> None:
     """mutants/: the package under grounding/, tests/, and pyproject.toml for mutmut."""
     mapping = pyproject["tool"]["setuptools"]["package-dir"]
+    not_mutated = pyproject["tool"]["grounding"]["mutation"].get("not_mutated", [])
     folders = sorted(set(mapping.values()))
     for name, folder in mapping.items():
         if any(folder != f and folder.startswith(f + "/") for f in folders):
             continue  # copied with its parent folder
         sub = name.removeprefix("grounding.")
-        _sync_tree(ROOT / folder, STAGE / "grounding" / sub, _unjit)
+        _sync_tree(ROOT / folder, STAGE / "grounding" / sub,
+                   lambda path: _staged(path, not_mutated))
     _sync_tree(ROOT / "tests", STAGE / "tests")
     _sync_file(ROOT / "pyproject.toml", STAGE / "pyproject.toml",
                _serial((ROOT / "pyproject.toml").read_text()))
@@ -259,6 +301,8 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
                     survivors.append(name)
         gen = len(v)
         score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"], 1)
+        if score < TARGET:
+            problems.append(f"{module}: {100 * score:.1f} %, below {100 * TARGET:.0f} %")
         rows.append(dict(module=module, generated=gen, killed=c["killed"],
                          timeout=c["timeout"], survived=c["survived"], no_tests=c["no tests"],
                          equivalent=c["equivalent"], score=score))
