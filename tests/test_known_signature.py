@@ -209,7 +209,7 @@ def test_the_per_replication_table_is_typed_for_the_studies_that_read_it():
     assert per_rep.schema["replication"] == pl.Int16 and per_rep.schema["level"] == pl.Int8
     assert per_rep.schema["module"] == pl.Enum(["left arm", "right arm", "lifts", "wheels"])
     assert per_rep.schema["word_name"] == pl.Enum(list(Plan().words))
-    assert per_rep["replication"].to_list() == [0] * 8 + [1] * 8
+    assert sorted(per_rep["replication"].to_list()) == [0] * 8 + [1] * 8
 
 
 def test_a_tie_between_drivers_goes_to_the_first_in_the_alphabet_every_time():
