@@ -344,3 +344,31 @@ def test_scores_equal_to_the_runners_to_the_bit_differ_by_zero(run):
     none = curves.check_trials(s, same.clear())
     assert none == {"matched": 0, "scored": s.height, "trials": 0, "max_final_diff": 0.0,
                     "max_average_diff": 0.0}
+
+
+def test_a_log_of_trials_only_is_scored_from_the_runners_trial_rows(run):
+    """The same trials, their scores from /trial instead of the angles: equal to the bit
+    where the runner's float32 allows, no largest joint error, and a note."""
+    from grounding.analysis import collect
+
+    opened = open_run(run)
+    (f, _) = frames.replication_frames(opened, STEP_COLUMNS)
+    from_angles = curves.scored_actions(f.steps, opened.meta)
+    from_trials = collect.scored_from_trials(f.trials)
+    assert from_trials.columns == from_angles.columns
+    assert from_trials.schema["final"] == pl.Float64
+    assert from_trials.schema["final_max_joint_error"] == pl.Float32
+    assert from_trials["final_max_joint_error"].is_null().all()
+    # an action is named by its first step: the trial's, or (from the angles) its scored one's
+    assert from_trials["action"].to_list() == f.trials["first_step"].cast(pl.Int64).to_list()
+    assert_frame_equal(from_trials.drop("final_max_joint_error", "action"),
+                       from_angles.drop("final_max_joint_error", "action"), check_dtypes=False,
+                       abs_tol=1e-6)
+    trials_only = frames.ReplicationFrames(0, f.steps.clear(), f.trials, True)
+    partial = collect.reduce_replication(trials_only, opened)
+    assert partial.notes == ["Replication 0 logged trials only (no steps): its curves use "
+                             "the runner's /trial scores and it has no hidden states."]
+    assert partial.check == {} and partial.n_steps == 0 and partial.test_states.height == 0
+    assert partial.scored.height == from_angles.height
+    nothing = frames.ReplicationFrames(0, f.steps.clear(), f.trials.clear(), False)
+    assert collect.reduce_replication(nothing, opened).notes == []

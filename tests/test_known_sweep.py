@@ -160,3 +160,101 @@ def test_a_sweep_folder_of_the_wrong_shape_is_one_line(sweep, tmp_path):
     (bad / "sweep.json").write_text(json.dumps(meta | {"tasks": []}))
     with pytest.raises(AnalysisError, match="the sweep has no tasks"):
         sweep_table(bad)
+
+
+def test_the_whole_report_of_the_sweep_reads_so(sweep):
+    out, meta = sweep
+    assert sweep_report(sweep_table(out), meta) == """\
+# Sweep: 2 combinations × 3 seeds
+
+6 tasks: 4 complete, 1 failed, 1 not run.
+Command: `grounding sweep --grid ...`.
+Grid: `network.architecture` = modular, full; `seed` = 7.
+Seeds: task s of a combination is its replication s (seed `SeedSequence([config.seed, s])`), \
+as in `grounding run --replications N`.
+One row per task: `results.parquet`.
+
+## Test RMS posture error per level (rad)
+
+Mean ± sd over the complete seeds of each combination; the paper's final errors: BG 0.08, \
+HG1 0.05.
+
+| network.architecture | run_seed | n | BG final | BG average | HG1 final | HG1 average |
+|---|---|---|---|---|---|---|
+| modular | 7 | 3 | 0.250 ± 0.087 | 0.300 ± 0.150 | 0.500 ± 0.200 | 0.600 ± 0.200 |
+| full | 7 | 1 | 0.050 | 0.100 | 0.200 | 0.300 |
+
+## Success rates
+
+Share of the words executed successfully at test (every driven joint within the success \
+tolerance of the demonstrator's at the last step), over the complete seeds.
+
+| network.architecture | run_seed | n | BG | HG1 | all words |
+|---|---|---|---|---|---|
+| modular | 7 | 3 | 50 % | 67 % | 56 % |
+| full | 7 | 1 | 100 % | 100 % | 100 % |
+
+## Failed tasks
+
+- `network.architecture=full,seed=7` seed 1: a weight became NaN in HG1 epoch 0
+"""
+
+
+def _one_combination(tmp_path, results: list[dict | None], grid: dict, values: dict,
+                     name: str = "c") -> tuple:
+    out = tmp_path / "sweep"
+    (out / name).mkdir(parents=True)
+    tasks = [{"combination": name, "seed": s, "result": f"{name}/rep-00{s}.json",
+              "log": f"{name}/rep-00{s}.mcap"} for s in range(len(results))]
+    for s, r in enumerate(results):
+        if r is not None:
+            (out / name / f"rep-00{s}.json").write_text(json.dumps(r))
+    meta = {"format": SWEEP_FORMAT, "format_version": SWEEP_FORMAT_VERSION, "grid": grid,
+            "seeds": len(results), "combinations": [{"name": name, "values": values}],
+            "tasks": tasks, "base_config": "", "log_level": "trials", "status": "complete"}
+    (out / "sweep.json").write_text(json.dumps(meta))
+    return out, meta
+
+
+def test_grid_values_of_every_type_print_as_toml_writes_them(tmp_path):
+    """Two seeds, both complete: mean ± sd; one combination, and floats, booleans and lists
+    in the grid."""
+    grid = {"curriculum.hg_learning_rate": [0.03], "sim.wheel_collision": [True],
+            "x.pair": [[0.5, 2.5]], "y.off": [False]}
+    values = {"curriculum.hg_learning_rate": 0.03, "sim.wheel_collision": True,
+              "x.pair": [0.5, 2.5], "y.off": False}
+    out, meta = _one_combination(tmp_path, [_result(0, 0), _result(0, 1)], grid, values)
+    text = sweep_report(sweep_table(out), meta)
+    assert text.startswith("# Sweep: 1 combination × 2 seeds\n")
+    assert ("Grid: `curriculum.hg_learning_rate` = 0.03; `sim.wheel_collision` = true; "
+            "`x.pair` = [0.5, 2.5]; `y.off` = false.") in text
+    assert "| 0.03 | true | [0.5, 2.5] | false | 2 | 0.275 ± 0.106 |" in text
+    table = sweep_table(out)
+    assert table["sim.wheel_collision"].to_list() == [True, True]
+
+
+def test_one_task_interrupted_and_one_never_run_leave_the_table_typed(tmp_path):
+    stopped = _result(0, 0) | {"completed": False, "words": {}, "levels": {}}
+    out, meta = _one_combination(tmp_path, [stopped, None], {"seed": [1]}, {"seed": 1})
+    table = sweep_table(out)
+    assert table["status"].to_list() == ["interrupted", "not run"]
+    assert table["success_rate"].to_list() == [None, None]
+    for column, dtype in (("success_rate", pl.Float64), ("replication_seed", pl.Int64),
+                          ("steps", pl.Int64), ("seed", pl.Int64), ("error", pl.String)):
+        assert table.schema[column] == dtype, column
+    text = sweep_report(table, meta)
+    assert "# Sweep: 1 combination × 2 seeds" in text
+    assert "2 tasks: 1 interrupted, 1 not run." in text
+    assert "| 1 | 0 | – | –" not in text  # no level columns: no task reached the test
+    assert text.splitlines()[-3:] == ["| run_seed | n | all words |", "|---|---|---|",
+                                      "| 1 | 0 | – |"]
+
+
+def test_a_sweep_of_one_task_and_a_task_of_an_unknown_combination(tmp_path):
+    out, meta = _one_combination(tmp_path, [_result(0, 0)], {"seed": [1]}, {"seed": 1})
+    table = sweep_table(out)
+    assert table.height == 1 and table["final_rms_BG"].to_list() == [pytest.approx(0.2)]
+    assert sweep_report(table, meta).startswith("# Sweep: 1 combination × 1 seed\n")
+    meta["tasks"][0]["combination"] = "elsewhere"
+    (out / "sweep.json").write_text(json.dumps(meta))
+    assert sweep_table(out)["run_seed"].to_list() == [None]
