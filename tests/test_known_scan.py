@@ -28,6 +28,7 @@ from known_support import (
 from polars.testing import assert_frame_equal
 
 from grounding.analysis import ScanStats, frames, scan_run, scan_trials
+from grounding.analysis.source import open_run
 from grounding.logging import schema
 from grounding.logging.errors import IncompleteLogWarning
 
@@ -173,3 +174,51 @@ def test_a_talk_sessions_log_is_read_whole_and_filtered(tmp_path):
     test = scan_run(path, stats=stats).filter(pl.col("stage") == 3).collect()
     assert test.height == 20 and stats.chunks_probed == 0
     assert stats.chunks_read == stats.chunks_total
+
+
+def test_head_opens_the_next_log_only_for_rows_it_still_needs(run):
+    one = ScanStats()
+    assert scan_run(run, stats=one).select("step").head(164).collect().height == 164
+    assert one.files == 1  # the first log held them all
+    two = ScanStats()
+    got = scan_run(run, stats=two).select("step", "replication").head(165).collect()
+    assert got["replication"].to_list()[-2:] == [0, 1] and two.files == 2
+
+
+def test_head_of_an_unfinished_log_warns_too(tmp_path):
+    path = tmp_path / "rep-000.mcap"
+    write_known_log(path, PLAN, known_act, chunk_size=2000)
+    path.write_bytes(path.read_bytes()[:-200])
+    with pytest.warns(IncompleteLogWarning, match="never finished"):
+        assert scan_run(path).head(5).collect().height == 5
+
+
+def test_the_trial_scan_counts_what_it_reads(run):
+    stats = ScanStats()
+    scan_trials(run, stats=stats).select("stage").collect()
+    assert stats.files == 2 and stats.rows == 2 * sum(TRIALS.values()) and stats.bytes_read > 0
+    assert stats.fields == {"stage"}
+
+
+def test_a_scan_checks_crcs_only_when_asked(tmp_path):
+    """A chunk's stored CRC changed, its data intact: read as it is by default, refused with
+    ``verify_crc``."""
+    from mcap.opcode import Opcode
+
+    from grounding.logging.errors import LogFormatError
+    from grounding.logging.records import Records
+
+    path = tmp_path / "rep-000.mcap"
+    write_known_log(path, PLAN, known_act, chunk_size=2000)
+    data = bytearray(path.read_bytes())
+    # a chunk of steps and trials (the writer's first holds none); its CRC follows the start
+    # and end times and the uncompressed size
+    body = [at for op, at, _ in Records(data) if op == Opcode.CHUNK][1]
+    crc = body + 24
+    data[crc:crc + 4] = bytes(b ^ 0xFF for b in data[crc:crc + 4])
+    path.write_bytes(bytes(data))
+    run = open_run(path, verify=False)  # the data section's own CRC is not checked either
+    for scan in (scan_run, scan_trials):
+        assert scan(run).select("stage").collect().height > 0
+        with pytest.raises(LogFormatError, match="CRC"):
+            scan(run, verify_crc=True).select("stage").collect()

@@ -266,3 +266,35 @@ def test_the_teacher_hears_each_epoch_and_can_stop_the_teaching(op):
     heard.clear()
     reply = c.Conversation(op, teacher).handle(":teach WAVE 1")
     assert heard == [("WAVE", 0, 1), ("WAVE", 1, 1)] and finished == ["WAVE", "WAVE"]
+
+
+def test_a_command_line_is_answered_with_its_performance(op):
+    talk = c.Conversation(op)
+    assert talk.done is False and talk.taught == set()
+    reply = talk.handle("grab")
+    assert reply.ok and reply.text.splitlines()[0].startswith("GRAB (HG1): final RMS ")
+    assert len(reply.text.splitlines()) == 3 and "  imitator " in reply.text
+
+
+def test_a_failed_teaching_and_a_failed_write_are_errors_that_say_what_is_kept(op, monkeypatch):
+    from grounding.learner.episode import TrainingError
+    from grounding.logging.errors import LogWriteError
+
+    def nan(ctx, lr):
+        raise TrainingError("a weight became NaN while learning WAVE")
+
+    monkeypatch.setattr(op.session, "transfer", nan)
+    talk = c.Conversation(op)
+    reply = talk.handle("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD")
+    assert reply == c.Reply(False, "error: a weight became NaN while learning WAVE; the "
+                                   "network, words and random state are back to what they "
+                                   "were before")
+    assert "WAVE" not in talk.taught
+
+    def full(name):
+        raise LogWriteError("rep.mcap: No space left on device")
+
+    monkeypatch.setattr(op, "command", full)
+    assert talk.handle("GRAB") == c.Reply(False, "error: rep.mcap: No space left on device "
+                                                 "(what was learned is kept: :save PATH "
+                                                 "writes it)")
