@@ -222,3 +222,18 @@ def test_a_scan_checks_crcs_only_when_asked(tmp_path):
         assert scan(run).select("stage").collect().height > 0
         with pytest.raises(LogFormatError, match="CRC"):
             scan(run, verify_crc=True).select("stage").collect()
+
+
+def test_a_count_needs_no_column_and_the_first_epoch_is_a_key_like_any(run):
+    assert scan_run(run).select(pl.len()).collect().item() == 2 * 164
+    assert scan_trials(run).select(pl.len()).collect().item() == 2 * 29
+    stats = ScanStats()
+    first = scan_run(run, stats=stats).filter(pl.col("stage") == 0, pl.col("epoch") == 0)
+    assert first.select(pl.len()).collect().item() == 2 * 12  # 3 imitations of 4 steps
+    assert stats.files == 2 and stats.files_skipped == 0
+
+
+def test_the_eager_frames_take_an_opened_run_too(run):
+    opened = open_run(run)
+    assert frames.steps(opened, ["hidden"]).height == 2 * 164
+    assert frames.trials(opened).height == 2 * 29

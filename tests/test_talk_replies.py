@@ -298,3 +298,75 @@ def test_a_failed_teaching_and_a_failed_write_are_errors_that_say_what_is_kept(o
     assert talk.handle("GRAB") == c.Reply(False, "error: rep.mcap: No space left on device "
                                                  "(what was learned is kept: :save PATH "
                                                  "writes it)")
+
+
+def test_an_unknown_command_suggests_at_most_two_near_ones_joined_by_commas(op):
+    talk = c.Conversation(op)
+    assert talk.handle(":ate").text == ("error: unknown command :ate; did you mean :test, "
+                                        ":save?")  # :teach is as near, a third
+    assert talk.handle(":tesch").text == ("error: unknown command :tesch; did you mean :teach, "
+                                          ":test?")
+
+
+def test_teach_without_epochs_takes_the_configs_and_0_epochs_are_allowed(op):
+    talk = c.Conversation(op)
+    talk.handle("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD")
+    assert op.epochs_logged["HG1"] == 3
+    reply = talk.handle(":teach WAVE")
+    assert reply.ok and ": 3 epochs, 3 trials" in reply.text.splitlines()[0]
+    assert op.epochs_logged["HG1"] == 6
+    zero = talk.handle(":teach WAVE 0")
+    assert zero.ok and ": 0 epochs, 0 trials" in zero.text.splitlines()[0]
+
+
+def test_a_bad_teach_opens_no_progress_and_a_teach_can_be_stopped(op):
+    opened = []
+
+    def teacher(name):
+        opened.append(name)
+        return (lambda done, asked: None, lambda: len(opened) > 1 and op.epochs_logged[
+            "HG1"] >= 4, lambda: None)
+
+    talk = c.Conversation(op, teacher)
+    talk.handle("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD")  # 3 epochs
+    assert not talk.handle(":teach WAVE -1").ok and opened == ["WAVE"]
+    reply = talk.handle(":teach WAVE 5")
+    assert reply.ok and "1 of 5 epochs (stopped)" in reply.text.splitlines()[0]
+
+
+def test_save_answers_with_the_command_that_talks_from_it(op, tmp_path):
+    path = tmp_path / "a b.npz"
+    reply = c.Conversation(op).handle(f":save '{path}'")
+    assert reply.text == f"saved {path} (talk from it again: grounding talk '{path}')"
+    again = c.Conversation(op).handle(f":save '{path}'")
+    assert not again.ok and "is a folder" not in again.text and "exists" in again.text
+
+
+def test_the_words_list_says_which_words_are_taught_and_when(op):
+    talk = c.Conversation(op)
+    talk.handle("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD")
+    lines = talk.handle(":words").text.split("\n")
+    assert len(lines) == 1 + 17 + 1
+    by_word = {line.split()[1]: line for line in lines[1:-1]}
+    assert by_word["GRAB"].endswith("HG1    CLOSE_LEFT_ARM and CLOSE_RIGHT_ARM")
+    assert by_word["CARRY"].endswith("GRAB and MOVE_FORWARD   (not taught yet)")
+    assert by_word["WAVE"] == ("  16  WAVE             HG1    LIFT_LEFT_ARM and MOVE_BACKWARD"
+                               "   (taught this session)")
+    assert lines[-1] == "9 of 26 input units free"
+
+
+def test_a_failed_teach_is_undone_like_a_failed_description(op, monkeypatch):
+    from grounding.learner.episode import TrainingError
+
+    op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"), epochs=1)
+    before = (op.network.weights().w_in.tobytes(), op.rng.bit_generator.state,
+              set(op.taught))
+
+    def nan(ctx, lr):
+        raise TrainingError("a weight became NaN")
+
+    monkeypatch.setattr(op.session, "transfer", nan)
+    with pytest.raises(TrainingError):
+        op.teach("WAVE", 2)
+    assert (op.network.weights().w_in.tobytes(), op.rng.bit_generator.state,
+            set(op.taught)) == before
