@@ -370,3 +370,38 @@ def test_a_failed_teach_is_undone_like_a_failed_description(op, monkeypatch):
         op.teach("WAVE", 2)
     assert (op.network.weights().w_in.tobytes(), op.rng.bit_generator.state,
             set(op.taught)) == before
+
+
+def test_a_session_logs_each_lexicon_in_a_file_of_its_own_beside_the_checkpoint(checkpoint,
+                                                                               tmp_path):
+    """A command, then a description (a new word, so a new file whose head names it): two
+    logs, one step counter, the talk record tying them together."""
+    from grounding.logging.reader import read_log
+
+    fresh = Checkpoint.load(checkpoint.save(tmp_path / "cp.npz"))
+    (tmp_path / "talk-000.mcap").write_bytes(b"")  # taken by another session
+    with Operator(fresh, source="cp.npz", log_dir=tmp_path) as op:
+        assert op.log_paths == [tmp_path / "talk-001.mcap"] and op.log.path == op.log_paths[0]
+        op.command("GRAB")
+        op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"), epochs=1)
+        paths, end = op.log_paths, op.step
+    assert [p.name for p in paths] == ["talk-001.mcap", "talk-002.mcap"]
+    first, second = (read_log(p) for p in paths)
+    assert first.complete and second.complete
+    assert first.words[:16] == [w.name for w in fresh.lexicon.words.values()][:16]
+    assert first.words[16] == "" and second.words[16] == "WAVE" and len(second.words) == 26
+    assert first.steps["step"].tolist() == list(range(1234, 1242))
+    assert second.steps["step"][0] == 1242 and second.steps["step"][-1] == end - 1
+    talk = [log.metadata["talk"] for log in (first, second)]
+    assert [t["part"] for t in talk] == ["0", "1"]
+    assert {t["session"] for t in talk} == {"talk-001.mcap"}
+    assert [t["first_step"] for t in talk] == ["1234", "1242"]
+    assert talk[0]["checkpoint"] == "cp.npz" and talk[0]["checkpoint_stage"] == "HG1"
+    assert talk[0]["transfer_learns"] == "word_input"
+    run = first.metadata["run"]
+    assert (run["seed"], run["replication"], run["replication_seed"]) == ("4", "2", "777")
+    assert "[curriculum]" in first.metadata["config"]["toml"]
+    assert "descriptions" in first.metadata["lexicon"]["toml"]
+    assert "WAVE" in second.metadata["lexicon"]["toml"] and "body" in first.metadata
+    trials = np.concatenate([first.trials["stage"], second.trials["stage"]])
+    assert set(trials) == {1, 3}  # teaching epochs under HG1, every performance under TEST
