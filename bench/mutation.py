@@ -286,6 +286,7 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
     table = ["| module | generated | killed | timeout | survived | no tests | equivalent | "
              "score |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     survivors: list[str] = []
+    unchecked: list[str] = []
     for module, v in by_module.items():
         c: Counter = Counter()
         for name, status in v.items():
@@ -297,7 +298,9 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
                     c["equivalent"] += 1
             else:
                 c[status if status in ("killed", "timeout", "no tests") else "survived"] += 1
-                if status not in ("killed", "timeout"):
+                if status == "not checked":  # a run of some mutants only (MUTANT ...)
+                    unchecked.append(name)
+                elif status not in ("killed", "timeout"):
                     survivors.append(name)
         gen = len(v)
         score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"], 1)
@@ -321,7 +324,7 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
     if wall is not None:
         text += f"\n\nwall time of `mutmut run`: {wall / 60:.1f} min"
     data = {"modules": rows, "totals": dict(totals), "score": score, "wall_s": wall,
-            "survivors": survivors, "problems": problems}
+            "survivors": survivors, "not_checked": unchecked, "problems": problems}
     return text, data, score, problems
 
 
@@ -413,8 +416,9 @@ def main() -> int:
         lines += [f"- `{n}`: {r}" for n, r in equivalent.items()]
     (STAGE / "results.md").write_text("\n".join(lines) + "\n")
     (STAGE / "results.json").write_text(json.dumps(data, indent=1))
-    print(f"\n{len(data['survivors'])} survivors not listed as equivalent; "
-          f"details: {STAGE.relative_to(ROOT)}/results.md")
+    print(f"\n{len(data['survivors'])} survivors not listed as equivalent"
+          + (f" and {len(data['not_checked'])} mutants not tried yet" if data["not_checked"]
+             else "") + f"; details: {STAGE.relative_to(ROOT)}/results.md")
     for p in problems:
         print(p, file=sys.stderr)
     return 0 if score >= TARGET and not problems else 1
