@@ -77,3 +77,11 @@ def test_a_composite_whose_parts_went_untested_is_left_out():
     per_rep = excess.excess_per_replication(partial, META)
     assert sorted(per_rep.filter(word_name="ABC")["replication"]) == [0]
     assert excess.excess_per_replication(partial.filter(word_name="A"), META).height == 0
+
+
+def test_one_composite_level_has_no_trend_to_judge():
+    one = scored().filter(pl.col("word_name") != "ABC")
+    text = excess.sentence(excess.level_excess(excess.excess_per_replication(one, META)))
+    assert text == ("Observed minus predicted error, mean over each level's composite words: "
+                    "HG1 final +0.010 rad, average +0.051. With one composite level there is no "
+                    "trend to judge.")

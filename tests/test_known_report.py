@@ -15,6 +15,7 @@ import json
 import math
 import re
 import statistics
+from pathlib import Path
 
 import numpy as np
 import polars as pl
@@ -542,3 +543,26 @@ def test_a_report_is_never_written_over_and_needs_something_to_analyse(known, tm
     with pytest.raises(AnalysisError, match="nothing to analyse"):
         write_report(empty, tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()
+
+
+def test_two_worker_processes_reduce_the_replications_as_one_does(known):
+    """The pool (spawned processes, the default for two logs or more) against one process."""
+    from grounding.analysis.collect import collect
+    from grounding.analysis.source import open_run
+
+    run = open_run(known["run"])
+    one, two = collect(run, workers=1), collect(open_run(known["run"]))
+    assert [p.replication for p in two.partials] == [0, 1]
+    for name in ("scored", "test_states", "word_epochs", "early_late"):
+        assert two.cat(name).equals(one.cat(name)), name
+    assert two.n_steps == one.n_steps == 328 and two.seconds > 0
+
+
+def test_a_single_logs_report_goes_beside_it():
+    from grounding.analysis.report import default_out
+    from grounding.analysis.source import Run
+
+    log = Run(path=Path("/runs/a/talk-003.mcap"), is_folder=False, logs=[], meta=None)
+    assert default_out(log) == Path("/runs/a/talk-003-report")
+    folder = Run(path=Path("/runs/a"), is_folder=True, logs=[], meta=None)
+    assert default_out(folder) == Path("/runs/a/report")

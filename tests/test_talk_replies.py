@@ -405,3 +405,25 @@ def test_a_session_logs_each_lexicon_in_a_file_of_its_own_beside_the_checkpoint(
     assert "WAVE" in second.metadata["lexicon"]["toml"] and "body" in first.metadata
     trials = np.concatenate([first.trials["stage"], second.trials["stage"]])
     assert set(trials) == {1, 3}  # teaching epochs under HG1, every performance under TEST
+
+
+def test_a_live_view_follows_the_session_across_its_logs(checkpoint, tmp_path):
+    """One recording for the whole session, its words renewed when a word is taught; with no
+    log folder the view alone."""
+    fresh = Checkpoint.load(checkpoint.save(tmp_path / "cp.npz"))
+    view = tmp_path / "live.rrd"
+    with Operator(fresh, log_dir=tmp_path, live=f"save={view}") as op:
+        sink = op.log.sink
+        assert sink is not op.log._current and op.session.sink is sink
+        op.command("GRAB")
+        op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"), epochs=1)
+        assert op.log.sink is sink and sink.words[16] == "WAVE"
+        assert [p.name for p in op.log_paths] == ["talk-000.mcap", "talk-001.mcap"]
+    assert view.stat().st_size > 1000
+    alone = tmp_path / "alone.rrd"
+    with Operator(fresh, live=f"save={alone}") as op:
+        assert op.log_paths == [] and op.log.path is None
+        op.command("GRAB")
+    assert alone.stat().st_size > 1000
+    with pytest.raises(Exception, match="save=FILE"):
+        Operator(fresh, live="nowhere")
