@@ -35,6 +35,7 @@ from known_support import (
 )
 from report_reading import paragraph, section, shows, shows_mean_sd, table
 from report_support import undrawn_save
+from report_text import EXPLANATIONS, FILES
 
 from grounding.analysis import plots
 from grounding.analysis.errors import AnalysisError
@@ -513,15 +514,23 @@ def test_a_word_never_rehearsed_in_hg2_ends_its_curve_in_hg1(single):
 
 
 # ------------------------------------------------------------------ the report's own files
-def test_the_files_table_lists_every_file_of_the_report_and_nothing_else(known):
+def test_the_files_table_lists_every_file_of_the_report_and_what_it_holds(known):
     rows = table(section(known["md"], "Files of this report"), "file")
-    listed = {name.strip("`") for name in rows}
-    assert listed == {p.name for p in known["out"].iterdir()}
-    assert rows["`report.md`"]["contents"] == "this report (Markdown)"
-    assert rows["`fig4_levels.parquet`"]["contents"] == (
-        "Fig. 4 values per level (ours, the paper's, summary.json)")
+    assert {name.strip("`"): r["contents"] for name, r in rows.items()} == FILES
+    assert set(FILES) == {p.name for p in known["out"].iterdir()}
     html = (known["out"] / "report.html").read_text()
     assert html.startswith("<!DOCTYPE html>") and "<title>Report: run</title>" in html
+
+
+def test_the_report_explains_its_tables_and_figures_in_its_own_words(known):
+    """Every explanation, caption and note of the report (tests/report_text.py) is one of its
+    paragraphs, and so is the per-word table's caption with the run's tolerance."""
+    paras = {p.strip() for p in known["md"].split("\n\n")}
+    missing = [text for text in EXPLANATIONS if text not in paras]
+    assert missing == []
+    assert ("*Each word at test. Success: every joint within 0.1 rad of the demonstrator's at "
+            "the last step (not a paper measure), share of replications.*") in paras
+    assert "This run is incomplete or unusual" not in known["md"]  # a complete run: no notes
 
 
 def test_a_report_is_never_written_over_and_needs_something_to_analyse(known, tmp_path):
