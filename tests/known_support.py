@@ -79,7 +79,8 @@ class Plan:
                 f"hg2_epochs = {hg2}\ntransfer = \"{self.transfer}\"\n"
                 f"rehearse_in_hg2 = {str(self.rehearse_in_hg2).lower()}\n"
                 "bg_learning_rate = 0.05\nhg_learning_rate = 0.01\n\n"
-                f"[scoring]\nsuccess_tolerance = {self.tolerance}\n")
+                f"[scoring]\nsuccess_tolerance = {self.tolerance}\n\n"
+                "[sim]\nmotor = \"servo\"\n")
 
     def metadata(self, replication: int = 0) -> dict[str, dict[str, str]]:
         names = list(self.words)

@@ -4,14 +4,6 @@ its explanations, captions and notes, and what its files table says each file ho
 changes on purpose changes these with it."""
 
 EXPLANATIONS = [
-    'Model and experiment: Cangelosi & Riga (2006), *An embodied model for sensorimotor '
-    'grounding and grounding transfer*, Cognitive Science 30. Errors are RMS posture errors in '
-    "radians over the imitator's 8 driven joints against the demonstrator's; replications are "
-    'independent networks, and every ± is one standard deviation over them.',
-    '*From the `config` metadata of the logs.*',
-    "*The lexicon (from the logs' `lexicon` metadata); a word's level is one more than the "
-    'highest level among its defining words.*',
-    'The full resolved configuration:',
     "*Test stage, mean ± sd over replications of the mean over the level's words. The paper "
     '(section 3) gives the final errors in its text and the average errors only as the bars of '
     'Fig. 4 (no numbers).*',
@@ -54,6 +46,12 @@ EXPLANATIONS = [
     'in the plane of the first two principal components (one fit for both).*',
     '*Left: motor drive of each module per word (mean over replications). Middle and right: '
     'hidden activity and motor drive per level (mean ± sd over replications).*',
+    '*From the `config` metadata of the logs.*',
+    "*The lexicon (from the logs' `lexicon` metadata); a word's level is one more than the "
+    'highest level among its defining words.*',
+    'The full resolved configuration, as every log carries it:',
+    '[sim]\nmotor = "servo"\n```',
+    "*The first log's `run` metadata record, and the run folder's manifest.*",
     '*Tables are parquet (read with `polars.read_parquet`); every ± in them is a `_sd` column.*',
 ]
 FILES = {

@@ -109,7 +109,7 @@ def test_a_real_runs_report_prints_each_words_errors_and_success_from_the_result
     md = (smoke_report.folder / "report.md").read_text()
     results = [json.loads(p.read_text()) for p in sorted(logged_smoke.glob("rep-*.json"))]
     tol = 0.1
-    rows = table(section(md, "Against the paper: errors after training (Fig. 4)"), "word")
+    rows = table(section(md, "Each word at test"), "word")
     assert set(rows) == set(results[0]["words"])
     for word, row in rows.items():
         ws = [r["words"][word] for r in results]
@@ -127,7 +127,7 @@ def test_a_real_runs_report_counts_its_logs_steps_and_trials(logged_smoke, smoke
     md = (smoke_report.folder / "report.md").read_text()
     logs = [read_log(p) for p in sorted(logged_smoke.glob("rep-*.mcap"))]
     steps = sum(len(log.steps) for log in logs)
-    assert f"2 replication logs analysed, 2 of them reached the test; {steps:,} logged " in md
+    assert f"2 replications analysed, 2 reached the test; {steps:,} logged steps" in md
     text = paragraph(section(md, "Posture error over training"), "All values")
     trials = sum(len(log.trials) for log in logs)
     assert f"Of {trials} scored trials, {trials} have a /trial row from the runner" in text

@@ -93,6 +93,32 @@ def test_the_fig4_table_prints_each_levels_mean_and_sd_over_the_replications(kno
         assert row["replications"] == str(known["summary"]["replications_completed"]) == "2"
 
 
+def test_the_verdict_counts_the_words_learned_per_level_under_the_joint_rule(known):
+    """CLOSE_RIGHT_ARM and GRAB have every joint within 0.1 rad in both replications; the
+    others have a joint beyond it in both (CLOSE_LEFT_ARM within on the RMS)."""
+    text = section(known["md"], "Did the robot learn its words?")
+    assert paragraph(text, "**2 of 5") == (
+        "**2 of 5 words learned** in every replication: BG 1 of 3, HG1 1 of 1 and HG2 0 of 1. "
+        "A word is learned when every one of its 8 driven joints ends within 0.1 rad of the "
+        "demonstrator's at the action's last step (the paper does not define success).")
+    badges = [line for line in text.splitlines() if line.startswith("- ")]
+    learned = {w: all(r["words"][w]["success"] for r in known["results"]) for w in WORDS}
+    assert [line.split("**")[1] for line in badges] == WORDS
+    for line in badges:
+        word = line.split("**")[1]
+        assert line.startswith("- ✓" if learned[word] else "- ✗"), line
+        level, final = line.split("** ")[1].split(" · ")
+        assert level == known["summary"]["words"][word]["level"]
+        assert shows(final.removesuffix(" rad"), known["summary"]["words"][word]["final_rms"])
+
+
+def test_the_departure_from_the_paper_counts_the_composite_words_that_succeed(known):
+    text = section(known["md"], "Against the paper: errors after training (Fig. 4)")
+    assert ("**Where this run departs from the paper, and why:**\n- Only 1 of 2 words learned by "
+            "description succeed (`curriculum.transfer = \"merge\"`, `sim.motor = \"servo\"`)."
+            ) in text
+
+
 def test_the_paper_sentence_quotes_the_means_their_differences_and_their_order(known):
     text = paragraph(section(known["md"], "Against the paper: errors after training (Fig. 4)"),
                      "Final error after training:")
@@ -114,8 +140,7 @@ def test_the_paper_sentence_quotes_the_means_their_differences_and_their_order(k
 
 
 def test_the_report_says_its_values_agree_with_the_summary(known):
-    text = paragraph(section(known["md"], "Against the paper: errors after training (Fig. 4)"),
-                     "These values")
+    text = paragraph(section(known["md"], "Each word at test"), "The level values")
     m = re.search(r"agree with the runner's `summary.json` \(largest difference (\S+) rad\)",
                   text)
     assert m and float(m.group(1)) < 1e-6
@@ -123,8 +148,7 @@ def test_the_report_says_its_values_agree_with_the_summary(known):
 
 def test_each_words_success_is_the_share_of_replications_within_the_tolerance_on_every_joint(
         known):
-    rows = table(section(known["md"], "Against the paper: errors after training (Fig. 4)"),
-                 "word")
+    rows = table(section(known["md"], "Each word at test"), "word")
     assert list(rows) == WORDS
     want = {"CLOSE_LEFT_ARM": "0 %", "CLOSE_RIGHT_ARM": "100 %", "MOVE_FORWARD": "0 %",
             "GRAB": "100 %", "CARRY": "0 %"}
@@ -141,8 +165,7 @@ def test_each_words_success_is_the_share_of_replications_within_the_tolerance_on
 
 
 def test_the_word_sentence_counts_the_words_always_executed_and_names_the_worst(known):
-    text = paragraph(section(known["md"], "Against the paper: errors after training (Fig. 4)"),
-                     "2 of 5 words")
+    text = paragraph(section(known["md"], "Each word at test"), "2 of 5 words")
     finals = [_final("CARRY", r) for r in (0, 1)]
     m = re.fullmatch(r"2 of 5 words were executed successfully in every replication; the word "
                      r"with the largest final error is CARRY \((.+) rad\)\.", text)
@@ -245,20 +268,20 @@ def test_the_header_counts_the_logs_the_replications_that_reached_the_test_and_t
         known):
     steps = sum(len(read_log(known["run"] / f"rep-00{i}.mcap").steps) for i in range(2))
     head = known["md"].split("\n## ")[0]
-    assert (f"2 replication logs analysed, 2 of them reached the test; {steps:,} logged steps "
-            "read. Transfer rule `merge`, architecture `modular`.") in head
+    assert (f"`{known['run']}`: a run folder, complete; 2 replications analysed, 2 reached the "
+            f"test; {steps:,} logged steps; epochs BG 2, HG1 2, HG2 2.") in head
 
 
 def test_the_config_table_is_the_logs_config(known):
-    rows = table(section(known["md"], "What was run"), "setting")
+    rows = table(section(known["md"], "Configuration, lexicon and provenance"), "setting")
     assert {k: v["value"] for k, v in rows.items()} == {
         "seed": "0", "replications (config)": "2", "epochs per stage": "BG 2, HG1 2, HG2 2",
         "steps per action": "4", "learning rate BG / HG": "0.05 / 0.01",
         "imitation α, β": "?, ?", "grounding transfer": "merge",
         "HG2 rehearses BG and HG1": "true",
         "architecture": "modular (8 hidden units, modules of 2)",
-        "success tolerance": "0.1 rad"}
-    words = table(section(known["md"], "What was run"), "word")
+        "success tolerance": "0.1 rad", "`sim.motor`": "servo"}
+    words = table(section(known["md"], "Configuration, lexicon and provenance"), "word")
     assert {w: (r["level"], r["definition"]) for w, r in words.items()} == {
         "CLOSE_LEFT_ARM": ("BG", "basic (imitation)"),
         "CLOSE_RIGHT_ARM": ("BG", "basic (imitation)"),
@@ -434,15 +457,17 @@ def test_a_replication_stopped_in_its_test_is_left_out_as_the_summary_leaves_it_
     assert ("Replication 1's test was cut short (2 of 5 words tested): it is left out of the "
             "test-stage tables and studies, as summary.json leaves it out.") in md
     assert "Replication 2's test" not in md  # it never reached the test
-    assert "3 replication logs analysed, 1 of them reached the test" in md
+    assert "3 replications analysed, 1 reached the test" in md
     text = section(md, "Against the paper: errors after training (Fig. 4)")
     for level, row in table(text, "level").items():
         assert row["replications"] == "1"
         assert shows_mean_sd(row["final RMS (rad), ours"], _level(level, 0), None)
         assert shows(row["final RMS (rad), ours"],
                      summary["levels"][level]["final_rms"]["mean"])
-    assert "agree with the runner's `summary.json`" in paragraph(text, "These values")
-    words = table(text, "word")
+    words_section = section(md, "Each word at test")
+    assert "agree with the runner's `summary.json`" in paragraph(words_section,
+                                                                 "The level values")
+    words = table(words_section, "word")
     assert all(shows_mean_sd(words[w]["final RMS (rad)"], _final(w, 0), None) for w in WORDS)
     hidden = section(md, "Hidden activation of each word at test")
     assert "aligning the units" not in hidden  # one replication: no spread to align away
@@ -515,7 +540,7 @@ def test_a_word_never_rehearsed_in_hg2_ends_its_curve_in_hg1(single):
 
 # ------------------------------------------------------------------ the report's own files
 def test_the_files_table_lists_every_file_of_the_report_and_what_it_holds(known):
-    rows = table(section(known["md"], "Files of this report"), "file")
+    rows = table(section(known["md"], "Configuration, lexicon and provenance"), "file")
     assert {name.strip("`"): r["contents"] for name, r in rows.items()} == FILES
     assert set(FILES) == {p.name for p in known["out"].iterdir()}
     html = (known["out"] / "report.html").read_text()

@@ -100,26 +100,35 @@ def test_a_summary_that_differs_is_called_different(tmp_path):
                                "average_rms": {"mean": 2 * m, "sd": 0.0}}
                           for lv, m in (("BG", 0.04), ("HG1", 0.05), ("HG2", 0.25))}}
     ctx = Context(Collected(known_meta(), {"scored": _scored(FINALS)}, summary), tmp_path)
-    paras = _paras(sections.paper(ctx))
-    assert ("These values, computed here from the logged joint angles, DIFFER from the runner's "
-            "`summary.json` (largest difference 1.0e-01 rad).") in paras
-    assert paras[-1] == ("4 of 5 words were executed successfully in every replication; the "
-                         "word with the largest final error is CARRY (0.200 rad).")
-    assert set(ctx.files) >= {"fig4_levels.parquet", "test_words.parquet", "fig4.png"}
+    res = sections.test_results(ctx)
+    paras = _paras(sections.word_errors(ctx, res))
+    assert paras == [
+        "4 of 5 words were executed successfully in every replication; the word with the "
+        "largest final error is CARRY (0.200 rad).",
+        "The level values, computed here from the logged joint angles, DIFFER from the runner's "
+        "`summary.json` (largest difference 1.0e-01 rad)."]
+    assert set(ctx.files) == {"fig4_levels.parquet", "test_words.parquet"}
+    sections.paper(ctx, res)
+    assert "fig4.png" in ctx.files
 
 
 def test_without_a_summary_nothing_is_said_of_agreement(tmp_path):
     ctx = Context(Collected(known_meta(), {"scored": _scored(FINALS)}), tmp_path)
-    assert not any("summary.json" in p for p in _paras(sections.paper(ctx)))
+    paras = _paras(sections.word_errors(ctx, sections.test_results(ctx)))
+    assert len(paras) == 1 and "summary.json" not in paras[0]
 
 
-def test_without_the_test_the_paper_section_says_why(tmp_path):
+def test_without_the_test_the_sections_say_why(tmp_path):
     ctx = Context(Collected(known_meta(), {"scored": _scored(FINALS, stage=2)}), tmp_path)
-    assert _paras(sections.paper(ctx)) == ["No replication reached the test stage, so there "
-                                           "are no errors after training to compare with the "
-                                           "paper's."]
+    assert sections.test_results(ctx) is None and ctx.files == {}
+    assert _paras(sections.paper(ctx, None)) == ["No replication reached the test stage, so "
+                                                 "there are no errors after training to compare "
+                                                 "with the paper's."]
+    assert _paras(sections.verdict(ctx, None)) == ["No replication reached the test stage, so "
+                                                   "no word was tested."]
+    assert sections.word_errors(ctx, None) == []
     empty = Context(Collected(known_meta()), tmp_path)
-    assert len(_paras(sections.paper(empty))) == 1
+    assert sections.test_results(empty) is None
     assert _paras(sections.training_curves(empty)) == [
         "The logs hold no scored trial, so there are no curves."]
 

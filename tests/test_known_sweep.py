@@ -139,10 +139,19 @@ def test_a_combination_without_a_complete_seed_prints_dashes(sweep):
 
 
 def test_the_results_are_written_beside_the_sweep_and_rewritten_on_resume(sweep):
-    out, _ = sweep
+    """The table, the report (Markdown and HTML, the figure of the errors in it) and the
+    figure, each rewritten whole."""
+    out, meta = sweep
     table, report = write_sweep_results(out)
-    assert table == out / "results.parquet" and report == out / "report.md"
+    assert table == out / "results.parquet" and report == out / "report.html"
     assert pl.read_parquet(table).equals(sweep_table(out))
+    caption = ("Final (left) and average (right) test RMS per level and combination: bars the "
+               "mean over complete seeds, dots one seed each, grey ticks the paper's final "
+               "values.")
+    with_figure = sweep_report(sweep_table(out), meta).replace(
+        "\n## Success rates", f"\n![{caption}](errors.png)\n\n*{caption}*\n\n## Success rates")
+    assert (out / "report.md").read_text() == with_figure
+    assert (out / "errors.png").stat().st_size > 1000
     again, _ = write_sweep_results(out)  # the sweep's own files, replaced whole
     assert pl.read_parquet(again).height == 6
 
@@ -168,10 +177,14 @@ def test_the_whole_report_of_the_sweep_reads_so(sweep):
 # Sweep: 2 combinations × 3 seeds
 
 6 tasks: 4 complete, 1 failed, 1 not run.
+
 Command: `grounding sweep --grid ...`.
+
 Grid: `network.architecture` = modular, full; `seed` = 7.
+
 Seeds: task s of a combination is its replication s (seed `SeedSequence([config.seed, s])`), \
 as in `grounding run --replications N`.
+
 One row per task: `results.parquet`.
 
 ## Test RMS posture error per level (rad)
