@@ -1,10 +1,13 @@
-"""docs/REPRODUCTION.md's table of models, printed from the run folders that made it.
+"""docs/REPRODUCTION.md's tables of models, printed from the run folders that made them.
 
 Each argument is LABEL=RUN_FOLDER; the row gives per level the final (average) RMS at test, mean
 ± sd over replications (summary.json), the order of the levels by final error beside the
 paper's (HG1 < BG < HG2), and the words that succeed in at least 9 of 10 replications.
+``--words`` prints the per-word table instead: a row per word, a column per run, each cell the
+replications in which the word succeeded, and its final (average) RMS, means over them.
 
     python bench/reproduction_table.py "servo, merge=runs/servo-merge" "torque, sequential=..."
+    python bench/reproduction_table.py --words "servo, merge=runs/servo-merge" ...
 """
 
 from __future__ import annotations
@@ -35,10 +38,32 @@ def row(label: str, run: Path) -> str:
             f"{len(ok)}/{len(words)} | {n} |")
 
 
+def word_table(runs: list[tuple[str, Path]]) -> list[str]:
+    """The per-word table: success count, final (average) RMS, per run."""
+    summaries = [json.loads((run / "summary.json").read_text()) for _, run in runs]
+    lines = ["| word | level | " + " | ".join(label for label, _ in runs) + " |",
+             "|---|---|" + "---|" * len(runs)]
+    for word, first in summaries[0]["words"].items():
+        cells = []
+        for summary in summaries:
+            w, n = summary["words"][word], summary["replications_completed"]
+            cells.append(f"{round(w['success_rate'] * n)}/{n} · {w['final_rms']:.3f} "
+                         f"({w['average_rms']:.3f})")
+        lines.append(f"| {word} | {first['level']} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", metavar="LABEL=RUN")
+    parser.add_argument("--words", action="store_true",
+                        help="the per-word table (success, final and average RMS per run)")
     args = parser.parse_args(argv)
+    if args.words:
+        runs = [(label, Path(path)) for label, _, path in
+                (item.partition("=") for item in args.runs)]
+        print("\n".join(word_table(runs)))
+        return 0
     print("| model | BG final ± sd (average) | HG1 | HG2 | order (paper: HG1 < BG < HG2) "
           "| average > final at every level | words ≥ 9/10 | replications |")
     print("|---|---|---|---|---|---|---|---|")

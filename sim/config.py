@@ -120,6 +120,14 @@ class SimConfig:
     # side's angle (the mean of its two wheels) would stop measuring how far it rolled; the
     # servo's velocity motors keep a side's wheels together without it.
     wheel_chain: bool = True
+    # Under torque with wheel_chain: the two sides geared together as well, so that all four
+    # wheels turn as one, a READING of section 2.2's wheel pair of outputs, "wheels (same for
+    # all four)".  Each side's angle depends on both sides' forces (the base carries one side
+    # along with the other), so the imitation rule, which corrects each output by its own
+    # side's angle, never corrects how the wheel pair splits its force between the sides; a
+    # split that rolls straight alone turns the robot when an arm pushes the box or a lift
+    # jolts the base (docs/REPRODUCTION.md).  false: each side its own chain (skid steering).
+    wheel_axle: bool = False
     # "push": a wheel word's wheels get one constant torque for the whole action, sized (by
     # bisection, in the world) to roll roll_distance: the one family of programs a network
     # that hears only the word, and so answers with a steady force, can reproduce.  "stroke":

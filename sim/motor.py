@@ -86,7 +86,7 @@ class TorqueMotor(NamedTuple):
         """The robot's joints freed of the engine's motors, and its wheels chained."""
         torque_joints.free(client, rid, driven, self.damping.tolist(), self.friction.tolist())
         if config.wheel_chain:
-            torque_joints.chain_wheels(client, rid, names)
+            torque_joints.chain_wheels(client, rid, names, config.wheel_axle)
 
     def command(self, output, state) -> bool:
         """The driven joints' torques for ``output`` into ``state``'s TORQUE row; False,

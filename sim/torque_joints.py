@@ -17,10 +17,11 @@ def free(client: int, rid: int, driven: list[int], damping: list[float],
                                 forces=friction, physicsClientId=client)
 
 
-def chain_wheels(client: int, rid: int, names: dict[str, int]) -> None:
-    """A gear between the front and back wheel of each side (``sim.wheel_chain``)."""
-    for front, back in (("wheel_front_left", "wheel_back_left"),
-                        ("wheel_front_right", "wheel_back_right")):
+def chain_wheels(client: int, rid: int, names: dict[str, int], axle: bool = False) -> None:
+    """A gear between the front and back wheel of each side (``sim.wheel_chain``), and with
+    ``axle`` one between the two front wheels too (``sim.wheel_axle``): all four turn as one."""
+    pairs = [("wheel_front_left", "wheel_back_left"), ("wheel_front_right", "wheel_back_right")]
+    for front, back in pairs + ([("wheel_front_left", "wheel_front_right")] if axle else []):
         chain = p.createConstraint(rid, names[front], rid, names[back], p.JOINT_GEAR,
                                    (0, 1, 0), (0, 0, 0), (0, 0, 0), physicsClientId=client)
         # pybullet's gear ratio -1 turns the two the same way

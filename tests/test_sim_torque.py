@@ -83,6 +83,20 @@ def test_a_sides_two_wheels_turn_together(world):
     assert q["wheel_front_left"] > 1.0
 
 
+def test_the_axle_makes_the_two_sides_one_drive(world):
+    """sim.wheel_axle: with the sides geared together, the wheel pair's force can be split
+    any way between them and the robot still rolls straight; without it, the same split (all
+    of it on the left) turns the robot and the sides roll unevenly once a box is pushed."""
+    left, right = OUTPUT_NAMES.index("left_wheels"), OUTPUT_NAMES.index("right_wheels")
+    lopsided = _command(left_wheels=0.5, right_wheels=0.0, left_shoulder_upper_arm=-0.3,
+                        left_upper_arm_forearm=0.3)  # PUSH_LEFT's arm, all force on the left
+    q = _angles(world, lopsided)
+    assert abs(q[-1, left] - q[-1, right]) > 0.3
+    with World(SimConfig(motor="torque", wheel_axle=True)) as axled:
+        q = _angles(axled, lopsided)
+    assert abs(q[-1, left] - q[-1, right]) < 0.05 and q[-1, left] > 1.0  # the gear gives a little
+
+
 def test_a_command_outside_the_range_is_refused(world):
     from grounding.sim.motor import MotorCommandError
 
