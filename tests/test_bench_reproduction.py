@@ -50,3 +50,15 @@ def test_the_split_recovers_the_mixture_on_the_outputs_where_the_words_differ():
     c[2:6] += 0.04  # where they agree, whatever the composite does does not count
     assert split.share(c, a, b, 0.05) == pytest.approx(0.7, abs=1e-12)
     assert np.isnan(split.share(c, a, a, 0.05))
+
+
+def test_the_failure_tally_counts_the_joints_off_and_the_turned_robots(tmp_path):
+    tally = _module("failure_joints").tally
+    ok = {"success": True, "final_joint_errors": [0.5] * 8}  # a success is never counted
+    turned = {"success": False, "final_joint_errors": [0, 0, 0, 0, 0, 0, 0.3, -0.2]}
+    short = {"success": False, "final_joint_errors": [0.2, 0, 0, 0, 0, 0, 0.05, 0.05]}
+    for i, words in enumerate(({"PULL": turned, "GRAB": ok}, {"PULL": short, "GRAB": ok})):
+        (tmp_path / f"rep-00{i}.json").write_text(json.dumps({"words": words}))
+    (n, joints, opposite), = tally(tmp_path, 0.1).values()
+    assert n == 2 and opposite == 1
+    assert joints == {"left_wheels": 1, "right_wheels": 1, "left_shoulder_upper_arm": 1}
