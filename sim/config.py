@@ -48,7 +48,9 @@ class SimConfig:
     # floor before the start state is saved.
     settle_steps: Annotated[int, NonNegative] = 100
     gravity: Annotated[float, Range(le=0)] = -9.81
-    # Wheel contact shape: "cylinder" (the paper's wheel) or "sphere" (cheaper; see bench/).
+    # Wheel contact shape.  "cylinder" is the paper's wheel (section 2.1 gives its width and
+    # radius); "sphere", a sphere of the wheel's radius, is a DEPARTURE, cheaper to collide
+    # (bench/bench_sim.py measures both; docs/REPRODUCTION.md the default model on both).
     wheel_collision: Literal["sphere", "cylinder"] = "sphere"
 
     # What an output does to its joint.  Section 2.2: "the output value of each motor neuron
@@ -148,8 +150,9 @@ class SimConfig:
     # Under "steady": the share of the action by which a moved arm or lift joint is at its
     # stop (and stays).  A constant force does not slow a joint down before its stop, so the
     # earlier it arrives the harder it hits: at 0.78 or less CHEER's lifts tilt the robot
-    # past 10 degrees, and from 0.85 to 0.92 GRAB's forearms knock the box away from
-    # themselves; every criterion of `grounding demo` holds at 0.8-0.82 and at 0.94-0.98.
+    # past 10 degrees, from 0.84 to 0.92 GRAB's forearms tip the box away from themselves,
+    # and at 1.0 the right forearm ends off it; every criterion of `grounding demo` holds at
+    # 0.8-0.82 and at 0.94-0.98 (measured in steps of 0.02).
     steady_arrival: Annotated[float, Share] = 0.96
 
     # The demonstrator's servo programs (section 2.1 "prespecified forces"; see demonstrator.py):
