@@ -10,6 +10,7 @@ description exactly as the lexicon defines it: 1 + the highest level among its d
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +19,9 @@ import polars as pl
 
 from grounding.core.body import OutputMap
 from grounding.core.names import STAGES, TRAINING_STAGES, Word, level_name
+from grounding.core.shapes import shape_error
 from grounding.logging import schema
+from grounding.logging.writer import schema_words
 
 from .errors import AnalysisError
 
@@ -107,6 +110,9 @@ def parse_lexicon(data: dict[str, Any], where: str) -> dict[str, tuple[int, tupl
     A description is ``NEW [is] KNOWN [and] KNOWN``; filler words (bracketed or not) are
     dropped as the paper's parser does (note 2).
     """
+    wrong = shape_error(data, LEXICON_SHAPE)
+    if wrong is not None:
+        raise AnalysisError(f"{where}: the log's lexicon metadata is damaged: {wrong}")
     fillers = {f.lower() for f in data.get("filler_words", ["is", "and"])}
     words: dict[str, tuple[int, tuple[str, ...]]] = {b.upper(): (0, ()) for b in data.get(
         "basic", [])}
@@ -121,19 +127,41 @@ def parse_lexicon(data: dict[str, Any], where: str) -> dict[str, tuple[int, tupl
     return words
 
 
+LEXICON_SHAPE = {"basic?": [str], "descriptions?": [str], "filler_words?": [str]}
+# what the analysis reads of a log's config: its type and range (the config's own bounds,
+# learner/config.py, which analysis does not import)
+_CONFIG_VALUES = {"curriculum.bg_epochs": (int, 0, 2**16 - 1),
+                  "curriculum.hg1_epochs": (int, 0, 2**16 - 1),
+                  "curriculum.hg2_epochs": (int, 0, 2**16 - 1),
+                  "curriculum.steps_per_action": (int, 1, 2**16 - 1),
+                  "curriculum.transfer": (str, None, None),
+                  "network.architecture": (str, None, None),
+                  "network.module_size": (int, 1, 4096),
+                  "scoring.success_tolerance": (float, 0, math.inf)}
+
+
 def _get(config: dict, key: str, where: str) -> Any:
+    """A value of the log's config, of the type and in the range ``_CONFIG_VALUES`` says."""
     node: Any = config
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             raise AnalysisError(f"{where}: the log's config has no {key}")
         node = node[part]
+    typ, low, high = _CONFIG_VALUES[key]
+    wrong = shape_error(node, typ, key)
+    if wrong is None and typ is not str and not (low <= node <= high):
+        wrong = f"{key} must be in [{low}, {high}], got {node!r}"
+    if wrong is not None:
+        raise AnalysisError(f"{where}: the log's config metadata is damaged: {wrong}")
     return node
 
 
 def run_meta(metadata: dict[str, dict[str, str]], where: str) -> RunMeta:
     """RunMeta from one log's metadata records (``where`` names the log in error messages)."""
-    record = metadata.get("schema", {})
-    units = [record.get(f"word.{i}", "") for i in range(int(record.get("n_words", 0)))]
+    try:
+        units = schema_words(metadata.get("schema", {}))
+    except ValueError as e:
+        raise AnalysisError(f"{where}: damaged log: its 'schema' metadata {e}") from None
     config_toml, config = _toml(metadata, "config", where)
     lexicon_toml, lexicon = _toml(metadata, "lexicon", where)
     levels = parse_lexicon(lexicon, where)

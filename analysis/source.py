@@ -24,8 +24,9 @@ from grounding.core import runfolder
 from grounding.core.runfolder import MANIFEST
 from grounding.logging import schema
 from grounding.logging.errors import IncompleteLogWarning
+from grounding.logging.integrity import Head, log_head
 from grounding.logging.reader import LogData, read_log
-from grounding.logging.records import head_metadata
+from grounding.logging.writer import schema_words
 
 from .errors import AnalysisError
 from .meta import RunMeta, run_meta
@@ -77,18 +78,23 @@ def unfinished_note(log: LogData) -> str | None:
             f"{len(log.trials)} trials were read from its complete chunks.")
 
 
-def check_log(path: Path, verify: bool = True) -> dict[str, dict[str, str]]:
-    """The head metadata of a grounding log of this schema version, or an AnalysisError
-    (``verify``: a finished log's CRCs are checked, so changed metadata is caught here)."""
-    metadata = head_metadata(path, verify=verify)
-    record = metadata.get("schema")
+def check_log(path: Path, verify: bool = True) -> Head:
+    """The head of a grounding log of this schema version (its metadata, how it ends), or
+    an AnalysisError (``verify``: its end and its CRCs are checked, so changed metadata is
+    caught here)."""
+    head = log_head(path, verify=verify)
+    record = head.metadata.get("schema")
     if record is None:
         raise AnalysisError(f"{path}: an MCAP file but not a grounding log (no 'schema' "
                             "metadata)")
     if record.get("version") != str(schema.SCHEMA_VERSION):
         raise AnalysisError(f"{path}: log schema version {record.get('version')}, this "
                             f"analysis reads version {schema.SCHEMA_VERSION}")
-    return metadata
+    try:
+        schema_words(record)
+    except ValueError as e:
+        raise AnalysisError(f"{path}: damaged log: its 'schema' metadata {e}") from None
+    return head
 
 
 def _folder_logs(folder: Path, notes: list[str]) -> tuple[list[Path], dict | None]:
@@ -113,12 +119,16 @@ def _folder_logs(folder: Path, notes: list[str]) -> tuple[list[Path], dict | Non
     return [p for p in listed if p.exists()], manifest
 
 
+MAX_REPLICATION = 2**15 - 1  # the scans' replication column is an Int16
+
+
 def _replication(metadata: dict, path: Path, default: int) -> int:
     value = metadata.get("run", {}).get("replication")
-    if value is not None and str(value).isdigit():
+    if isinstance(value, str) and value.isascii() and value.isdigit() \
+            and int(value) <= MAX_REPLICATION:
         return int(value)
     named = runfolder.replication_of(path)
-    return default if named is None else named
+    return default if named is None or named > MAX_REPLICATION else named
 
 
 def open_run(path: str | Path, *, verify: bool = True) -> Run:
@@ -131,14 +141,22 @@ def open_run(path: str | Path, *, verify: bool = True) -> Run:
         paths, manifest = _folder_logs(path, notes)
         if not paths:
             raise AnalysisError(f"{path}: the run has no logs to analyse")
-    elif path.is_file():
+    elif path.exists():  # a log (check_log refuses anything but a regular file)
         paths, manifest = [path], None
     else:
         raise AnalysisError(f"{path}: no such file or folder")
     # each finished log's CRCs are checked over all its bytes, ~0.1 s a paper log: in threads
     # (zlib releases the GIL), the first bad log in order raising as it would in a loop
     with ThreadPoolExecutor(min(len(paths), os.cpu_count() or 1)) as pool:
-        heads = list(pool.map(check_log, paths, [verify] * len(paths)))
+        checked = list(pool.map(check_log, paths, [verify] * len(paths)))
+    if runfolder.claims_complete(manifest):
+        for p, head in zip(paths, checked, strict=True):
+            if not head.ending.complete:
+                said = runfolder.unfinished_under_complete(p, head.ending.why)
+                if verify:
+                    raise AnalysisError(said)
+                notes.append(said + " (read as it is: --no-verify)")
+    heads = [h.metadata for h in checked]
     logs = sorted((LogRef(_replication(h, p, i), p) for i, (p, h) in
                    enumerate(zip(paths, heads, strict=True))), key=lambda r: r.replication)
     if len({r.replication for r in logs}) != len(logs):

@@ -4,17 +4,21 @@ Each subcommand lives in its own module with ``add(subparsers)`` and ``run(args)
 imported only when their subcommand runs, so ``grounding --help`` stays instant.
 
 Bad input, and anything else a user can act on, is a GroundingError: one line on stderr and
-exit status 2.  Any other exception is a bug, and shows as one (a traceback).
+exit status 2.  Running out of file descriptors is one too (``ulimit -n``).  Any other
+exception is a bug, and shows as one (a traceback).  Ctrl-C ends in exit status 130, SIGTERM
+(grounding.core.signals) in 143, each after the command's orderly stop and one line.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
 import warnings
 
+from grounding.core import signals
 from grounding.core.errors import GroundingError
 
 SUBCOMMANDS = {
@@ -63,9 +67,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module = importlib.import_module(f"grounding.cli.{args.command}")
     _warnings_as_lines(args.command)
+    signals.on_sigterm()
     try:
-        return int(module.run(args) or 0)
+        code = int(module.run(args) or 0)
     except KeyboardInterrupt:
+        if signals.terminated():
+            return _terminated(args.command)
         print("grounding: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
@@ -76,6 +83,29 @@ def main(argv: list[str] | None = None) -> int:
     except GroundingError as e:
         print(f"grounding {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # after BrokenPipeError, an OSError too
+        if e.errno not in (errno.EMFILE, errno.ENFILE):
+            raise
+        print(f"grounding {args.command}: error: too many open files ({e.strerror}; "
+              f"{e.filename or 'no file name'}): raise the limit (ulimit -n, now "
+              f"{_descriptor_limit()})", file=sys.stderr)
+        return 2
+    if signals.terminated():  # the command stopped in order, as after a Ctrl-C
+        return _terminated(args.command)
+    return code
+
+
+def _terminated(command: str) -> int:
+    print(f"grounding {command}: terminated (SIGTERM): stopped as Ctrl-C stops, every log "
+          f"closed; exit status {signals.EXIT_SIGTERM}", file=sys.stderr)
+    return signals.EXIT_SIGTERM
+
+
+def _descriptor_limit() -> str:
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_NOFILE)
+    return "unlimited" if soft == resource.RLIM_INFINITY else str(soft)
 
 
 def _warnings_as_lines(command: str) -> None:

@@ -13,8 +13,10 @@ import sys
 import traceback
 from pathlib import Path
 
+from grounding.core import inputs
 from grounding.core.errors import UsageError
 from grounding.core.names import STAGES
+from grounding.core.signals import Terminated
 
 HISTORY_LENGTH = 1000
 PROMPT = "talk> "
@@ -74,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
                              talk=_talk_settings(args.set))
     interrupted: list[str] = []  # the words whose teaching a Ctrl-C stopped
     with operator:
+        for note in operator.warnings:
+            print(f"grounding talk: warning: {note}", file=sys.stderr, flush=True)
         conversation = Conversation(operator, teacher=lambda w: _teacher(w, interrupted))
         print(_banner(operator), flush=True)
         if script is not None:
@@ -95,14 +99,17 @@ def _talk_settings(items: list[str]) -> dict | None:
 
 # ---------------------------------------------------------------------- modes
 def _read_script(name: str) -> list[str]:
-    if name == "-":
-        return sys.stdin.read().splitlines()
+    """The script's lines: a regular file, or standard input for ``-``, read alike (UTF-8
+    text without control characters, of at most inputs.TEXT_LIMIT bytes)."""
+    from grounding.core import inputs
+
     try:
-        return Path(name).read_text().splitlines()
-    except OSError as e:
-        raise UsageError(f"cannot read script {name}: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise UsageError(f"script {name} is not a text file") from None
+        if name == "-":
+            return inputs.read_stream(sys.stdin.buffer, "(standard input)", "script",
+                                      plain=True).splitlines()
+        return inputs.read_text(name, "script", plain=True).splitlines()
+    except inputs.InputError as e:
+        raise UsageError(str(e)) from None
 
 
 def _run_script(conversation, lines: list[str], interrupted: list[str]) -> int:
@@ -142,11 +149,15 @@ def _interactive(conversation, operator) -> int:
             except EOFError:
                 print()
                 break
+            except Terminated:  # SIGTERM ends the session (its log is closed on the way out)
+                raise
             except KeyboardInterrupt:
                 print("\n(Ctrl-C: type :quit or Ctrl-D to leave)")
                 continue
             try:
                 reply = conversation.handle(line)
+            except Terminated:
+                raise
             except KeyboardInterrupt:
                 print("\ninterrupted; what was learned so far is kept")
                 continue
@@ -198,7 +209,7 @@ def _setup_readline(operator) -> Path | None:
     readline.set_history_length(HISTORY_LENGTH)
     history = RunFolder.of_checkpoint(Path(operator.source)).talk_history
     try:
-        if history.exists():
+        if inputs.is_regular(history) and not history.is_symlink():
             readline.read_history_file(history)
     except OSError:
         pass
@@ -206,13 +217,21 @@ def _setup_readline(operator) -> Path | None:
 
 
 def _save_history(history: Path | None) -> None:
+    """The history, written as every file is (grounding.core.files: never through a planted
+    link); readline writes it to a private temporary folder first."""
     if history is None:
         return
     import readline
+    import tempfile
+
+    from grounding.core import files
 
     try:
-        readline.write_history_file(history)
-    except OSError:
+        with tempfile.TemporaryDirectory(prefix="grounding-history-") as tmp:
+            readline.write_history_file(Path(tmp) / "history")
+            data = (Path(tmp) / "history").read_bytes()
+        files.write_bytes(history, data, replace=True)
+    except (OSError, files.WriteError):
         pass  # a read-only run folder keeps no history; the session itself worked
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import inputs
 from .errors import GroundingError
 
 
@@ -47,10 +48,15 @@ class Range:
         low = ("(", self.gt) if self.gt is not None else ("[", self.ge)
         high = (")", self.lt) if self.lt is not None else ("]", self.le)
         if low[1] is not None and high[1] is not None:
-            return f"in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
+            return f"in {low[0]}{_bound(low[1])}, {_bound(high[1])}{high[0]}"
         if low[1] is not None:
-            return f"{'>' if low[0] == '(' else '>='} {low[1]:g}"
-        return f"{'<' if high[0] == ')' else '<='} {high[1]:g}"
+            return f"{'>' if low[0] == '(' else '>='} {_bound(low[1])}"
+        return f"{'<' if high[0] == ')' else '<='} {_bound(high[1])}"
+
+
+def _bound(value: float) -> str:
+    """A bound as written: an integer whole (65535, not 65535.0 or 6.5535e+04)."""
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 @dataclass(frozen=True)
@@ -133,11 +139,9 @@ def merge(obj: Any, data: dict[str, Any], prefix: str = "") -> Any:
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     try:
-        return tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    except OSError as e:
-        raise ConfigError(f"cannot read config {path}: {e.strerror}") from None
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"config {path} is not UTF-8 text (byte {e.start})") from None
+        return tomllib.loads(inputs.read_text(path, "config"))
+    except inputs.InputError as e:
+        raise ConfigError(str(e)) from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"config {path} is not valid TOML: {e}") from None
 

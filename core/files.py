@@ -9,6 +9,15 @@ says the file is its own state to update (a manifest going from running to compl
 leave a window for a second writer.  Folders that a command creates (a run folder) are made
 with one ``mkdir`` that fails if the folder exists, never a check and then a create.
 
+Nothing planted beside a target can take a write: every file is created by ``create_new``
+(``O_CREAT | O_EXCL | O_NOFOLLOW``), which fails on any existing name, a symbolic link (dangling
+or not) included, and a temporary name carries random bits (``secrets``), so it cannot be
+guessed and planted ahead.  A final name that is a symbolic link is refused, even for a file
+the caller may replace.  The folders a target lies in are followed as they are: a symbolic link
+among them (``runs/`` pointing at another disk) is the user's choice.  A temporary folder is
+made by ``tempfile.mkdtemp``, private until it is renamed into place.  Nothing here creates a
+missing parent folder, except where the caller asks for its own default location (``runs/``).
+
 Every OS error is a ``WriteError`` naming the path and the reason ("No space left on
 device", "Permission denied"): one line at the command line, never a traceback.
 """
@@ -18,7 +27,9 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import secrets
 import shutil
+import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
@@ -41,15 +52,41 @@ def why(exc: OSError) -> str:
 
 
 def refuse_existing(path: Path, what: str = "") -> FileExistsWriteError:
+    if Path(path).is_symlink():
+        return FileExistsWriteError(f"refusing to write {path}: it is a symbolic link (to "
+                                    f"{os.readlink(path)}), and nothing is written through one "
+                                    "(remove it, or choose another name)")
     return FileExistsWriteError(f"refusing to overwrite {path}{f' ({what})' if what else ''}: "
                                 "nothing that exists is ever overwritten (choose another name)")
+
+
+_NEW = os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_WRONLY | os.O_CLOEXEC
+
+
+def create_new(path: str | os.PathLike, mode: int = 0o644) -> int:
+    """A file descriptor of a file just created at ``path``, which must not exist in any form:
+    an existing file, folder or symbolic link (dangling or not) is a FileExistsError.  Every
+    file the project writes is created here (a log in place, any other file under a temporary
+    name)."""
+    return os.open(path, _NEW, mode)
+
+
+def _new_temporary(path: Path) -> tuple[Path, int]:
+    """A temporary file created beside ``path``, under a name nobody can guess."""
+    for _ in range(16):
+        tmp = temp_name(path)
+        try:
+            return tmp, create_new(tmp)
+        except FileExistsError:  # 64 random bits taken: only a planted name does that
+            continue
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(path))
 
 
 def check_new_file(path: str | os.PathLike, what: str = "") -> Path:
     """A path argument that a command will write a new file at, checked before any work: it
     must not exist, and its folder must.  Returns it as a Path."""
     path = Path(path)
-    if path.is_dir():
+    if path.is_dir() and not path.is_symlink():
         raise WriteError(f"{path} is a folder, not a file name")
     if path.exists() or path.is_symlink():
         raise refuse_existing(path, what)
@@ -62,9 +99,9 @@ def check_new_file(path: str | os.PathLike, what: str = "") -> Path:
 
 
 def temp_name(path: Path) -> Path:
-    """The temporary name beside ``path`` that it is written under first (hidden, and unique
-    per process so that two writers never share one)."""
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    """A temporary name beside ``path`` to write it under first: hidden, ending in ``.tmp``,
+    with 64 random bits, so that no two writers share one and nobody can plant it ahead."""
+    return path.with_name(f".{path.name}.{secrets.token_hex(8)}.tmp")
 
 
 @contextlib.contextmanager
@@ -72,15 +109,16 @@ def new_file(path: str | os.PathLike, *, replace: bool = False) -> Iterator[Bina
     """A binary file object whose contents appear at ``path`` only when the block ends
     without an error.  ``replace``: the file is the caller's own state and may exist."""
     path = Path(path)
-    if not replace and (path.exists() or path.is_symlink()):
+    if path.is_symlink() or not replace and path.exists():
         raise refuse_existing(path)
-    tmp = temp_name(path)
+    if not path.parent.is_dir():
+        raise WriteError(f"cannot write {path}: its folder {path.parent} does not exist")
     try:
-        f = open(tmp, "wb")  # noqa: SIM115  (our pid's name: only a killed twin left one)
+        tmp, fd = _new_temporary(path)
     except OSError as exc:
         raise WriteError(f"cannot write {path}: {why(exc)}") from None
     try:
-        with f:
+        with open(fd, "wb") as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
@@ -101,7 +139,7 @@ def _discard(tmp: Path) -> None:
 def publish(tmp: Path, path: Path, *, replace: bool = False) -> Path:
     """Move the finished temporary file ``tmp`` to ``path`` in one step; without ``replace``
     an existing ``path`` is refused (and ``tmp`` removed)."""
-    if replace:
+    if replace:  # over the caller's own state; a rename never follows a link at ``path``
         os.replace(tmp, path)
         return path
     try:
@@ -113,7 +151,7 @@ def publish(tmp: Path, path: Path, *, replace: bool = False) -> Path:
         if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
             raise
         # a file system without hard links: the next best thing, a check just before
-        if path.exists():
+        if os.path.lexists(path):
             _discard(tmp)
             raise refuse_existing(path) from None
         os.replace(tmp, path)
@@ -140,23 +178,19 @@ def write_with(path: str | os.PathLike, write: Callable[[BinaryIO], object], *,
     return Path(path)
 
 
-def make_parents(path: Path) -> Path:
-    """``path`` after creating the folders it is to be written in."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise WriteError(f"cannot write {path}: cannot create its folder {path.parent} "
-                         f"({why(exc)})") from None
-    return path
-
-
-def make_folder(path: str | os.PathLike, what: str = "folder") -> Path:
-    """Create ``path`` (and its missing parents): one ``mkdir`` that fails if it exists."""
+def make_folder(path: str | os.PathLike, what: str = "folder", *,
+                exist_ok: bool = False) -> Path:
+    """Create ``path``, whose parent must exist: one ``mkdir`` that fails if it exists (a
+    folder the caller owns, ``exist_ok``: a folder that is there already is taken as it is)."""
     path = Path(path)
+    if not path.parent.is_dir():
+        raise WriteError(f"cannot create {what} {path}: its folder {path.parent} does not "
+                         "exist (create it first)")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         path.mkdir()
     except FileExistsError:
+        if exist_ok and path.is_dir():
+            return path
         raise FileExistsWriteError(f"{path} already exists; a {what} is never overwritten "
                                    "(choose another name)") from None
     except OSError as exc:
@@ -171,6 +205,9 @@ def check_new_folder(path: str | os.PathLike, what: str = "folder") -> Path:
     if path.exists() or path.is_symlink():
         raise FileExistsWriteError(f"{path} already exists; a {what} is never overwritten "
                                    "(remove it, or choose another name)")
+    if not path.parent.is_dir():
+        raise WriteError(f"cannot create {what} {path}: its folder {path.parent} does not "
+                         "exist (create it first)")
     return path
 
 
@@ -180,15 +217,13 @@ def new_folder(path: str | os.PathLike, what: str = "folder") -> Iterator[Path]:
     block ends without an error (removed otherwise): a report appears whole or not at all.
     An OS error while it is filled (a full disk) is a WriteError naming ``path``."""
     path = check_new_folder(path, what)
-    tmp = temp_name(path)
-    shutil.rmtree(tmp, ignore_errors=True)  # left by a killed process with our pid
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.mkdir()
+    try:  # private (mode 0700) while it is filled: nothing can be planted in it
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     except OSError as exc:
         raise WriteError(f"cannot create {what} {path}: {why(exc)}") from None
     try:
         yield tmp
+        tmp.chmod(0o777 & ~_umask())
         os.rename(tmp, path)  # refuses a non-empty folder that appeared meanwhile
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -199,3 +234,9 @@ def new_folder(path: str | os.PathLike, what: str = "folder") -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

@@ -24,12 +24,13 @@ import platform
 import re
 import statistics
 import time
+import uuid
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
-from . import files, shapes
+from . import files, inputs, shapes
 from .errors import GroundingError
 from .names import LEVELS, STAGES, TEST
 from .provenance import provenance
@@ -168,14 +169,19 @@ class RunFolder:
 
 
 def new_run_folder(out: str | Path | None) -> RunFolder:
-    """A fresh folder, ``out`` or runs/<time stamp>, created with one ``mkdir`` that fails if
-    the folder exists: two runs started into one ``--out`` cannot both write there."""
+    """A fresh folder, ``out`` (whose parent must exist) or runs/<time stamp>, created with one
+    ``mkdir`` that fails if the folder exists: two runs started into one ``--out`` cannot both
+    write there."""
     if out is not None:
         try:
             return RunFolder(files.make_folder(out, "run"))
         except files.WriteError as e:
             raise RunFolderError(str(e)) from None
     base = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    try:
+        files.make_folder(base.parent, "runs folder", exist_ok=True)  # the default's own place
+    except files.WriteError as e:
+        raise RunFolderError(str(e)) from None
     for k in range(1, 1000):
         path = base if k == 1 else base.with_name(f"{base.name}-{k}")
         try:
@@ -185,6 +191,12 @@ def new_run_folder(out: str | Path | None) -> RunFolder:
         except files.WriteError as e:
             raise RunFolderError(str(e)) from None
     raise RunFolderError(f"cannot find a free run folder name beside {base}")
+
+
+def new_run_id() -> str:
+    """A run folder's identity: random, written in its manifest and in every checkpoint of
+    it, so that a checkpoint copied into another run's folder is told from the folder's own."""
+    return uuid.uuid4().hex
 
 
 def versions() -> dict[str, str]:
@@ -212,9 +224,9 @@ def read_json(path: Path, shape: Any = dict) -> dict:
     """A JSON object of ``shape`` (grounding.core.shapes), or a RunFolderError naming the
     file and what is wrong."""
     try:
-        data = json.loads(Path(path).read_bytes().decode("utf-8"))
-    except OSError as e:
-        raise RunFolderError(f"cannot read {path}: {files.why(e)}") from None
+        data = json.loads(inputs.read_bytes(path, "").decode("utf-8"))
+    except inputs.InputError as e:
+        raise RunFolderError(str(e)) from None
     except ValueError as e:  # not UTF-8, or not JSON
         raise RunFolderError(f"{path} is not JSON: {e}") from None
     if not isinstance(data, dict):
@@ -288,14 +300,47 @@ def read_manifest(folder: Path) -> dict | None:
     return data
 
 
+def inside(folder: Path, name: str, where: str) -> Path:
+    """``folder / name`` for a path that a run's own file names (``where``: which file and
+    key), which must stay inside the run folder: a relative path without ``..`` that, with
+    every symbolic link followed, still lies in it.  RunFolderError (one line) otherwise, so
+    that no edited or copied file makes a reader present another run's file, or any file on
+    the machine, as this run's."""
+    folder = Path(folder)
+    relative = Path(name)
+    if not name or relative.is_absolute() or ".." in relative.parts:
+        raise RunFolderError(f"{where} names {name!r}, which is not a file of the run folder "
+                             f"{folder} (a path in a run's own files must stay inside it)")
+    path = folder / relative
+    if not path.resolve().is_relative_to(folder.resolve()):
+        raise RunFolderError(f"{where} names {name!r}, a symbolic link to "
+                             f"{path.resolve()}, outside the run folder {folder} (a path in "
+                             "a run's own files must stay inside it)")
+    return path
+
+
 def listed_logs(folder: Path) -> tuple[list[Path], dict | None]:
     """The replication logs of a run folder: those its manifest lists, or (no manifest: a run
-    killed before it wrote one) the rep-*.mcap files in it.  Listed logs may be missing."""
+    killed before it wrote one) the rep-*.mcap files in it.  Listed logs may be missing;
+    every one lies inside the folder (``inside``)."""
     folder = Path(folder)
     data = read_manifest(folder)
     if data is None:
-        return sorted(folder.glob("rep-*.mcap")), None
-    return [folder / str(name) for name in data.get("logs", [])], data
+        return [inside(folder, p.name, p.name) for p in sorted(folder.glob("rep-*.mcap"))], None
+    where = f"{folder / MANIFEST}: logs"
+    return [inside(folder, str(name), where) for name in data.get("logs", [])], data
+
+
+def claims_complete(manifest: dict | None) -> bool:
+    """Whether a run's manifest says the run completed: then each of its logs must be a
+    finished one (a log cut short since, or swapped for an unfinished one, is damage)."""
+    return manifest is not None and manifest.get("status") == "complete"
+
+
+def unfinished_under_complete(log: Path, why: str) -> str:
+    """What to say of an unfinished log in a run whose manifest says it is complete."""
+    return (f"{log}: damaged run folder: its manifest says the run is complete, but this log "
+            f"was never finished ({why}): it was cut short or replaced since the run ended")
 
 
 # ---------------------------------------------------------------------- the summary

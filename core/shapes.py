@@ -75,7 +75,7 @@ RESULT = {"index": int, "seed": int, "completed": bool, "steps": int,
                           "success": bool, "final_joint_errors?": [float]}},
           "levels": LEVEL_ERRORS, "stopped_at?": str, "error?": str, "physics_steps?": int}
 MANIFEST = {"format": str, "format_version": int, "replications?": int, "seed?": int,
-            "log_level?": str, "logs": [str], "status": str}
+            "log_level?": str, "logs": [str], "status": str, "run_id?": str}
 SUMMARY = {"levels": {str: {"final_rms": MEAN_SD, "average_rms": MEAN_SD}},
            "words": {str: {"level": str, "final_rms": float, "average_rms": float,
                            "success_rate": float}},

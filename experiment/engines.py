@@ -4,16 +4,21 @@ A task is ``fn(job)`` for a picklable ``Job``, returning its result (a replicati
 rep-XXX.json data).  Both engines call ``on_result(key, job, result)`` in the parent as each
 task ends, and return False if the user interrupted them.
 
-Local pool.  Spawn processes, at most ``workers`` tasks in flight.  A Ctrl-C asks every worker
-to stop after its current trial (``stop_requested``), so every log is closed properly and
-every finished replication is kept; workers ignore SIGINT themselves, and a Ctrl-C that lands
-while the pool shuts down only makes it wait on.  When a worker dies (the pool breaks: a
-crash, the OOM killer) the tasks that were in flight are the suspects: each is run again alone
-(a task is a pure function of its job, and clears what its aborted attempt left), and one that
-kills its worker alone is reported as failed, while the others go on.  An exception out of a
-task, of any type, fails that task only.  Workers may report progress (``report_progress``,
-e.g. steps done), which the parent hands to ``progress``, and notes (``report_note``), which it
-says once each.
+Local pool.  Spawn processes, at most ``workers`` tasks in flight.  A Ctrl-C or a SIGTERM
+asks every worker to stop after its current trial (``stop_requested``), so every log is closed
+properly and every finished replication is kept; workers ignore SIGINT themselves, take a
+SIGTERM (the process group's, from ``timeout``, Slurm or ``docker stop``) as that same request,
+and a signal that lands while the pool shuts down only makes it wait on.  Workers die with
+their parent: each asks the kernel for a SIGTERM when its parent dies (Linux's
+``PR_SET_PDEATHSIG``), and a watchdog thread sees the parent gone where that is missing.  An
+orphaned worker stops after its current trial, closes its log, writes nothing more and exits,
+at the latest ``ORPHAN_GRACE_S`` after its parent died, so no process outlives the command.
+When a worker dies (the pool breaks: a crash, the OOM killer) the tasks that were in flight
+are the suspects: each is run again alone (a task is a pure function of its job, and clears
+what its aborted attempt left), and one that kills its worker alone is reported as failed,
+while the others go on.  An exception out of a task, of any type, fails that task only.
+Workers may report progress (``report_progress``, e.g. steps done), which the parent hands to
+``progress``, and notes (``report_note``), which it says once each.
 
 Ray.  ``connect_ray`` joins a running cluster (checked first with a short TCP connect, because
 Ray itself waits minutes for a missing head) or starts a local instance; ``run_ray`` runs the
@@ -29,6 +34,7 @@ import queue as queue_mod
 import signal
 import socket
 import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -48,6 +54,9 @@ POLL_S = 0.2
 PROGRESS_EVERY_S = 0.25
 
 OnResult = Callable[[Any, Any, dict], None]
+WATCHDOG_S = 0.5  # how often a worker looks whether its parent is still there
+ORPHAN_GRACE_S = 10.0  # an orphaned worker's time to close its log before it exits anyway
+_PR_SET_PDEATHSIG = 1
 
 
 class EngineError(GroundingError):
@@ -61,13 +70,49 @@ def _stderr(text: str) -> None:
 # ---------------------------------------------------------------------- worker side
 _progress: Any = None
 _stop: Any = None
+_parent = 0  # the pool worker's parent, 0 outside a pool
+_signalled = threading.Event()  # a SIGTERM (its group's, or its parent's death) came
+_busy = threading.Event()  # a task is running in this worker
 
 
-def _init_worker(progress_queue, stop_event) -> None:
-    """Workers leave Ctrl-C to the parent, which asks them to stop between trials."""
-    global _progress, _stop
+def _init_worker(progress_queue, stop_event, parent: int) -> None:
+    """Workers leave Ctrl-C to the parent, which asks them to stop between trials; a SIGTERM
+    asks the same; and they die with the parent."""
+    global _progress, _stop, _parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _progress, _stop = progress_queue, stop_event
+    signal.signal(signal.SIGTERM, lambda *_: _signalled.set())
+    _progress, _stop, _parent = progress_queue, stop_event, parent
+    _die_with_parent()
+    threading.Thread(target=_watchdog, name="parent-watchdog", daemon=True).start()
+
+
+def _die_with_parent() -> None:
+    """A SIGTERM from the kernel when the parent dies (Linux); elsewhere the watchdog."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if orphaned():  # it died before the request was made
+        _signalled.set()
+
+
+def orphaned() -> bool:
+    """From a task: the process that started this worker is gone."""
+    return _parent != 0 and os.getppid() != _parent
+
+
+def _watchdog() -> None:
+    while not orphaned():
+        time.sleep(WATCHDOG_S)
+    _signalled.set()  # a task stops after its current trial (and _task exits) ...
+    deadline = time.monotonic() + ORPHAN_GRACE_S
+    while _busy.is_set() and time.monotonic() < deadline:
+        time.sleep(WATCHDOG_S)
+    os._exit(1)  # ... an idle or stuck worker goes now
 
 
 _unsent: dict[Any, int] = {}
@@ -108,17 +153,24 @@ def _send_progress() -> None:
 
 
 def _task(fn: Callable[[Any], dict], job) -> dict:
-    """A task in a pool worker: its progress is all sent before its result."""
+    """A task in a pool worker: its progress is all sent before its result; an orphaned
+    worker (its parent died) exits at once instead, since nobody reads either."""
+    _busy.set()
     try:
-        return fn(job)
+        result = fn(job)
     finally:
+        _busy.clear()
+        if orphaned():
+            os._exit(1)
         if _progress is not None:
             _send_progress()
+    return result
 
 
 def stop_requested() -> bool:
-    """From a task: the parent was interrupted; stop after the current trial."""
-    return _stop is not None and _stop.is_set()
+    """From a task: the parent was interrupted, this worker got a SIGTERM, or its parent
+    died; stop after the current trial."""
+    return _signalled.is_set() or _stop is not None and _stop.is_set()
 
 
 def failure(job, error: str, tb: str = "") -> dict:
@@ -165,7 +217,8 @@ class _Pass:
         running: dict = {}
         crashed: list = []
         pool = ProcessPoolExecutor(max_workers=self.width, mp_context=self.ctx,
-                                   initializer=_init_worker, initargs=(self.updates, self.stop))
+                                   initializer=_init_worker,
+                                   initargs=(self.updates, self.stop, os.getpid()))
         try:
             while source or running:
                 try:
@@ -204,7 +257,7 @@ class _Pass:
         return not (crashed and not running)
 
     def _interrupt(self) -> None:
-        """Ctrl-C: running tasks stop after their current trial (said once)."""
+        """Ctrl-C or SIGTERM: running tasks stop after their current trial (said once)."""
         self.stop.set()
         if not self.interrupted:
             self.interrupted = True

@@ -15,6 +15,7 @@ from typing import Any
 
 from grounding.core import runfolder, shapes
 from grounding.core.config import ConfigError, to_dict
+from grounding.core.lock import LOCK_NAME
 from grounding.core.runfolder import RunFolder
 from grounding.learner.config import ExperimentConfig, RunConfig, config_from_toml, load_config
 
@@ -36,8 +37,8 @@ def is_resume(out: Path, plan) -> bool:
     empty folder); SweepError if it holds anything else, or this sweep with other options."""
     if out.exists() and not out.is_dir():
         raise SweepError(f"{out} exists and is not a folder")
-    if not out.exists() or not any(out.iterdir()):
-        return False
+    if not out.exists() or not any(p.name != LOCK_NAME for p in out.iterdir()):
+        return False  # the lock file is the one a sweep starting now has just taken
     sweep_file = out / runfolder.SWEEP
     if not sweep_file.exists():
         raise SweepError(f"{out} exists and is not a sweep folder (no {runfolder.SWEEP}); a "

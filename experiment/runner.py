@@ -23,7 +23,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from grounding.core import runfolder
+from grounding.core import files, lock, runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.errors import GroundingError
 from grounding.core.files import WriteError
@@ -59,6 +59,7 @@ class Job:
     log_level: str
     checkpoints: bool = True
     live: str = ""  # live view target for this replication (grounding.logging.rerun.live)
+    run_id: str = ""  # the run folder's identity (its manifest's), which checkpoints carry
 
 
 def log_metadata(config: ExperimentConfig, lexicon: Lexicon, index: int,
@@ -85,7 +86,10 @@ def replicate(job: Job) -> dict:
     seed = replication_seed(config.seed, job.index)
     urdf = robot_description(config)
     words = lexicon.by_unit() + [""] * (lexicon.input_units - len(lexicon.words))
-    clear_attempt(folder, job.index)
+    try:
+        clear_attempt(folder, job.index)
+    except AttemptInUseError as e:  # nothing of the other process's is touched
+        return engines.failure(job, str(e))
 
     def progress(n: int) -> None:
         engines.report_progress(job.index, n)
@@ -93,11 +97,15 @@ def replicate(job: Job) -> dict:
     def on_stage_end(stage, network, rng) -> None:
         if job.checkpoints:
             Checkpoint(network, lexicon, to_toml(config), rng.bit_generator.state, stage,
-                       job.index, seed).save(folder.checkpoint(job.index, stage))
+                       job.index, seed, run_id=job.run_id).save(folder.checkpoint(job.index,
+                                                                                  stage))
 
     error = tb = ""
     result = ReplicationResult(index=job.index, seed=seed, completed=False, steps=0)
     try:
+        if job.checkpoints:
+            files.make_folder(folder.path / runfolder.CHECKPOINTS, "checkpoint folder",
+                              exist_ok=True)
         with open_world(config, announce=engines.report_note) as world:
             metadata = log_metadata(config, lexicon, job.index, world.step_io.name)
             with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
@@ -123,16 +131,27 @@ def replicate(job: Job) -> dict:
     out["error"] = error
     if tb:
         out["traceback"] = tb
+    if engines.orphaned():  # the run that asked is gone: its folder may be another's by now
+        return out
     runfolder.write_result(folder.result(job.index), out)
     return out
+
+
+class AttemptInUseError(GroundingError):
+    """An earlier attempt's log is still being written by a live process."""
 
 
 def clear_attempt(folder: RunFolder, index: int) -> None:
     """Remove what an earlier attempt of replication ``index`` left in its run folder (its
     worker was killed, or a sweep re-runs it): the replication runs again from its seed and
-    writes the same bytes, and nothing is ever written over an existing file."""
-    for path in (folder.log(index), folder.result(index),
-                 *(folder.checkpoint(index, stage) for stage in STAGES)):
+    writes the same bytes, and nothing is ever written over an existing file.  A log that a
+    live process still writes (it holds it locked: grounding.core.lock) is never removed: the
+    task fails instead, and nothing of that attempt is touched."""
+    if not lock.remove_unless_held(folder.log(index)):
+        raise AttemptInUseError(f"{folder.log(index)} is being written by another live process "
+                                "(a worker of an earlier run of this folder?); it was left "
+                                "alone: run this again once that process has ended")
+    for path in (folder.result(index), *(folder.checkpoint(index, stage) for stage in STAGES)):
         path.unlink(missing_ok=True)
 
 
@@ -187,22 +206,30 @@ def run(config: ExperimentConfig, out: str | Path | None = None, *, show_progres
     jobs = min(n, opts.jobs or mp.cpu_count() or 1)
     live = live_targets(opts.live, n)  # a bad target fails here, before any work
     folder = runfolder.new_run_folder(out)
-    head = dict(replications=n, seed=config.seed, log_level=opts.log, command=command)
+    with lock.folder_lock(folder.path, "run"):  # one writer: this process and its workers
+        return _run_in(folder, config, lexicon, live, jobs, show_progress, command)
+
+
+def _run_in(folder: RunFolder, config: ExperimentConfig, lexicon: Lexicon, live: list[str],
+            jobs: int, show_progress: bool, command: str) -> RunOutcome:
+    opts, n = config.run, config.replications
+    head = dict(replications=n, seed=config.seed, log_level=opts.log, command=command,
+                run_id=runfolder.new_run_id())
     created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     try:
         runfolder.write_text(folder.config, to_toml(config))
         runfolder.write_json(folder.manifest, runfolder.manifest(**head, status="running",
                                                                  created=created))
     except GroundingError:  # a full disk, say: no run began, so no folder is left of it
-        for path in (folder.config, folder.path):
+        for path in (folder.config, folder.path / lock.LOCK_NAME, folder.path):
             with contextlib.suppress(OSError):
                 path.unlink() if path.is_file() else path.rmdir()
         raise
 
     results: dict[int, dict] = {}
     started = time.perf_counter()
-    items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i]))
-             for i in range(n)]
+    items = [(i, Job(config, lexicon.to_toml(), i, str(folder.path), opts.log, live=live[i],
+                     run_id=head["run_id"])) for i in range(n)]
     finish = _Finish(folder, config, lexicon.by_unit(), head, created, started, results)
     preload = _preload(opts) if opts.log == "steps" else None
     try:

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from grounding.core import files, runfolder
+from grounding.core import files, lock, runfolder
 from grounding.core.config import ConfigError, deep_update, nested
 from grounding.core.errors import GroundingError
 from grounding.core.names import ENGINES
@@ -206,15 +206,21 @@ def run_sweep(plan: SweepPlan, engine: str = "local", address: str | None = None
         raise SweepError(f"--engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if address and engine != "ray":
         raise SweepError("--address is for --engine ray")
-    tasks = plan.tasks
-    todo = [t for t in tasks if not finished(t, plan.out)] if plan.resume else list(tasks)
-    jobs = plan.base.run.jobs
-    started_ray = engines.connect_ray(address, jobs) if engine == "ray" and todo else False
-    try:
-        return _run(plan, tasks, todo, engine, address, show_progress, command)
-    finally:
-        if started_ray:
-            engines.ray_module().shutdown()
+    if engine == "ray" and address:
+        engines.check_ray_address(address)  # before any folder is made
+    if not plan.out.exists():
+        files.make_folder(plan.out, "sweep folder")
+    with lock.folder_lock(plan.out, "sweep"):  # one writer: this process and its workers
+        plan.resume = is_resume(plan.out, plan)  # as the folder is now, under the lock
+        tasks = plan.tasks
+        todo = [t for t in tasks if not finished(t, plan.out)] if plan.resume else list(tasks)
+        jobs = plan.base.run.jobs
+        started_ray = engines.connect_ray(address, jobs) if engine == "ray" and todo else False
+        try:
+            return _run(plan, tasks, todo, engine, address, show_progress, command)
+        finally:
+            if started_ray:
+                engines.ray_module().shutdown()
 
 
 def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
@@ -222,8 +228,6 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
     from tqdm import tqdm
 
     out, opts = plan.out, plan.base.run
-    if not out.exists():
-        files.make_folder(out, "sweep folder")
     meta = _sweep_meta(plan, engine, address, command)
     # a new sweep claims its folder with the first sweep.json, which must not exist yet
     runfolder.write_json(out / runfolder.SWEEP, meta, replace=plan.resume)

@@ -40,6 +40,14 @@ __all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConf
            "preset_names", "to_toml"]
 
 Positive = Range(gt=0)
+# Integer bounds: each config integer lands in a field of the log, a column of the scans or a
+# C int of the engine, and must fit it (logging/schema.py, analysis/scan.py)
+UINT16 = 2**16 - 1  # /step epoch and trial_step
+INT16 = 2**15 - 1  # the scans' replication column
+INT64 = 2**63 - 1  # summary.json's and results.parquet's seed
+MAX_WORDS = 256  # a word's code in /step and /trial is a uint8
+MAX_HIDDEN = 4096  # learner/checkpoint.py's bound on what it loads
+MAX_ITERATIONS = 10_000  # pybullet's solver iterations and settling steps: C ints, and time
 # what a grounding-transfer trial changes: every weight and bias (section 2.2), or the
 # described word's own input column (a departure; CurriculumConfig, TalkConfig)
 TransferLearns = Literal["all", "word_input"]
@@ -51,13 +59,13 @@ NonNegative = Range(ge=0)
 
 @dataclass(frozen=True)
 class NetworkConfig:
-    input_units: Annotated[int, Positive] = 26  # section 2.2: 26 localist input units
-    hidden_units: Annotated[int, Positive] = 8  # section 2.2
+    input_units: Annotated[int, Range(gt=0, le=MAX_WORDS)] = 26  # section 2.2: 26 localist
+    hidden_units: Annotated[int, Range(gt=0, le=MAX_HIDDEN)] = 8  # section 2.2
     output_units: Annotated[int, Positive] = 8  # section 2.2: one per motorized joint
     # section 2.2: "four groups of two hidden nodes to four pairs of output nodes"; "full" is
     # the fully connected ablation the paper cites (Greco, Riga & Cangelosi 2003).
     architecture: Architecture = "modular"
-    module_size: Annotated[int, Positive] = 2
+    module_size: Annotated[int, Range(gt=0, le=MAX_HIDDEN)] = 2
     # section 3: weights initialised in +-1.0 (beyond +-10 every unit saturates, and numpy
     # cannot draw from a range past +-1e308 at all)
     init_range: Annotated[float, Range(gt=0, le=10)] = 1.0
@@ -74,10 +82,10 @@ class ImitationConfig:
 
 @dataclass(frozen=True)
 class CurriculumConfig:
-    steps_per_action: Annotated[int, Positive] = 100  # section 2.3.1
-    bg_epochs: Annotated[int, NonNegative] = 50  # section 3
-    hg1_epochs: Annotated[int, NonNegative] = 100  # section 3
-    hg2_epochs: Annotated[int, NonNegative] = 150  # section 3
+    steps_per_action: Annotated[int, Range(gt=0, le=UINT16)] = 100  # section 2.3.1
+    bg_epochs: Annotated[int, Range(ge=0, le=UINT16)] = 50  # section 3
+    hg1_epochs: Annotated[int, Range(ge=0, le=UINT16)] = 100  # section 3
+    hg2_epochs: Annotated[int, Range(ge=0, le=UINT16)] = 150  # section 3
     bg_learning_rate: Annotated[float, NonNegative] = 0.05  # section 3
     # section 3: "0.01 during the grounding transfer process of HG1 and HG2"
     hg_learning_rate: Annotated[float, NonNegative] = 0.01
@@ -171,7 +179,7 @@ class TalkConfig:
 class RunConfig:
     """How a run is carried out; nothing here changes what is learned or logged per step."""
 
-    jobs: Annotated[int, NonNegative] = 0  # processes for the replications; 0: all cores
+    jobs: Annotated[int, Range(ge=0, le=MAX_ITERATIONS)] = 0  # processes; 0: all cores
     log: LogLevel = "steps"  # what goes to MCAP: every step, the trials only, or nothing
     # A rerun view while training runs: "" (none), "spawn", "connect", "connect=URL" or
     # "save=FILE.rrd" (grounding.logging.rerun.live).
@@ -182,9 +190,9 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    seed: Annotated[int, NonNegative] = 0
+    seed: Annotated[int, Range(ge=0, le=INT64)] = 0
     # section 3 ran 10; one is the quick default (README)
-    replications: Annotated[int, Positive] = 1
+    replications: Annotated[int, Range(gt=0, le=INT16)] = 1
     lexicon: str = ""  # path of a lexicon TOML; "" = the paper's (configs/lexicon.toml)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     imitation: ImitationConfig = field(default_factory=ImitationConfig)

@@ -55,7 +55,15 @@ def load_lexicon(config: ExperimentConfig) -> Lexicon:
         raise ConfigError(f"the lexicon has {lexicon.input_units} input units but "
                           f"network.input_units is {config.network.input_units}")
     check_lexicon(lexicon)
+    steps = total_steps(lexicon, config.curriculum)
+    if steps > MAX_STEPS:
+        raise ConfigError(f"the curriculum makes {steps:,} control steps a replication, more "
+                          f"than the log's step counter holds ({MAX_STEPS:,}, a uint32): "
+                          "fewer epochs or curriculum.steps_per_action")
     return lexicon
+
+
+MAX_STEPS = 2**32 - 1  # /step's step is a uint32
 
 
 def epochs(cfg: CurriculumConfig) -> dict[str, int]:

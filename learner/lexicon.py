@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from grounding.core import inputs
 from grounding.core.errors import GroundingError
 from grounding.core.names import Word
 
@@ -97,11 +98,9 @@ class Lexicon:
                                    f"the package's: {', '.join(names)}")
             return cls.from_toml(folder.joinpath(f"{path}.toml").read_text())
         try:
-            text = Path(path).read_bytes().decode("utf-8")
-        except OSError as e:
-            raise LexiconError(f"cannot read lexicon {path}: {e.strerror}") from None
-        except UnicodeDecodeError as e:
-            raise LexiconError(f"lexicon {path} is not UTF-8 text (byte {e.start})") from None
+            text = inputs.read_text(path, "lexicon")
+        except inputs.InputError as e:
+            raise LexiconError(str(e)) from None
         return cls.from_toml(text, f"lexicon {path}")
 
     def _check_room(self, name: str) -> None:

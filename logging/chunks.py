@@ -9,8 +9,15 @@ decompressed, or *probed*: decompressed only until the first record of one chann
 stands in the curriculum.  ``ScanStats`` counts what was read, so the benchmarks and tests can
 say how much of a log a query cost.
 
-A file that was never finished has no summary: its chunks are then found by walking its
-records (``records.Records``) as the reader does, up to the last complete one.
+Any valid MCAP file that holds this project's channels and metadata is read, however it was
+written: by this project's writer, or rewritten by another (``mcap recover``, ``mcap filter``,
+mcap's own Writer), with chunks of any size or none.  Where the summary says all (its chunk
+index, channels and metadata index), nothing else is read; otherwise (a file never finished,
+a summary without them) the data section's records are walked, as the reader walks them, to
+find the chunks and the schemas, channels and metadata outside them, and the Message records
+outside any chunk (an unchunked file), which are read in spans as if each were a chunk.
+Channels that only a chunk holds are found by reading the chunks in order until they appear.
+How the file ends (finished, unfinished or damaged) is logging/integrity.py's judgement.
 """
 
 from __future__ import annotations
@@ -30,12 +37,17 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import ChunkIndex
 
+from grounding.core import inputs
+from grounding.logging import integrity
 from grounding.logging.errors import LogFormatError
+from grounding.logging.integrity import FOOTER_SIZE
 from grounding.logging.mcap_layout import MAGIC, RECORD_PREFIX
 from grounding.logging.reader import _Walk
-from grounding.logging.records import FOOTER_SIZE, Records
+from grounding.logging.records import Records
+from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 PROBE_STEP = 16 << 10  # bytes of a chunk read at a time while probing it
+SPAN = 1 << 20  # bytes of Message records outside chunks read as one span
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size, CRC
 _u32 = struct.Struct("<I").unpack_from
 _u64 = struct.Struct("<Q").unpack_from
@@ -64,11 +76,13 @@ class ScanStats:
 
 @dataclass(frozen=True)
 class ChunkRef:
-    """One Chunk record of a file: where it is and which channels have messages in it."""
+    """One Chunk record of a file, or a span of Message records outside any chunk (``raw``):
+    where it is and which channels have messages in it."""
 
     offset: int
     length: int
-    channels: frozenset[int] | None  # None: unknown (its message index was cut off)
+    channels: frozenset[int] | None  # None: unknown (no message index, or it was cut off)
+    raw: bool = False  # records in the data section itself, not compressed in a chunk
 
     def holds(self, channel: int) -> bool:
         return self.channels is None or channel in self.channels
@@ -98,18 +112,23 @@ class LogChunks:
         self.complete = False
         self.why = ""
         self._walk = _Walk(self.path, verify_crc)
+        self._fd = -1
         try:
-            self._fd = os.open(self.path, os.O_RDONLY)
-        except OSError as e:
-            raise LogFormatError(f"cannot read {self.path}: {e.strerror}") from None
+            self._fd = inputs.open_regular(self.path, "log")
+        except inputs.InputError as e:
+            raise LogFormatError(str(e)) from None
         try:
             self.size = os.fstat(self._fd).st_size
             if self._pread(len(MAGIC), 0) != MAGIC:
                 raise LogFormatError(f"{self.path}: not an MCAP file")
-            self.chunks = self._from_summary()
-            if self.chunks is None:
-                self.chunks = self._from_records()
-            self._walk.check_version()
+            with mmap.mmap(self._fd, 0, access=mmap.ACCESS_READ) as mapped:
+                end = integrity.ending(mapped, self.path)  # damage raises here
+            self.complete, self.why = end.complete, end.why
+            chunks = self._from_summary() if end.complete else None
+            self.chunks = self._from_records() if chunks is None else chunks
+            if self.channel(STEP_TOPIC) < 0 or self.channel(TRIAL_TOPIC) < 0:
+                self._channels_in_chunks()
+            self._walk.check_version(self.why)
         except BaseException:
             self.close()
             raise
@@ -134,9 +153,12 @@ class LogChunks:
     # -- reading ----------------------------------------------------------------------------
 
     def read(self, ref: ChunkRef) -> bytes:
-        """The chunk's records, decompressed whole (and CRC-checked if asked)."""
+        """The chunk's records, decompressed whole (and CRC-checked if asked); a raw span's
+        records as they are."""
         record = self._pread(ref.length, ref.offset)
         self.stats.add(chunks_read=1)
+        if ref.raw:
+            return record
         compression, start, size, crc = self._chunk_head(record, ref)
         n = _u64(record, start - 8)[0]
         body = memoryview(record)[start : start + n]
@@ -158,9 +180,12 @@ class LogChunks:
         it; None if the chunk has none."""
         self.stats.add(chunks_probed=1)
         head = self._pread(min(PROBE_STEP, ref.length), ref.offset)
-        compression, start, _, _ = self._chunk_head(head, ref)
-        inflate = _inflater(compression, self.path)
-        end = start + _u64(head, start - 8)[0]
+        if ref.raw:
+            inflate, start, end = bytes, 0, ref.length
+        else:
+            compression, start, _, _ = self._chunk_head(head, ref)
+            inflate = _inflater(compression, self.path)
+            end = start + _u64(head, start - 8)[0]
         out = bytearray(inflate(head[start:end]))
         fed, p = len(head), 0
         while True:
@@ -216,12 +241,6 @@ class LogChunks:
             raise self._fail(ref, "is not a Chunk record") from None
         return compression, p + n + 8, size, crc
 
-    def _head(self, end: int) -> None:
-        """Schemas, channels and metadata: the records the writer puts before any chunk."""
-        buf = self._pread(end, 0)
-        for op, body, _ in Records(buf):
-            self._record(buf, op, body)
-
     def _record(self, buf, op: int, body: int) -> None:
         if op == Opcode.SCHEMA:
             self._walk.schema(buf, body)
@@ -231,36 +250,52 @@ class LogChunks:
             self._walk.metadata_record(buf, body)
 
     def _from_summary(self) -> list[ChunkRef] | None:
-        """The chunks listed in the summary, or None if the file has no intact summary."""
+        """The chunks listed in the summary, with its schemas, channels and metadata (read
+        through its metadata index); None where the summary lacks any of them (the data
+        section is walked instead).  The file is a finished one (integrity.ending)."""
         tail = FOOTER_SIZE + len(MAGIC)
-        if self.size < len(MAGIC) + tail:
-            return None
         footer = self._pread(tail, self.size - tail)
-        if footer[-len(MAGIC):] != MAGIC or footer[0] != Opcode.FOOTER:
-            return None
-        start, offsets, crc = struct.unpack_from("<QQI", footer, RECORD_PREFIX)
-        if not 0 < start <= offsets <= self.size - tail:
+        start, _, crc = struct.unpack_from("<QQI", footer, RECORD_PREFIX)
+        if not start:
             return None
         summary = self._pread(self.size - tail - start, start)
         if crc and zlib.crc32(footer[: RECORD_PREFIX + 16], zlib.crc32(summary)) != crc:
             raise LogFormatError(f"{self.path}: summary CRC mismatch (a changed byte?)")
-        chunks = []
+        chunks, metadata = [], []
         for op, body, end in Records(summary, start=0):
             if op == Opcode.CHUNK_INDEX:
                 index = ChunkIndex.read(ReadDataStream(io.BytesIO(summary[body:end])))
                 chunks.append(ChunkRef(index.chunk_start_offset, index.chunk_length,
-                                       frozenset(index.message_index_offsets)))
+                                       frozenset(index.message_index_offsets) or None))
+            elif op == Opcode.METADATA_INDEX:
+                metadata.append((_u64(summary, body)[0], _u64(summary, body + 8)[0]))
+            else:
+                self._record(summary, op, body)
+        if not chunks or not metadata:
+            return None
+        for offset, length in metadata:
+            record = self._pread(length, offset)
+            if record[:1] != bytes([Opcode.METADATA]):
+                raise LogFormatError(f"{self.path}: its metadata index points at offset "
+                                     f"{offset}, where there is no Metadata record")
+            self._record(record, Opcode.METADATA, RECORD_PREFIX)
         chunks.sort(key=lambda c: c.offset)
-        self._head(chunks[0].offset if chunks else start)
-        self.complete = True
         return chunks
 
     def _from_records(self) -> list[ChunkRef]:
-        """A file without an intact summary: walk its records to the last complete one.  A
-        chunk's channels are its Message Index records; they are known once the walk is past
-        them (a cut among them leaves the chunk's channels unknown)."""
+        """Walk the data section's records to its Data End or the last complete record: its
+        chunks, the schemas, channels and metadata outside them, and spans of the Message
+        records outside any chunk.  A chunk's channels are its Message Index records; they
+        are known once the walk is past them (none, or a cut among them: unknown)."""
         chunks: list[ChunkRef] = []
         channels: set[int] | None = None  # of the last chunk, while its indexes are walked
+        span: list[int] = []  # start, end of the raw records being gathered into a span
+
+        def close_span() -> None:
+            if span:
+                chunks.append(ChunkRef(span[0], span[1] - span[0], None, raw=True))
+                span.clear()
+
         with mmap.mmap(self._fd, 0, access=mmap.ACCESS_READ) as mapped:
             records = Records(mapped)
             for op, body, end in records:
@@ -270,16 +305,39 @@ class LogChunks:
                     continue
                 if channels is not None:
                     chunks[-1] = ChunkRef(chunks[-1].offset, chunks[-1].length,
-                                          frozenset(channels))
+                                          frozenset(channels) or None)
                     channels = None
+                start = body - RECORD_PREFIX
+                if op == Opcode.MESSAGE:
+                    if span and span[1] == start and end - span[0] <= SPAN:
+                        span[1] = end
+                    else:
+                        close_span()
+                        span[:] = [start, end]
+                    continue
+                close_span()
                 if op == Opcode.CHUNK:
-                    chunks.append(ChunkRef(body - RECORD_PREFIX, end - body + RECORD_PREFIX,
-                                           None))
+                    chunks.append(ChunkRef(start, end - start, None))
                     channels = set()
-                elif not chunks:
+                elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA):
                     self.stats.add(bytes_read=end - body)
                     self._record(mapped, op, body)
+            close_span()
             if channels is not None and records.complete:
-                chunks[-1] = ChunkRef(chunks[-1].offset, chunks[-1].length, frozenset(channels))
-        self.complete, self.why = records.complete, records.why
+                chunks[-1] = ChunkRef(chunks[-1].offset, chunks[-1].length,
+                                      frozenset(channels) or None)
         return chunks
+
+    def _channels_in_chunks(self) -> None:
+        """The writer's channels, where only the chunks hold them (mcap's Writer puts a
+        channel in the chunk of its first message): the chunks' records are read in order
+        until both channels are known, or every chunk has been looked at."""
+        for ref in self.chunks:
+            if ref.raw:
+                continue
+            data = self.read(ref)
+            for op, body, _ in Records(data, start=0):
+                if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                    self._record(data, op, body)
+            if self.channel(STEP_TOPIC) >= 0 and self.channel(TRIAL_TOPIC) >= 0:
+                return

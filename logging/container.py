@@ -52,6 +52,7 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from grounding.core import files, lock
 from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
 from grounding.logging.errors import LogExistsError, LogWriteError
@@ -93,13 +94,18 @@ class McapContainer:
         self.chunk_size = int(chunk_size)
         self._compress = Compressor(compression, compression_level)
         try:
-            # unbuffered: every record reaches the OS whole when _append returns, and nothing
-            # half-written lingers in a Python buffer to be flushed after an error
-            self._file = open(self.path, "xb", buffering=0)  # noqa: SIM115
+            # created where nothing is, a symbolic link included (grounding.core.files), and
+            # locked while it is written, so that no other process clears it away
+            fd = files.create_new(self.path)
         except FileExistsError:
-            raise LogExistsError(f"refusing to overwrite existing log {self.path}") from None
+            what = "a symbolic link" if self.path.is_symlink() else "an existing log"
+            raise LogExistsError(f"refusing to overwrite {what}, {self.path}") from None
         except OSError as exc:
             raise self._error("cannot create", exc) from None
+        lock.lock_file(fd)
+        # unbuffered: every record reaches the OS whole when _append returns, and nothing
+        # half-written lingers in a Python buffer to be flushed after an error
+        self._file = open(fd, "wb", buffering=0)  # noqa: SIM115
         self._end = 0  # file offset after the last record written whole
         self._crc = 0  # CRC-32 of the file's bytes up to _end: Data End's data section CRC
         self._torn = False  # a write stopped part-way: cut back to _end before the next one

@@ -32,19 +32,19 @@ import numpy as np
 import zstandard
 from mcap.opcode import Opcode
 
+from grounding.core import inputs
 from grounding.logging import cdr, schema, walk
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
+from grounding.logging.integrity import Ending, checked_ending
 from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
-from grounding.logging.records import (
-    Finish,
-    Records,
-    cut_before_metadata,
-    finish,
-    metadata,
-    string,
-    verify_finished,
+from grounding.logging.records import Records, cut_before_metadata, metadata, string
+from grounding.logging.writer import (
+    ROBOT_TOPIC,
+    SCHEMA_RECORD,
+    STEP_TOPIC,
+    TRIAL_TOPIC,
+    schema_words,
 )
-from grounding.logging.writer import ROBOT_TOPIC, SCHEMA_RECORD, STEP_TOPIC, TRIAL_TOPIC
 
 # What damaged bytes make the decoders raise (zstd, lz4, struct and numpy have no common base)
 _DAMAGE = (struct.error, ValueError, IndexError, OverflowError, RuntimeError, zstandard.ZstdError)
@@ -69,6 +69,7 @@ class LogData:
     complete: bool
     chunks: int = 0
     notes: list[str] = field(default_factory=list)
+    why: str = ""  # why the log is not complete (its end: logging/integrity.py)
 
 
 # a /step Message record: its body's length, and the whole record's
@@ -178,8 +179,14 @@ class _Walk:
             record = np.frombuffer(bytes(buf[pos - RECORD_PREFIX : end]), np.uint8)
             self.step_blocks.append(step_rows(record, np.zeros(1, np.int64)))
 
+    def early_version_check(self) -> None:
+        """The version, as soon as the metadata that holds it has been seen (this project's
+        writer puts it before any chunk; another may put it after them: then at the end)."""
+        if SCHEMA_RECORD in self.metadata:
+            self.check_version()
+
     def chunk(self, buf, pos: int, end: int) -> None:
-        self.check_version()
+        self.early_version_check()
         size, crc = _u64(buf, pos + 16)[0], _u32(buf, pos + 24)[0]
         compression, p = string(buf, pos + 28)
         n = _u64(buf, p)[0]
@@ -277,11 +284,8 @@ class _Walk:
 
     # -- the file ---------------------------------------------------------------------------
 
-    def run(self, buf, end: Finish | None) -> tuple[bool, str]:
-        """Walk the data section (``end``: the finished file's CRCs, checked first); returns
-        (complete, why not)."""
-        if end is not None:
-            verify_finished(buf, self.path, end)
+    def run(self, buf, ending: Ending) -> None:
+        """Walk the data section, up to its Data End record (``ending``: how it ends)."""
         records = Records(buf)
         for op, body, end in records:
             if op == Opcode.CHUNK:
@@ -293,10 +297,9 @@ class _Walk:
             elif op == Opcode.METADATA:
                 self.metadata_record(buf, body)
             elif op == Opcode.MESSAGE:
-                self.check_version()
+                self.early_version_check()
                 self.message(buf, body, end)
-        self.check_version("" if records.complete else records.why)
-        return records.complete, records.why
+        self.check_version("" if records.complete else ending.why or records.why)
 
 
 def _gather_steps(walker: _Walk) -> tuple[np.ndarray, np.ndarray]:
@@ -323,6 +326,33 @@ def _gather_steps(walker: _Walk) -> tuple[np.ndarray, np.ndarray]:
     return steps, times
 
 
+def check_order(path, values: np.ndarray, topic: str, field: str, last: int = -1) -> int:
+    """A log's step (or trial) numbers, which only go up through a file (a duplicated or
+    moved chunk is damage, not data); LogFormatError where one does not.  ``last``: the
+    number before the first (the previous chunk's last).  Returns the last number."""
+    v = values.astype(np.int64)
+    if not len(v):
+        return last
+    back = np.flatnonzero(np.diff(np.concatenate([[last], v])) <= 0)
+    if len(back):
+        i = int(back[0])
+        before = last if i == 0 else int(v[i - 1])
+        raise LogFormatError(f"{path}: damaged log: its {topic} {field} numbers go back "
+                             f"({int(v[i])} after {before}, at row {i}): a chunk is repeated "
+                             "or out of order")
+    return int(v[-1])
+
+
+def unfinished_note(path, end: Ending, read: str) -> str:
+    """The warning of a log that was never finished (or, read with --no-verify, whose end is
+    damaged): what its end is, what was read, and what could be checked."""
+    if end.damage:
+        return f"{path}: damaged log read unchecked (--no-verify): {end.damage}: {read}"
+    checked = ("its data section CRC was checked, metadata included" if end.data_end >= 0
+               else "an unfinished log has no data section CRC: its metadata is unchecked")
+    return f"{path}: log was never finished ({end.why}; a killed run?): {read} ({checked})"
+
+
 def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     """Read one log into arrays.  Warns (IncompleteLogWarning) and sets ``complete=False`` for a
     file that was never finished; raises LogFormatError for anything that is not a log of this
@@ -331,9 +361,9 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     """
     path = Path(path)
     try:
-        f = open(path, "rb")  # noqa: SIM115
-    except OSError as e:
-        raise LogFormatError(f"cannot read log {path}: {e.strerror}") from None
+        f = open(inputs.open_regular(path, "log"), "rb")  # noqa: SIM115
+    except inputs.InputError as e:
+        raise LogFormatError(str(e)) from None
     with f:
         head = f.read(len(MAGIC))
         if head != MAGIC:
@@ -344,10 +374,10 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
             walker = _Walk(path, verify_chunks=verify)
             error = None
             try:
-                end = finish(view, path) if verify else None
-                checked = end is not None and end.data_crc != 0
-                walker.verify_chunks = verify and not checked
-                complete, why = walker.run(view, end if checked else None)
+                end = checked_ending(view, path, verify=verify)
+                # a data section CRC covers every chunk; without one each chunk's is checked
+                walker.verify_chunks = verify and not (end.data_end >= 0 and end.data_crc)
+                walker.run(view, end)
             except Exception as exc:
                 # the failing frames hold slices of the map, which could then not be closed
                 traceback.clear_frames(exc.__traceback__)
@@ -363,20 +393,21 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         raise error
 
     steps, step_times = _gather_steps(walker)
+    check_order(path, steps["step"], STEP_TOPIC, "step")
     if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walker.trial_payloads):
         raise walker.fail("a /trial message has the wrong length (another schema version?)")
     trials = cdr.decode(b"".join(walker.trial_payloads), cdr.TRIAL_LAYOUT)
+    check_order(path, trials["first_step"], TRIAL_TOPIC, "first_step")
     trial_times = np.asarray(walker.trial_times, dtype=np.uint64)
 
-    record = walker.metadata[SCHEMA_RECORD]
-    words = [record.get(f"word.{i}", "") for i in range(int(record.get("n_words", 0)))]
+    try:
+        words = schema_words(walker.metadata[SCHEMA_RECORD])
+    except ValueError as e:
+        raise walker.fail(f"its {SCHEMA_RECORD!r} metadata {e}") from None
     notes = []
-    if not complete:
-        note = (
-            f"{path}: log was never finished ({why}; a killed run?): read {len(steps)} steps "
-            f"and {len(trials)} trials from {walker.chunks} complete chunks (an unfinished log "
-            "has no data section CRC: its metadata is unchecked)"
-        )
+    if not end.complete:
+        note = unfinished_note(path, end, f"read {len(steps)} steps and {len(trials)} trials "
+                                          f"from {walker.chunks} complete chunks")
         notes.append(note)
         warnings.warn(note, IncompleteLogWarning, stacklevel=2)
     return LogData(
@@ -388,7 +419,8 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         metadata=walker.metadata,
         urdf=walker.urdf or "",
         words=words,
-        complete=complete,
+        complete=end.complete,
         chunks=walker.chunks,
         notes=notes,
+        why=end.why,
     )

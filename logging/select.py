@@ -9,6 +9,7 @@ Shared by every view of a log that picks episodes the same way: the rerun replay
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ import numpy as np
 from grounding.core import runfolder
 from grounding.core.names import STAGES
 from grounding.logging import schema
-from grounding.logging.errors import ReplaySelectionError
+from grounding.logging.errors import IncompleteLogWarning, LogFormatError, ReplaySelectionError
 from grounding.logging.reader import LogData, read_log
 
 
@@ -231,7 +232,7 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
         return run_or_log, str(run_or_log.path)
     path = Path(run_or_log)
     if path.is_dir():
-        logs, _ = runfolder.listed_logs(path)
+        logs, manifest = runfolder.listed_logs(path)
         have = [i for i, p in enumerate(logs) if p.is_file()]
         if not have:
             raise ReplaySelectionError(f"{path}: no replication logs (no manifest.json, no .mcap)")
@@ -246,8 +247,19 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
             raise ReplaySelectionError(
                 f"{path} has no replication {replication!r}; it has {_ranges(have)}"
             )
-        return read_log(logs[r], verify=verify), f"replication {r} of {path}"
-    if path.is_file():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IncompleteLogWarning)
+            log = read_log(logs[r], verify=verify)
+        if runfolder.claims_complete(manifest) and not log.complete:
+            said = runfolder.unfinished_under_complete(logs[r], log.why)
+            if verify:
+                raise LogFormatError(said)
+            caught.insert(0, warnings.WarningMessage(
+                said + " (read as it is: --no-verify)", IncompleteLogWarning, __file__, 0))
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        return log, f"replication {r} of {path}"
+    if path.exists():  # a log (read_log refuses anything but a regular file)
         if replication not in (0, None):
             raise ReplaySelectionError(
                 f"{path} is a single log: replication 0 only, not {replication}"

@@ -36,6 +36,7 @@ from grounding.logging import cdr, walk
 from grounding.logging.chunks import ChunkRef, LogChunks
 from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
+from grounding.logging.reader import check_order
 from grounding.logging.walk import Block
 from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
@@ -57,14 +58,16 @@ class KeyFilter:
 
 @dataclass(frozen=True)
 class Stream:
-    """A channel of the writer's and the layout of its messages."""
+    """A channel of the writer's, the layout of its messages, and its field whose numbers
+    only go up through a file (checked in every chunk read: reader.check_order)."""
 
     topic: str
     layout: cdr.CdrLayout
+    counter: str
 
 
-STEPS = Stream(STEP_TOPIC, cdr.STEP_LAYOUT)
-TRIALS = Stream(TRIAL_TOPIC, cdr.TRIAL_LAYOUT)
+STEPS = Stream(STEP_TOPIC, cdr.STEP_LAYOUT, "step")
+TRIALS = Stream(TRIAL_TOPIC, cdr.TRIAL_LAYOUT, "first_step")
 
 
 @dataclass(frozen=True)
@@ -151,6 +154,7 @@ class LogScan:
             return planned, data, walker.index(data)
 
         chunks = ahead(read, plan, READ_AHEAD if read_ahead else 0)
+        last = -1
         for planned, data, indexed in chunks:
             walker.trial_payloads, walker.trial_times = [], []
             try:
@@ -161,6 +165,8 @@ class LogScan:
             for block in self._chunk_blocks(walker, steps):
                 if planned.lo > 0 or planned.hi < INF:
                     self._check_order(block, planned)
+                last = check_order(self.log.path, block.field(self.stream.counter),
+                                   self.stream.topic, self.stream.counter, last)
                 yield block
 
     def _chunk_blocks(self, walker, steps: Block) -> list[Block]:

@@ -14,6 +14,8 @@ from grounding.core.config import Range
 
 Positive = Range(gt=0)
 NonNegative = Range(ge=0)
+# pybullet takes these as C ints, and a settling loop this long is a hang, not a setting
+Iterations = Range(gt=0, le=10_000)
 Command = Range(ge=0, le=1)  # a motor command's size
 Share = Range(gt=0, le=1)  # a fraction of the action
 Length = Annotated[float, Positive]
@@ -39,14 +41,14 @@ class SimConfig:
     # with `grounding demo --json --config`); each iteration
     # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
     # steps/s (bench/bench_sim.py measures 10 beside it).  Under the servo.
-    solver_iterations: Annotated[int, Positive] = 4
+    solver_iterations: Annotated[int, Iterations] = 4
     # Under torque nothing holds a joint but the solver: at 4 iterations the dry-friction
     # motors do not converge and a held posture creeps by up to 0.061 rad an action, at 10 by
     # 0.009, at 15 by 0.006 (tests/test_sim_torque.py).
-    torque_solver_iterations: Annotated[int, Positive] = 10
+    torque_solver_iterations: Annotated[int, Iterations] = 10
     # Physics steps the world takes once, at build, to let the bodies come to rest on the
     # floor before the start state is saved.
-    settle_steps: Annotated[int, NonNegative] = 100
+    settle_steps: Annotated[int, Range(ge=0, le=10_000)] = 100
     gravity: Annotated[float, Range(le=0)] = -9.81
     # Wheel contact shape.  "cylinder" is the paper's wheel (section 2.1 gives its width and
     # radius); "sphere", a sphere of the wheel's radius, is a DEPARTURE, cheaper to collide

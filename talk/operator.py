@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from grounding.core import runfolder
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.config import merge
 from grounding.core.errors import GroundingError
@@ -31,7 +32,7 @@ from grounding.core.files import WriteError
 from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.action import ActionScore, TrialContext
-from grounding.learner.checkpoint import Checkpoint, CheckpointError
+from grounding.learner.checkpoint import TALK_STAGE, Checkpoint, CheckpointError
 from grounding.learner.config import config_from_toml, to_toml
 from grounding.learner.curriculum import steps_through, taught_through
 from grounding.learner.episode import Session, TrainingError
@@ -43,9 +44,9 @@ from .log import TalkLog
 from .results import Performance, Teaching
 from .teaching import teach
 
-__all__ = ["Operator", "OperatorError", "Performance", "Teaching", "find_checkpoint"]
+__all__ = ["TALK_STAGE", "Operator", "OperatorError", "Performance", "Teaching",
+           "find_checkpoint"]
 
-TALK_STAGE = "TALK"  # the stage a checkpoint written by `:save` says it was taken at
 
 
 class OperatorError(GroundingError):
@@ -55,9 +56,10 @@ class OperatorError(GroundingError):
 # ---------------------------------------------------------------------- loading
 def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = None) -> Path:
     """The checkpoint a talk starts from: a ``.npz`` given directly, or a run folder's
-    ``checkpoints/rep-III-S.npz`` (default: the last stage the replication reached)."""
+    ``checkpoints/rep-III-S.npz`` (default: the last stage the replication reached), which
+    must lie inside the run folder (a symbolic link out of it is refused)."""
     run = Path(run)
-    if run.is_file():
+    if run.exists() and not run.is_dir():  # Checkpoint.load refuses what is not a file
         return run
     if not run.is_dir():
         raise OperatorError(f"{run}: no such run folder or checkpoint")
@@ -70,12 +72,36 @@ def find_checkpoint(run: str | Path, replication: int = 0, stage: str | None = N
         if stage not in have:
             raise OperatorError(f"{run} has no checkpoint of replication {replication} at stage "
                                 f"{stage}" + (f" (it has {', '.join(have)})" if have else ""))
-        return folder.checkpoint(replication, stage)
+        return _inside(folder, replication, stage)
     if not have:
         raise OperatorError(f"{run} has no checkpoints of replication {replication} "
                             f"(looked for {folder.checkpoint(replication, 'S').name} "
                             "with S one of " + ", ".join(STAGES) + ")")
-    return folder.checkpoint(replication, have[-1])
+    return _inside(folder, replication, have[-1])
+
+
+def _inside(folder: RunFolder, replication: int, stage: str) -> Path:
+    path = folder.checkpoint(replication, stage)
+    name = str(path.relative_to(folder.path))
+    return runfolder.inside(folder.path, name, f"{folder.path}: checkpoint")
+
+
+def identity_warnings(path: Path, checkpoint: Checkpoint) -> list[str]:
+    """What to say when a run folder's checkpoint is another run's (copied into it): its run
+    id against the folder's manifest's.  A loose checkpoint (``:save``) is its own."""
+    path = Path(path).resolve()
+    if path.parent.name != runfolder.CHECKPOINTS:
+        return []
+    folder = RunFolder.of_checkpoint(path)
+    manifest = runfolder.read_manifest(folder.path)
+    own = (manifest or {}).get("run_id", "")
+    if not own or checkpoint.run_id == own:
+        return []
+    whose = (f"run {checkpoint.run_id}" if checkpoint.run_id
+             else "a run that did not record its id")
+    return [f"{path} is not this run folder's own checkpoint: it belongs to {whose}, the "
+            f"folder {folder.path} to run {own} (copied in?); talking to it all the same, and "
+            "logging into this folder"]
 
 
 # ---------------------------------------------------------------------- the operator
@@ -138,6 +164,7 @@ class Operator:
                 self.log.close()
             self.world.close()
             raise
+        self.warnings: list[str] = []  # what the prompt says before it starts (open())
         self.epochs_logged = {"HG1": 0, "HG2": 0}  # teaching epochs so far, per stage
         self._tests = 0  # TEST trials logged so far this session
 
@@ -156,9 +183,12 @@ class Operator:
         """Load replication ``replication`` of a run at ``stage`` (default: its last)."""
         path = find_checkpoint(run, replication, stage)
         checkpoint = Checkpoint.load(path)
-        return cls(checkpoint, source=str(path), epochs=epochs,
-                   log_dir=RunFolder.of_checkpoint(path).path if log else None, live=live,
-                   talk=talk)
+        notes = identity_warnings(path, checkpoint)
+        operator = cls(checkpoint, source=str(path), epochs=epochs,
+                       log_dir=RunFolder.of_checkpoint(path).path if log else None, live=live,
+                       talk=talk)
+        operator.warnings = notes
+        return operator
 
     # ------------------------------------------------------------ state
     @property
@@ -305,8 +335,9 @@ class Operator:
 
     # ------------------------------------------------------------ keeping
     def save(self, path: str | Path) -> Path:
-        """A checkpoint of the imitator as it stands (``grounding talk PATH`` loads it)."""
-        path = Path(path)
+        """A checkpoint of the imitator as it stands (``grounding talk PATH`` loads it), at
+        ``path`` (``~`` expanded; its folder must exist: none is created)."""
+        path = Path(path).expanduser()
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
         if path.exists() and path.is_dir():
@@ -314,7 +345,8 @@ class Operator:
         cp = Checkpoint(self.network, self.lexicon, self.checkpoint.config_toml,
                         self.rng.bit_generator.state, TALK_STAGE, self.checkpoint.replication,
                         self.checkpoint.replication_seed, step=self.session.step,
-                        taught=[w.name for w in self.words() if w.name in self.taught])
+                        taught=[w.name for w in self.words() if w.name in self.taught],
+                        run_id=self.checkpoint.run_id)
         try:
             return cp.save(path).resolve()  # never over an existing file, the run's own too
         except WriteError as e:

@@ -63,7 +63,7 @@ def test_checks_sit_beside_their_fields():
     from grounding.learner.config import CurriculumConfig, NetworkConfig
 
     hints = typing.get_type_hints(CurriculumConfig, include_extras=True)
-    assert Range(ge=0) in typing.get_args(hints["bg_epochs"])
+    assert Range(ge=0, le=2**16 - 1) in typing.get_args(hints["bg_epochs"])
     assert typing.get_args(typing.get_type_hints(NetworkConfig)["architecture"]) == (
         "modular", "full")
     assert {f.name for f in dataclasses.fields(ExperimentConfig())} >= {"run", "sim"}
@@ -115,9 +115,9 @@ def test_infinite_negative_and_unknown_values_are_refused(override):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("run.jobs=-1", "run.jobs must be >= 0"),
+    ("run.jobs=-1", r"run.jobs must be in \[0, 10000\]"),
     ("run.log=\"all\"", "run.log must be one of steps, trials, off"),
-    ("sim.solver_iterations=0", "sim.solver_iterations must be > 0"),
+    ("sim.solver_iterations=0", r"sim.solver_iterations must be in \(0, 10000\]"),
 ])
 def test_run_options_and_sim_fields_are_checked(override, message):
     with pytest.raises(ConfigError, match=message):

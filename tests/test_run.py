@@ -65,7 +65,7 @@ def test_an_existing_run_folder_is_never_overwritten(cli, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--set", "network.architecture=ring"], "network.architecture must be one of"),
     (["--set", "curriculum.epochs=3"], "unknown config key curriculum.epochs"),
-    (["--set", "curriculum.bg_epochs=-2"], "curriculum.bg_epochs must be >= 0"),
+    (["--set", "curriculum.bg_epochs=-2"], "curriculum.bg_epochs must be in [0, 65535]"),
     (["--set", "imitation.alpha=fast"], "imitation.alpha must be a number"),
     (["--preset", "nope"], "unknown preset"),
     (["--config", "/nonexistent.toml"], "cannot read config"),

@@ -201,6 +201,9 @@ def test_a_bg_checkpoint_knows_only_the_basic_words(run):
 def test_save_then_talk_again_from_the_saved_checkpoint(run, tmp_path):
     with Operator.open(run, stage="HG1", epochs=1) as op:
         op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"))
+        with pytest.raises(OperatorError, match="its folder .*saved does not exist"):
+            op.save(tmp_path / "saved" / "wave")  # a folder is never made for it
+        (tmp_path / "saved").mkdir()
         path = op.save(tmp_path / "saved" / "wave")
         step, state = op.step, _state(op)
         with pytest.raises(OperatorError, match="cannot write"):

@@ -16,15 +16,15 @@ would, and writes them beside the selected /step and /trial messages, copied thr
 
 Log time is sim time from the episode's first step (the training log's time of that step is
 the ``ros2_export`` record's ``time_origin_ns``), and every header stamp is its message's log
-time; channels carry rosbag2's ``offered_qos_profiles`` (qos.py).  The file is
-written under a temporary name and linked into place, never over an existing file, with MCAP's
-chunk, data-section and summary CRCs.
+time; channels carry rosbag2's ``offered_qos_profiles`` (qos.py).  The file is written through
+grounding.core.files (a temporary name beside it, linked into place, never over an existing
+file or through a symbolic link), with MCAP's chunk, data-section and summary CRCs.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
-import uuid
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import BinaryIO, Unpack
@@ -32,7 +32,7 @@ from typing import BinaryIO, Unpack
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from grounding.core import runfolder
+from grounding.core import files, runfolder
 from grounding.core.body import OutputMap
 from grounding.logging import cdr, schema
 from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
@@ -84,18 +84,23 @@ def write_ros2(
     record = {"source": str(log.path), "selection": episode.label, "steps": str(len(index)),
               "time_origin_ns": str(episode_start(log, index)), "notes": "; ".join(notes)}
     view = _checked_out(view_path(out)) if rerun_view else None
-    tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        with open(tmp, "xb") as f:
-            _write(f, log, index, trials_ending_in(log, episode.selected), robots, record)
-        _link_into_place(tmp, out)
-    except OSError as exc:
-        raise LogWriteError(f"{out}: cannot write ({exc.strerror or exc})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+    selected = trials_ending_in(log, episode.selected)
+    with _as_log_errors():
+        files.write_with(out, lambda f: _write(f, log, index, selected, robots, record))
     if view is not None:  # rerun's own import of the file, with its layout, beside it
         write_view(out, view)
     return out
+
+
+@contextlib.contextmanager
+def _as_log_errors():
+    """grounding.core.files' errors as the log's own (LogExistsError, LogWriteError)."""
+    try:
+        yield
+    except files.FileExistsWriteError as e:
+        raise LogExistsError(str(e)) from None
+    except files.WriteError as e:
+        raise LogWriteError(str(e)) from None
 
 
 def episode_start(log: LogData, index: np.ndarray) -> int:
@@ -104,25 +109,9 @@ def episode_start(log: LogData, index: np.ndarray) -> int:
 
 
 def _checked_out(out: Path) -> Path:
-    if out.is_dir():
-        raise LogWriteError(f"{out} is a folder, not a file name")
-    if out.exists():
-        raise LogExistsError(f"refusing to overwrite {out}: it exists")
-    if not out.parent.is_dir():
-        raise LogWriteError(f"{out}: folder {out.parent} does not exist")
-    return out
-
-
-def _link_into_place(tmp: Path, out: Path) -> None:
-    """Give the finished file its name, failing (not replacing) if the name was taken."""
-    try:
-        os.link(tmp, out)
-    except FileExistsError:
-        raise LogExistsError(f"refusing to overwrite {out}: it appeared while writing") from None
-    except OSError:  # a file system without hard links: rename, after one more look
-        if out.exists():
-            raise LogExistsError(f"refusing to overwrite {out}: it exists") from None
-        os.rename(tmp, out)
+    """The export's name, checked before any work: free (no file, no link), in a folder."""
+    with _as_log_errors():
+        return files.check_new_file(out)
 
 
 def _library() -> str:

@@ -10,6 +10,7 @@ from fault_registry import (
     TRIALS,
     Call,
     absent,
+    as_killed,
     case,
     empty,
     no_pickle_advice,
@@ -127,7 +128,7 @@ def case_replay_a_log_with_a_changed_chunk_byte(ctx):
 
 @case(2, r"damaged log")
 def case_analyze_an_unfinished_log_with_a_changed_chunk_byte(ctx):
-    run = ctx.copy_run()
+    run = as_killed(ctx.copy_run())
     log = run / "rep-000.mcap"
     cut(log, len(log.read_bytes()) - 5000)  # never finished: no data section CRC
     flip(log, 40_000)
@@ -136,14 +137,14 @@ def case_analyze_an_unfinished_log_with_a_changed_chunk_byte(ctx):
 
 @case(2, r"log was never finished .* cut off before its metadata")
 def case_analyze_a_log_cut_off_before_its_metadata(ctx):
-    run = ctx.copy_run()
+    run = as_killed(ctx.copy_run())
     cut(run / "rep-000.mcap", 300)
     return Call(["analyze", str(run)], [run], here=True)
 
 
 @case(2, r"log was never finished .* cut off before its metadata")
 def case_replay_a_log_cut_off_before_its_metadata(ctx):
-    run = ctx.copy_run()
+    run = as_killed(ctx.copy_run())
     cut(run / "rep-000.mcap", 300)
     return Call(["replay", str(run)], [run], here=True)
 

@@ -201,7 +201,7 @@ def case_run_onto_a_full_disk(ctx):
 
 @case(1, r"^grounding run: error: replication 0: cannot (write|create) log .*rep-000\.mcap: No")
 def case_run_whose_log_fills_the_disk(ctx):
-    disk, faults = ctx.disk(24, only="rep-000.mcap")  # the folder's first files fit, the log not
+    disk, faults = ctx.disk(32, only="rep-000.mcap")  # the folder's first files fit, the log not
     out = disk / "r"
 
     def after(r: Result) -> None:

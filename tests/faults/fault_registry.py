@@ -101,6 +101,15 @@ def read_summary(folder: Path) -> dict:
     return json.loads((folder / "summary.json").read_text())
 
 
+def as_killed(folder: Path) -> Path:
+    """``folder``'s manifest as a run killed outright leaves it (status ``running``), for a
+    case that cuts a log as the kill would: under a manifest that says ``complete`` an
+    unfinished log is damage (tests/faults/fault_cases_ends.py)."""
+    manifest = read_manifest(folder) | {"status": "running"}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    return folder
+
+
 # ---------------------------------------------------------------------- checks
 def absent(path: Path) -> None:
     assert not path.exists(), f"{path} was left behind"

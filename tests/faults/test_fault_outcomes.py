@@ -9,6 +9,7 @@ import shutil
 import subprocess
 import sys
 
+from fault_registry import as_killed
 from fault_support import cut, grounding, replace_once
 
 QUICK = ("--preset", "smoke", "--quiet", "--no-report", "--no-replay", "--log", "trials")
@@ -48,7 +49,7 @@ def test_no_verify_reads_a_damaged_log_and_says_what_it_skips(logged_run, tmp_pa
 
 def test_an_unfinished_log_is_read_to_its_last_chunk_and_called_unfinished(logged_run, tmp_path):
     out = tmp_path / "run"
-    shutil.copytree(logged_run, out)
+    as_killed(shutil.copytree(logged_run, out))
     log = out / "rep-000.mcap"
     cut(log, log.stat().st_size - 300)  # the summary and part of the last chunk gone
     r = grounding("replay", str(out), "--stage", "BG", "--out", str(tmp_path / "bg.rrd"))

@@ -144,21 +144,20 @@ def _sigint_in_replay() -> None:
 
 
 def _enospc(text: str) -> None:
-    """The project's own writers (grounding.core.files, the log container) open nothing
-    under a path containing ``text``: the disk is full."""
-    import builtins
+    """The project's own writers (every file is created by grounding.core.files.create_new)
+    create nothing under a path containing ``text``: the disk is full."""
     import errno
 
     from grounding.core import files
-    from grounding.logging import container
 
-    def full_open(path, *args, **kwargs):
-        if text in str(path) and any(m in str(args[:1] or kwargs.get("mode", "r"))
-                                     for m in "wxa"):
+    create = files.create_new
+
+    def full(path, *args, **kwargs):
+        if text in str(path):
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
-        return builtins.open(path, *args, **kwargs)
+        return create(path, *args, **kwargs)
 
-    files.open = container.open = full_open
+    files.create_new = full
 
 
 _SIMPLE = {"sigint-at-shutdown": _sigint_at_shutdown, "sigint-at-teach": _sigint_at_teach,
