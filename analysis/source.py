@@ -74,8 +74,10 @@ class Run:
 def unfinished_note(log: LogData) -> str | None:
     if log.complete:
         return None
-    return (f"{log.path.name} was never finished (a killed run?): {len(log.steps)} steps and "
-            f"{len(log.trials)} trials were read from its complete chunks.")
+    read = f"{len(log.steps)} steps and {len(log.trials)} trials were read"
+    if log.damage:
+        return f"{log.path.name} is damaged ({log.damage}), and was read unchecked: {read}."
+    return f"{log.path.name} was never finished (a killed run?): {read} from its complete chunks."
 
 
 def check_log(path: Path, verify: bool = True) -> Head:
@@ -151,7 +153,7 @@ def open_run(path: str | Path, *, verify: bool = True) -> Run:
         checked = list(pool.map(check_log, paths, [verify] * len(paths)))
     if runfolder.claims_complete(manifest):
         for p, head in zip(paths, checked, strict=True):
-            if not head.ending.complete:
+            if not head.ending.complete and not head.ending.damage:
                 said = runfolder.unfinished_under_complete(p, head.ending.why)
                 if verify:
                     raise AnalysisError(said)

@@ -69,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     _warnings_as_lines(args.command)
     signals.on_sigterm()
     try:
+        _check_descriptors()
         code = int(module.run(args) or 0)
     except KeyboardInterrupt:
         if signals.terminated():
@@ -99,6 +100,20 @@ def _terminated(command: str) -> int:
     print(f"grounding {command}: terminated (SIGTERM): stopped as Ctrl-C stops, every log "
           f"closed; exit status {signals.EXIT_SIGTERM}", file=sys.stderr)
     return signals.EXIT_SIGTERM
+
+
+# Below this many file descriptors rerun's import aborts the process (a Rust panic, no Python
+# error to catch), so the command is refused before any work; above it, running out is one line
+MIN_DESCRIPTORS = 16
+
+
+def _check_descriptors() -> None:
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft != resource.RLIM_INFINITY and soft < MIN_DESCRIPTORS:
+        raise GroundingError(f"too few open files allowed (ulimit -n is {soft}): grounding "
+                             f"needs at least {MIN_DESCRIPTORS}; raise the limit")
 
 
 def _descriptor_limit() -> str:

@@ -326,7 +326,8 @@ def listed_logs(folder: Path) -> tuple[list[Path], dict | None]:
     folder = Path(folder)
     data = read_manifest(folder)
     if data is None:
-        return [inside(folder, p.name, p.name) for p in sorted(folder.glob("rep-*.mcap"))], None
+        found = sorted(folder.glob("rep-*.mcap"))
+        return [inside(folder, p.name, f"{folder} (no manifest): its log") for p in found], None
     where = f"{folder / MANIFEST}: logs"
     return [inside(folder, str(name), where) for name in data.get("logs", [])], data
 

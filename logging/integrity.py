@@ -120,10 +120,9 @@ def _check_data_end(buf, at: int) -> None:
 
 
 def _after_data_end(buf, p: int, closed: bool) -> str:
-    """Why a file whose Data End is at ``p`` is unfinished (its summary or footer was cut off),
-    or _Damage where what follows the Data End cannot be a cut-off summary."""
-    if closed:
-        raise _Damage("it ends with MCAP's closing magic, but with no footer before it")
+    """Why a file whose Data End ends at ``p`` is unfinished (its summary or footer was cut
+    off), or _Damage where what follows it cannot be a cut-off summary: bytes after a footer
+    and its closing magic, or (``closed``: the file ends with the magic) no footer at all."""
     n = len(buf)
     while p + RECORD_PREFIX <= n:
         op, length = buf[p], _u64(buf, p + 1)[0]
@@ -132,13 +131,17 @@ def _after_data_end(buf, p: int, closed: bool) -> str:
             if length != FOOTER_SIZE - RECORD_PREFIX:
                 raise _Damage(f"its footer record says it is {length} bytes long, not 20")
             rest = bytes(buf[end:n]) if end <= n else b""
-            if end <= n and not MAGIC.startswith(rest):
-                raise _Damage(f"{n - end - (len(MAGIC) if rest.startswith(MAGIC) else 0)} "
-                              "bytes follow its end")
+            if rest.startswith(MAGIC):
+                raise _Damage(f"{len(rest) - len(MAGIC)} bytes follow its end")
+            if end <= n and not MAGIC.startswith(rest) or closed:
+                raise _Damage(f"{len(rest)} bytes that are not MCAP's closing magic follow its "
+                              "footer")
             return "its closing magic is cut off"
         if end > n or op == 0:
             break
         p = end
+    if closed:
+        raise _Damage("it ends with MCAP's closing magic, but with no footer before it")
     return "its summary or footer is cut off (its Data End was written)"
 
 

@@ -70,6 +70,7 @@ class LogData:
     chunks: int = 0
     notes: list[str] = field(default_factory=list)
     why: str = ""  # why the log is not complete (its end: logging/integrity.py)
+    damage: str = ""  # what is wrong with its end, read anyway with verify=False
 
 
 # a /step Message record: its body's length, and the whole record's
@@ -423,4 +424,5 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         chunks=walker.chunks,
         notes=notes,
         why=end.why,
+        damage=end.damage,
     )

@@ -234,6 +234,9 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
     if path.is_dir():
         logs, manifest = runfolder.listed_logs(path)
         have = [i for i, p in enumerate(logs) if p.is_file()]
+        if not have and logs:
+            raise ReplaySelectionError(f"{path}: none of the logs its manifest lists is a file "
+                                       f"({', '.join(p.name for p in logs)})")
         if not have:
             raise ReplaySelectionError(f"{path}: no replication logs (no manifest.json, no .mcap)")
         try:
@@ -250,7 +253,7 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IncompleteLogWarning)
             log = read_log(logs[r], verify=verify)
-        if runfolder.claims_complete(manifest) and not log.complete:
+        if runfolder.claims_complete(manifest) and not log.complete and not log.damage:
             said = runfolder.unfinished_under_complete(logs[r], log.why)
             if verify:
                 raise LogFormatError(said)

@@ -27,6 +27,9 @@ class Call:
     here: bool = False  # refused before any work: run in this process
     obey_modes: bool = False  # file modes apply even to root (fault_support.grounding)
     after: Callable[[Result], None] | None = None  # more checks of what it left
+    env: dict[str, str] = field(default_factory=dict)  # more of its environment
+    stdin: bytes | None = None  # its standard input
+    descriptors: int = 0  # its `ulimit -n` (0: as the tests')
 
 
 @dataclass
@@ -35,6 +38,7 @@ class Ctx:
     fixture: Callable[[str], Path]  # pytest's getfixturevalue: the shared runs, on first use
     mount: bool  # a tmpfs can be mounted here
     disks: list = field(default_factory=list)  # open small disks, closed after the case
+    cleanups: list = field(default_factory=list)  # called after the case (helper processes)
 
     @property
     def run(self) -> Path:

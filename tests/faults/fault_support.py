@@ -15,6 +15,7 @@ import contextlib
 import hashlib
 import io
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -43,18 +44,29 @@ class Result:
         return lines[0] if lines else ""
 
 
-def grounding(*args: str, faults: tuple[str, ...] = (), obey_modes: bool = False) -> Result:
+def grounding(*args: str, faults: tuple[str, ...] = (), obey_modes: bool = False,
+              env: dict[str, str] | None = None, stdin: bytes | None = None,
+              descriptors: int = 0, timeout: float = TIMEOUT_S) -> Result:
     """`grounding ARGS` in its own process; ``faults`` reach it and every worker it starts;
-    ``obey_modes``: file modes apply to it even if the tests run as root."""
-    env = dict(os.environ)
+    ``obey_modes``: file modes apply to it even if the tests run as root; ``env``: more of
+    its environment; ``stdin``: its standard input; ``descriptors``: its limit of open files
+    (``ulimit -n``)."""
+    environment = dict(os.environ, **(env or {}))
     if faults:
-        env.update(PYTHONPATH=str(INJECT), GROUNDING_FAULTS=",".join(faults))
+        environment.update(PYTHONPATH=str(INJECT), GROUNDING_FAULTS=",".join(faults))
     prefix = NO_OVERRIDE if obey_modes and os.geteuid() == 0 else []
     if prefix and shutil.which(prefix[0]) is None:
         pytest.skip("root, and no setpriv to run without overriding file modes")
+
+    def limit() -> None:
+        if descriptors:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (descriptors, descriptors))
+
     done = subprocess.run([*prefix, sys.executable, "-m", "grounding.cli.main", *args],
-                          env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
-    return Result(done.returncode, done.stdout, done.stderr)
+                          env=environment, capture_output=True, timeout=timeout,
+                          input=stdin, preexec_fn=limit if descriptors else None)
+    return Result(done.returncode, done.stdout.decode(errors="replace"),
+                  done.stderr.decode(errors="replace"))
 
 
 def grounding_here(*args: str) -> Result:
@@ -106,6 +118,49 @@ def replace_once(path: Path, old: bytes, new: bytes) -> None:
 
 def cut(path: Path, size: int) -> None:
     path.write_bytes(path.read_bytes()[:size])
+
+
+def rewrite_log(src: Path, dst: Path, *, metadata=None, chunk_size: int = 1 << 20,
+                chunked: bool = True, metadata_last: bool = False, library: str = "",
+                **options) -> Path:
+    """``src`` written again message by message by mcap's own Writer, as a standard tool
+    (``mcap filter``, ``mcap recover``) would write it: its chunks ``chunk_size`` bytes (or
+    none), its metadata records after the messages (``metadata_last``), ``library`` in its
+    header (default mcap's own), CRCs on unless ``options`` say not; ``metadata(records)``
+    may change the metadata records first (a dict of name -> dict); ``options`` go to the
+    Writer."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        reader = make_reader(f)
+        records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        if metadata is not None:
+            metadata(records)
+        w = Writer(out, chunk_size=chunk_size, use_chunking=chunked,
+                   compression=CompressionType.ZSTD,
+                   **({"enable_crcs": True, "enable_data_crcs": True} | options))
+        w.start(profile="ros2", library=library or "mcap rewrite (tests/faults)")
+        if not metadata_last:
+            for name, record in records.items():
+                w.add_metadata(name, record)
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if schema.id not in schemas:
+                schemas[schema.id] = w.register_schema(schema.name, schema.encoding,
+                                                       schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = w.register_channel(
+                    channel.topic, channel.message_encoding, schemas[schema.id],
+                    channel.metadata)
+            w.add_message(channels[channel.id], message.log_time, message.data,
+                          message.publish_time, message.sequence)
+        if metadata_last:
+            for name, record in records.items():
+                w.add_metadata(name, record)
+        w.finish()
+    return dst
 
 
 # ---------------------------------------------------------------------- disks

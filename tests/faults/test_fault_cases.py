@@ -16,7 +16,10 @@ import os
 import re
 from pathlib import Path
 
+import fault_cases_ends  # noqa: F401  (registers its cases)
 import fault_cases_files  # noqa: F401  (registers its cases)
+import fault_cases_inputs  # noqa: F401  (registers its cases)
+import fault_cases_links  # noqa: F401  (registers its cases)
 import fault_cases_runs  # noqa: F401  (registers its cases)
 import pytest
 from conftest import shared
@@ -57,7 +60,8 @@ def test_fault(name, tmp_path, request, mountable):
         if call.here:
             result = grounding_here(*call.args)
         else:
-            result = grounding(*call.args, faults=call.faults, obey_modes=call.obey_modes)
+            result = grounding(*call.args, faults=call.faults, obey_modes=call.obey_modes,
+                               env=call.env, stdin=call.stdin, descriptors=call.descriptors)
         assert "Traceback" not in result.stderr + result.stdout, result.stderr
         assert result.code == code, (result.code, result.stderr, result.stdout[-2000:])
         assert re.search(first, result.first_line), (first, result.stderr)
@@ -66,6 +70,8 @@ def test_fault(name, tmp_path, request, mountable):
         if call.after is not None:
             call.after(result)
     finally:
+        for cleanup in reversed(ctx.cleanups):
+            cleanup()
         for disk in reversed(ctx.disks):
             disk.__exit__(None, None, None)
 

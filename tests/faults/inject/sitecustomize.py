@@ -18,6 +18,8 @@ package: production code has no fault hooks.
 - ``sigint-at-teach``: Ctrl-C arrives at the first grounding-transfer trial (while `grounding
   talk` teaches a word).
 - ``sigint-in-replay``: Ctrl-C arrives while a replay's steps are being sent to rerun.
+- ``slow-trials@S``: every replication sleeps S seconds after each trial (when it reports its
+  progress), so that a test can signal a run, or kill it, while its workers are busy.
 - ``enospc@TEXT``: the project's own writers cannot create a file whose path contains TEXT:
   "No space left on device" (the disk-full fault where no small tmpfs can be mounted; files
   that libraries write themselves, a report's figures, are not reached).
@@ -89,6 +91,23 @@ def _in_replication(index: str, act) -> None:
         return run(config, lexicon, i, sink, *args, progress=progress, **kwargs)
 
     replication.run_replication = faulty
+
+
+def _slow_trials(seconds: str) -> None:
+    import time
+
+    from grounding.learner import replication
+
+    run = replication.run_replication
+
+    def slow(config, lexicon, i, sink, *args, progress=None, **kwargs):
+        def paced(n, _report=progress):
+            time.sleep(float(seconds))
+            if _report is not None:
+                _report(n)
+        return run(config, lexicon, i, sink, *args, progress=paced, **kwargs)
+
+    replication.run_replication = slow
 
 
 def _kill() -> None:
@@ -163,7 +182,7 @@ def _enospc(text: str) -> None:
 _SIMPLE = {"sigint-at-shutdown": _sigint_at_shutdown, "sigint-at-teach": _sigint_at_teach,
            "sigint-in-replay": _sigint_in_replay}
 _WITH_ARG = {"nan-weight": _nan_weight, "nan-physics": _nan_physics, "enospc": _enospc,
-             "kill-worker": lambda i: _in_replication(i, _kill),
+             "slow-trials": _slow_trials, "kill-worker": lambda i: _in_replication(i, _kill),
              "raise-in-worker": lambda i: _in_replication(i, _raise)}
 
 for fault in _faults:
