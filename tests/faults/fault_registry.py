@@ -1,4 +1,4 @@
-"""The registry of issue 14's fault cases, and what a case is made of: the command it runs,
+"""The registry of the fault cases, and what a case is made of: the command it runs,
 what it must leave alone, and the checks of what it leaves (fault_cases_*.py define the cases,
 test_fault_cases.py runs them)."""
 
