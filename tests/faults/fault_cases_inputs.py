@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 
-from fault_registry import SMOKE, Call, Ctx, absent, case
+from fault_registry import SMOKE, Call, Ctx, absent, case, run_setting
 
 
 def _fifo(ctx: Ctx, name: str = "fifo"):
@@ -108,46 +108,40 @@ def case_talk_with_random_bytes_in_its_script_file(ctx):
 
 
 # ---------------------------------------------------------------------- integers in range
-def _set(ctx: Ctx, *settings: str) -> Call:
-    sets = [arg for s in settings for arg in ("--set", s)]
-    return Call(["run", *SMOKE, *sets, "--out", str(ctx.tmp / "r")], [ctx.tmp], here=True,
-                after=lambda r: absent(ctx.tmp / "r"))
-
-
 @case(2, r"curriculum\.bg_epochs must be in \[0, 65535\], got 3000000000")
 def case_epochs_beyond_the_logs_epoch_field(ctx):
     """Accepted once, until `analyze` failed with polars' OverflowError."""
-    return _set(ctx, "curriculum.bg_epochs=3000000000")
+    return run_setting(ctx, "curriculum.bg_epochs=3000000000")
 
 
 @case(2, r"curriculum\.hg2_epochs must be in \[0, 65535\], got 1000000000000000000000")
 def case_epochs_beyond_any_integer_type(ctx):
-    return _set(ctx, "curriculum.hg2_epochs=1000000000000000000000")
+    return run_setting(ctx, "curriculum.hg2_epochs=1000000000000000000000")
 
 
 @case(2, r"seed must be in \[0, 9223372036854775807\], got 18446744073709551616")
 def case_a_seed_beyond_the_tables_integers(ctx):
-    return _set(ctx, "seed=18446744073709551616")
+    return run_setting(ctx, "seed=18446744073709551616")
 
 
 @case(2, r"replications must be in \(0, 32767\], got 40000")
 def case_more_replications_than_the_scans_column_holds(ctx):
-    return _set(ctx, "replications=40000")
+    return run_setting(ctx, "replications=40000")
 
 
 @case(2, r"network\.input_units must be in \(0, 256\], got 300")
 def case_more_input_units_than_a_word_code_holds(ctx):
-    return _set(ctx, "network.input_units=300")
+    return run_setting(ctx, "network.input_units=300")
 
 
 @case(2, r"sim\.solver_iterations must be in \(0, 10000\], got 1000000000000")
 def case_solver_iterations_beyond_a_c_int(ctx):
-    return _set(ctx, "sim.solver_iterations=1000000000000")
+    return run_setting(ctx, "sim.solver_iterations=1000000000000")
 
 
 @case(2, r"more than the log's step counter holds \(4,294,967,295, a uint32\)")
 def case_a_curriculum_longer_than_the_step_counter(ctx):
-    return _set(ctx, "curriculum.bg_epochs=65535", "curriculum.hg1_epochs=65535",
+    return run_setting(ctx, "curriculum.bg_epochs=65535", "curriculum.hg1_epochs=65535",
                 "curriculum.steps_per_action=65535")
 
 

@@ -18,47 +18,41 @@ from fault_registry import (
     not_in,
     read_manifest,
     read_summary,
+    run_setting,
     status_is,
 )
 from fault_support import Result, read_only
 
 
 # ---------------------------------------------------------------------- inputs in range
-def _run_setting(ctx: Ctx, *settings: str) -> Call:
-    """`grounding run` with ``--set`` for each setting, refused before any folder is made."""
-    sets = [arg for setting in settings for arg in ("--set", setting)]
-    return Call(["run", *SMOKE, *sets, "--out", str(ctx.tmp / "r")], [ctx.tmp], here=True,
-                after=lambda r: absent(ctx.tmp / "r"))
-
-
 @case(2, r"network\.output_units must be 8, one per driven joint")
 def case_a_network_without_an_output_per_joint(ctx):
-    return _run_setting(ctx, "network.output_units=7")
+    return run_setting(ctx, "network.output_units=7")
 
 
 @case(2, r"network\.module_size must divide network\.output_units \(8\)")
 def case_a_modular_network_that_cannot_be_built(ctx):
-    return _run_setting(ctx, "network.module_size=3")
+    return run_setting(ctx, "network.module_size=3")
 
 
 @case(2, r"network\.hidden_units must be 8 when steps are logged")
 def case_hidden_units_the_step_log_cannot_hold(ctx):
-    return _run_setting(ctx, "network.architecture=full", "network.hidden_units=16")
+    return run_setting(ctx, "network.architecture=full", "network.hidden_units=16")
 
 
 @case(2, r"sim\.object_mass must be > 0, got -1\.0")
 def case_a_negative_mass(ctx):
-    return _run_setting(ctx, "sim.object_mass=-1")
+    return run_setting(ctx, "sim.object_mass=-1")
 
 
 @case(2, r"sim\.wheel_max_speed must be > 0, got -4\.0")
 def case_a_negative_speed(ctx):
-    return _run_setting(ctx, "sim.wheel_max_speed=-4")
+    return run_setting(ctx, "sim.wheel_max_speed=-4")
 
 
 @case(2, r"scoring\.success_tolerance must be a finite number, got inf")
 def case_an_infinite_tolerance(ctx):
-    return _run_setting(ctx, "scoring.success_tolerance=inf")
+    return run_setting(ctx, "scoring.success_tolerance=inf")
 
 
 @case(2, r"curriculum\.hg_learning_rate must be a finite number, got nan")

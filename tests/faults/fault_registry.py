@@ -114,6 +114,13 @@ def as_killed(folder: Path) -> Path:
     return folder
 
 
+def run_setting(ctx: Ctx, *settings: str) -> Call:
+    """`grounding run` with ``--set`` for each setting, refused before any folder is made."""
+    sets = [arg for setting in settings for arg in ("--set", setting)]
+    return Call(["run", *SMOKE, *sets, "--out", str(ctx.tmp / "r")], [ctx.tmp], here=True,
+                after=lambda r: absent(ctx.tmp / "r"))
+
+
 # ---------------------------------------------------------------------- checks
 def absent(path: Path) -> None:
     assert not path.exists(), f"{path} was left behind"

@@ -15,6 +15,7 @@ end is waited for within a bound that only a hang exceeds.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -23,6 +24,7 @@ import subprocess
 import sys
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -46,6 +48,18 @@ def _start(*args: str, pace: float = 0.0) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "grounding.cli.main", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
+
+
+@contextlib.contextmanager
+def _running(*args: str, pace: float = 0.0) -> Iterator[subprocess.Popen]:
+    """``_start``, and whatever the test does, its process group killed at the end."""
+    p = _start(*args, pace=pace)
+    try:
+        yield p
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
 
 
 def _wait_for(condition, what: str) -> None:
@@ -112,8 +126,7 @@ if not sys.platform.startswith("linux"):
 
 def test_a_second_sweep_is_refused_and_sigterm_to_the_group_stops_the_first(tmp_path):
     out = tmp_path / "sweep"
-    first = _start(*SWEEP, "--out", str(out), pace=0.2)  # 18 s a task: ended by the signal
-    try:
+    with _running(*SWEEP, "--out", str(out), pace=0.2) as first:  # 18 s a task: signalled
         _busy(out, logs=2)
         workers = _descendants(first.pid)
         second = grounding(*SWEEP, "--out", str(out))
@@ -125,9 +138,6 @@ def test_a_second_sweep_is_refused_and_sigterm_to_the_group_stops_the_first(tmp_
         assert "Traceback" not in second.stderr
         os.killpg(first.pid, signal.SIGTERM)  # what timeout, Slurm and docker stop send
         code, _, err = _finish(first)
-    finally:
-        if first.poll() is None:
-            os.killpg(first.pid, signal.SIGKILL)
     assert code == 143, err
     assert err.strip().splitlines()[-1] == (
         "grounding sweep: terminated (SIGTERM): stopped as Ctrl-C stops, every log closed; "
@@ -143,17 +153,13 @@ def test_a_second_sweep_is_refused_and_sigterm_to_the_group_stops_the_first(tmp_
 
 def test_sigkill_of_a_sweep_leaves_no_worker_and_the_sweep_resumes(tmp_path):
     out = tmp_path / "sweep"
-    first = _start(*SWEEP, "--out", str(out), pace=0.2)
-    try:
+    with _running(*SWEEP, "--out", str(out), pace=0.2) as first:
         _busy(out, logs=2)
         workers = _descendants(first.pid)
         assert len(workers) >= 2
         os.kill(first.pid, signal.SIGKILL)
         first.communicate(timeout=TIMEOUT_S)
         _wait_for(lambda: not any(_alive(w) for w in workers), "the orphaned workers to end")
-    finally:
-        if first.poll() is None:
-            os.killpg(first.pid, signal.SIGKILL)
     assert (out / ".grounding.lock").exists()  # left by the killed sweep: its lock is gone
     again = grounding(*SWEEP, "--out", str(out))
     assert again.code == 0, again.stderr
@@ -164,16 +170,12 @@ def test_sigkill_of_a_sweep_leaves_no_worker_and_the_sweep_resumes(tmp_path):
 def test_sigterm_to_a_run_closes_every_log_and_exits_143(tmp_path):
     """SIGTERM to the parent alone (``timeout``'s way; the group's is the sweep test's)."""
     out = tmp_path / "run"
-    run = _start("run", *QUIET, "--replications", "2", "--jobs", "2", "--out", str(out),
-                 pace=0.2)
-    try:
+    with _running("run", *QUIET, "--replications", "2", "--jobs", "2", "--out", str(out),
+                  pace=0.2) as run:
         _busy(out, logs=2)
         workers = _descendants(run.pid)
         os.kill(run.pid, signal.SIGTERM)
         code, stdout, err = _finish(run)
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
     assert code == 143, err
     assert "stopping after the current trials (logs are being closed)" in err
     assert err.strip().splitlines()[-1].startswith("grounding run: terminated (SIGTERM)")
@@ -188,14 +190,10 @@ def test_sigterm_to_a_talk_session_closes_its_log(smoke_run, tmp_path):
     run = shutil.copytree(smoke_run, tmp_path / "talk")
     script = tmp_path / "lesson.txt"
     script.write_text("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD\n")
-    talk = _start("talk", str(run), "--script", str(script), "--epochs", "60000")
-    try:
+    with _running("talk", str(run), "--script", str(script), "--epochs", "60000") as talk:
         _busy(run, logs=2, pattern="talk-*.mcap")  # the session's first, then WAVE's
         os.kill(talk.pid, signal.SIGTERM)
         code, _, err = _finish(talk)
-    finally:
-        if talk.poll() is None:
-            os.killpg(talk.pid, signal.SIGKILL)
     assert code == 143, err
     assert err.strip().splitlines()[-1].startswith("grounding talk: terminated (SIGTERM)")
     assert "Traceback" not in err
