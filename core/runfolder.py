@@ -11,6 +11,7 @@ A run folder (``grounding run``, and every combination of a sweep) holds::
     report/             figures, tables, report.md and report.html
     replay.rrd          the test phase of replication 0, for rerun
     talk-000.mcap ...   the logs of `grounding talk` sessions, and talk-history
+    .grounding.lock     while a run (or a sweep, in a sweep folder) writes it (core/lock.py)
 
 A sweep folder holds ``sweep.json``, one run folder per combination, ``results.parquet`` and
 ``report.md``.  Everything is written to a temporary name and renamed into place, and nothing

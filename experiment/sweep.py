@@ -92,9 +92,10 @@ class Task:
     def result_path(self, out: Path) -> Path:
         return self.folder(out).result(self.seed)
 
-    def job(self, out: Path) -> Job:
+    def job(self, out: Path, run_id: str = "") -> Job:
         c = self.combination
-        return Job(c.config, c.lexicon_toml, self.seed, str(out / c.name), c.config.run.log)
+        return Job(c.config, c.lexicon_toml, self.seed, str(out / c.name), c.config.run.log,
+                   run_id=run_id)
 
 
 @dataclass
@@ -105,6 +106,7 @@ class SweepPlan:
     base: ExperimentConfig
     combinations: list[Combination]
     resume: bool  # out is an existing sweep folder
+    run_ids: dict[str, str] = field(default_factory=dict)  # combination -> its folder's id
 
     @property
     def tasks(self) -> list[Task]:
@@ -206,21 +208,26 @@ def run_sweep(plan: SweepPlan, engine: str = "local", address: str | None = None
         raise SweepError(f"--engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if address and engine != "ray":
         raise SweepError("--address is for --engine ray")
-    if engine == "ray" and address:
-        engines.check_ray_address(address)  # before any folder is made
-    if not plan.out.exists():
-        files.make_folder(plan.out, "sweep folder")
-    with lock.folder_lock(plan.out, "sweep"):  # one writer: this process and its workers
-        plan.resume = is_resume(plan.out, plan)  # as the folder is now, under the lock
-        tasks = plan.tasks
-        todo = [t for t in tasks if not finished(t, plan.out)] if plan.resume else list(tasks)
-        jobs = plan.base.run.jobs
-        started_ray = engines.connect_ray(address, jobs) if engine == "ray" and todo else False
-        try:
-            return _run(plan, tasks, todo, engine, address, show_progress, command)
-        finally:
-            if started_ray:
-                engines.ray_module().shutdown()
+
+    def unfinished(tasks: list[Task]) -> list[Task]:
+        return [t for t in tasks if not finished(t, plan.out)] if plan.resume else tasks
+
+    jobs = plan.base.run.jobs
+    # Ray first (an address that does not answer, a Ray that does not start: nothing made),
+    # if the folder as planned has tasks left; they are counted again under the lock
+    started_ray = engines.connect_ray(address, jobs) if engine == "ray" and \
+        unfinished(plan.tasks) else False
+    try:
+        if not plan.out.exists():
+            files.make_folder(plan.out, "sweep folder")
+        with lock.folder_lock(plan.out, "sweep"):  # one writer: this process and its workers
+            plan.resume = is_resume(plan.out, plan)  # as the folder is now, under the lock
+            tasks = plan.tasks
+            return _run(plan, tasks, unfinished(tasks), engine, address, show_progress,
+                        command)
+    finally:
+        if started_ray:
+            engines.ray_module().shutdown()
 
 
 def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
@@ -237,6 +244,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
             files.make_folder(folder.path, "run")
         if not folder.config.exists():  # a resumed one keeps its own (checked the same)
             runfolder.write_text(folder.config, to_toml(c.config))
+        plan.run_ids[c.name] = _own_run_id(folder)
     todo_set = {id(t) for t in todo}
     outcomes = {id(t): TaskOutcome(t, "not run" if id(t) in todo_set else "skipped")
                 for t in tasks}
@@ -263,7 +271,7 @@ def _run(plan: SweepPlan, tasks: list[Task], todo: list[Task], engine: str,
             bar.set_postfix(failed=failed)
         bar.update(1)
 
-    items = [(t, t.job(out)) for t in todo]
+    items = [(t, t.job(out, plan.run_ids[t.combination.name])) for t in todo]
     started = time.perf_counter()
     try:
         try:
@@ -326,6 +334,16 @@ def _sweep_meta(plan: SweepPlan, engine: str, address: str | None, command: str)
     }
 
 
+def _own_run_id(folder: RunFolder) -> str:
+    """A combination folder's id: the one its manifest has (a resumed sweep keeps it), or a
+    new one."""
+    try:
+        manifest = runfolder.read_manifest(folder.path)
+    except runfolder.RunFolderError:  # rewritten below, whole
+        manifest = None
+    return str((manifest or {}).get("run_id") or runfolder.new_run_id())
+
+
 def _update_folders(plan: SweepPlan, outcomes: dict, command: str, final: bool = False) -> None:
     """Each combination folder: a run manifest and summary.json, as `grounding run` leaves;
     ``final``: the sweep is over, so a task not run makes its folder interrupted, not running."""
@@ -343,7 +361,8 @@ def _update_folders(plan: SweepPlan, outcomes: dict, command: str, final: bool =
                   else "interrupted")
         runfolder.write_json(folder.manifest, runfolder.manifest(
             replications=plan.seeds, seed=c.config.seed, log_level=c.config.run.log,
-            status=status, command=command, sweep=".."), replace=True)
+            status=status, command=command, sweep="..", run_id=plan.run_ids[c.name]),
+            replace=True)
         summary = runfolder.summary(
             results, Lexicon.from_toml(c.lexicon_toml).by_unit(), asked=plan.seeds,
             status=status, run_seed=c.config.seed, grid=_jsonable(c.values),

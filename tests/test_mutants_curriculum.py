@@ -154,3 +154,18 @@ def test_a_lexicon_without_basic_words_is_refused():
     empty = Lexicon.from_toml("input_units = 26\n", "empty")
     with pytest.raises(ConfigError, match="no basic words"):
         cur.check_lexicon(empty)
+
+
+def test_a_curriculum_fits_the_logs_step_counter_to_its_last_step(monkeypatch):
+    """load_lexicon refuses a curriculum of more control steps than /step's uint32 counter
+    holds, and takes one of exactly that many."""
+    assert cur.MAX_STEPS == np.iinfo(np.uint32).max
+    config = load_config(preset="smoke")
+    steps = cur.total_steps(cur.load_lexicon(config), config.curriculum)
+    monkeypatch.setattr(cur, "MAX_STEPS", steps)
+    assert cur.load_lexicon(config).input_units == config.network.input_units
+    monkeypatch.setattr(cur, "MAX_STEPS", steps - 1)
+    with pytest.raises(ConfigError, match=rf"^the curriculum makes {steps:,} control steps a "
+                                          rf"replication, more than the log's step counter "
+                                          rf"holds \({steps - 1:,}, a uint32\)"):
+        cur.load_lexicon(config)

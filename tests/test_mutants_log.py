@@ -331,3 +331,28 @@ def test_every_index_points_at_its_record(tmp_path):
     assert len(offsets) >= 4
     for so in offsets:
         assert b[so.group_start] == so.group_opcode
+
+
+def test_a_log_is_locked_while_it_is_written_and_free_once_closed(tmp_path):
+    """No other process (nor another descriptor of this one) may clear away a log being
+    written (grounding.core.lock; experiment/runner.py's clear_attempt)."""
+    from grounding.core import lock
+
+    path = tmp_path / "held.mcap"
+    c = McapContainer(path, library="test", background=False)
+    assert not lock.remove_unless_held(path) and path.exists()
+    c.finish()
+    assert lock.remove_unless_held(path) and not path.exists()
+
+
+@pytest.mark.parametrize("dangling", [False, True])
+def test_a_log_is_never_created_through_a_link(tmp_path, dangling):
+    from grounding.logging.errors import LogExistsError
+
+    victim = tmp_path / "victim"
+    if not dangling:
+        victim.write_bytes(b"mine")
+    (tmp_path / "log.mcap").symlink_to(victim)
+    with pytest.raises(LogExistsError, match=r"refusing to overwrite a symbolic link, .*log"):
+        McapContainer(tmp_path / "log.mcap", library="test", background=False)
+    assert (victim.read_bytes() == b"mine") if not dangling else not victim.exists()
