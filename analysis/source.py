@@ -5,7 +5,7 @@ that does not exist, a folder that is not a run, a file that is not MCAP, a log 
 schema version or without the metadata the analysis needs.  Each is one line of error (an
 AnalysisError, or the run folder's or the log's own).  That check is cheap because the writer
 puts every metadata record in the data section before the first chunk (logging/container.py,
-for crash safety), so ``head_metadata`` reads a few kilobytes of each file instead of
+for crash safety), so ``log_head`` reads a few kilobytes of each file instead of
 decompressing it.
 
 A killed run is not an error: a missing log, an unfinished log or a manifest that says

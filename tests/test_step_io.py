@@ -203,11 +203,11 @@ def test_a_closed_worlds_step_io_is_refused():
 
 def test_the_backend_that_ran_is_named_in_the_run_folder(logged_run):
     """summary.json and the log's metadata say which step backend stepped the world."""
-    from grounding.logging.records import head_metadata
+    from grounding.logging.integrity import log_head
 
     summary = json.loads((logged_run / "summary.json").read_text())
     assert summary["step_io"] == {"c_api": 1}
-    assert head_metadata(logged_run / "rep-000.mcap")["run"]["step_io"] == "c_api"
+    assert log_head(logged_run / "rep-000.mcap").metadata["run"]["step_io"] == "c_api"
 
 
 def test_the_control_modes_are_pybullets():
