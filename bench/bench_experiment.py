@@ -56,10 +56,9 @@ from pathlib import Path
 import pybullet
 from sliced import last_json, run_sliced, stop_here
 
-from grounding.learner.config import load_config
+from grounding.config.experiment import load_config
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.replication import run_replication
-from grounding.logging.sink import NullSink
 from grounding.sim.world import World
 
 
@@ -141,7 +140,7 @@ def physics_steps(config) -> tuple[int, int, float, float]:
     this process, unlogged; the world counts and times its physics steps itself
     (sim/physics_clock.py)."""
     t = time.perf_counter()
-    result, _ = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
+    result, _ = run_replication(config, load_lexicon(config), 0)
     seconds = time.perf_counter() - t
     return result.physics_steps, result.steps, seconds, result.physics_s
 

@@ -28,10 +28,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from grounding.learner.config import load_config, to_toml
+from grounding.config.experiment import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
 from grounding.logging.rerun.live import LiveSink
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
@@ -49,7 +50,8 @@ def one(config, lexicon, folder: Path, target: str | None
     if target is not None:
         sink = LiveSink(sink, target, urdf=urdf, words=words, metadata=metadata)
     with sink:
-        result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+        result, _ = run_replication(config, lexicon, 0,
+                                    StepRecorder(sink, time_step=config.sim.time_step))
     rate = result.steps / (time.perf_counter() - t)
     cpu_us = (time.process_time() - cpu) / result.steps * 1e6
     shown = sink.steps_shown if target is not None else 0

@@ -38,12 +38,12 @@ from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 from sliced import last_json, run_sliced, stop_here
 
-from grounding.learner.config import load_config, to_toml
+from grounding.config.experiment import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
 from grounding.logging.container import WORKER
 from grounding.logging.mcap_layout import ZSTD_LEVEL
-from grounding.logging.sink import NullSink
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
@@ -52,11 +52,12 @@ def one(config, lexicon, log: Path | None, **writer) -> dict:
     """Steps, bytes on disk and the chunk thread's CPU seconds of one replication (logged to
     ``log``, or ``--log off`` if None)."""
     if log is None:
-        result, _ = run_replication(config, lexicon, 0, NullSink(), log_steps=False)
+        result, _ = run_replication(config, lexicon, 0)
         return {"steps": result.steps, "size": 0, "chunk_cpu": 0.0}
     with McapLogWriter(log, urdf=robot_urdf(), words=lexicon.by_unit(),
                        metadata={"config": {"toml": to_toml(config)}}, **writer) as sink:
-        result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+        result, _ = run_replication(config, lexicon, 0,
+                                    StepRecorder(sink, time_step=config.sim.time_step))
         chunk_cpu = chunk_thread_cpu()  # before the writer's end stops the thread
     return {"steps": result.steps, "size": log.stat().st_size, "chunk_cpu": chunk_cpu}
 

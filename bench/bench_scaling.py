@@ -31,12 +31,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from grounding.config.experiment import load_config
 from grounding.core.errors import GroundingError
 from grounding.core.runfolder import seeded
 from grounding.experiment.engines import connect_ray, ray_module, run_local, run_ray
 from grounding.experiment.runner import Job
 from grounding.experiment.runner import replicate as run_task
-from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 
 # (row name, log level, workers), run in this order in every round
@@ -80,7 +80,7 @@ def bare_rates(workers: int, steps: int) -> list[float]:
     and imports are not counted, and all timed together (each waits, warmed up, for the
     others), so that no process times its steps while another is still starting."""
     code = ("import sys; sys.path.insert(0, sys.argv[1]); from bench_experiment import "
-            "bare_step_time; from grounding.learner.config import load_config\n"
+            "bare_step_time; from grounding.config.experiment import load_config\n"
             "def warm(): print('ready', flush=True); sys.stdin.readline()\n"
             "print(1 / bare_step_time(load_config(), int(sys.argv[2]), 1, warm), flush=True)")
     here = str(Path(__file__).resolve().parent)

@@ -23,14 +23,13 @@ import time
 import numpy as np
 from bench_experiment import bare_steps
 
+from grounding.config.experiment import ExperimentConfig
+from grounding.config.sim import SimConfig
 from grounding.learner.action import TrialContext
-from grounding.learner.config import ExperimentConfig
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
-from grounding.logging.sink import NullSink
 from grounding.sim import physics_clock
-from grounding.sim.config import SimConfig
 from grounding.sim.demonstrator import BASIC_PROGRAMS, combined_program
 from grounding.sim.stepio.pyapi import PythonStepIO
 from grounding.sim.world import World
@@ -77,7 +76,7 @@ def control_loop(world: World, steps: int, replay: bool, physics: list | None = 
     cfg = ExperimentConfig(sim=dataclasses.replace(world.config, demonstrator_replay=replay))
     lexicon = Lexicon.load()
     net = Network.initial(np.random.default_rng(0))
-    session = Session(world, net, lexicon, cfg, NullSink(), log_steps=False)
+    session = Session(world, net, lexicon, cfg)
     io = world.step_io
     for i, word in enumerate(WORDS):  # the recordings are made once, before the clock
         session.imitate(TrialContext("BG", 0, i, word), 0.05)

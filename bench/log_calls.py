@@ -20,11 +20,12 @@ from pathlib import Path
 
 from log_sides import add_epochs, epochs_config
 
+from grounding.config.experiment import to_toml
 from grounding.learner import transfer
-from grounding.learner.config import to_toml
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
@@ -62,7 +63,8 @@ def main() -> None:
         start = time.thread_time()
         with McapLogWriter(Path(tmp) / "log.mcap", urdf=robot_urdf(), words=lexicon.by_unit(),
                            metadata={"config": {"toml": to_toml(config)}}) as sink:
-            result, _ = run_replication(config, lexicon, 0, sink, log_steps=True)
+            result, _ = run_replication(config, lexicon, 0,
+                                        StepRecorder(sink, time_step=config.sim.time_step))
         total = time.thread_time() - start
     epochs = "/".join(map(str, args.epochs))
     print(f"one logged replication at {epochs} epochs: {result.steps} steps, "

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grounding.learner.config import load_config
+from grounding.config.experiment import load_config
 from grounding.learner.curriculum import learning_rate, trials
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
@@ -39,6 +39,7 @@ from grounding.learner.replication import (
     run_replication,
 )
 from grounding.logging.sink import NullSink
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
@@ -77,7 +78,8 @@ def side_by_side(sides: list[str], config, lexicon, folder: Path) -> list[float]
             sink, logged = sink_of(side, folder, k)
             stack.enter_context(sink)
             session = stack.enter_context(
-                Session(world, network, lexicon, config, sink, log_steps=logged))
+                Session(world, network, lexicon, config,
+                        StepRecorder(sink, time_step=config.sim.time_step, steps=logged)))
             runs.append((session, iter(trials(lexicon, cur, rng))))
         spent = [0] * len(runs)
         ended = False
@@ -104,7 +106,8 @@ def main() -> None:
         if len(args.sides) == 1:
             sink, logged = sink_of(args.sides[0], Path(tmp), 0)
             with sink:
-                run_replication(config, lexicon, 0, sink, log_steps=logged)
+                run_replication(config, lexicon, 0,
+                                StepRecorder(sink, time_step=config.sim.time_step, steps=logged))
             return
         spent = side_by_side(args.sides, config, lexicon, Path(tmp))
     epochs = "/".join(map(str, args.epochs))

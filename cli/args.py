@@ -103,6 +103,6 @@ def overrides(args: argparse.Namespace, **more: Any) -> dict[str, Any]:
 
 def load(args: argparse.Namespace, **more: Any):
     """The config the arguments ask for: defaults, preset, file, then ``--set`` and flags."""
-    from grounding.learner.config import load_config
+    from grounding.config.experiment import load_config
 
     return load_config(args.config, getattr(args, "preset", None), overrides(args, **more))

@@ -13,7 +13,7 @@ def add(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.learner.config import load_config
+    from grounding.config.experiment import load_config
     from grounding.learner.replication import robot_description
 
     sim = {} if args.wheel_collision is None else {"wheel_collision": args.wheel_collision}

@@ -8,9 +8,9 @@ import re
 from collections.abc import Iterable
 from typing import Any
 
+from grounding.config.experiment import ExperimentConfig
 from grounding.core.config import to_dict, toml_value
 from grounding.core.errors import GroundingError
-from grounding.learner.config import ExperimentConfig
 
 NOT_GRID_KEYS = {"replications": "the seeds of a sweep are --seeds N, not a grid key"}
 _UNSAFE = re.compile(r"[^A-Za-z0-9._=,+\-\[\]]")

@@ -13,11 +13,11 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from grounding.config.experiment import ExperimentConfig, RunConfig, config_from_toml, load_config
 from grounding.core import runfolder, shapes
 from grounding.core.config import ConfigError, to_dict
 from grounding.core.lock import LOCK_NAME
 from grounding.core.runfolder import RunFolder
-from grounding.learner.config import ExperimentConfig, RunConfig, config_from_toml, load_config
 
 from .grid import SweepError, format_value
 

@@ -23,6 +23,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from grounding.config.experiment import ExperimentConfig, to_toml
 from grounding.core import files, lock, runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.errors import GroundingError
@@ -31,7 +32,6 @@ from grounding.core.names import PAPER_FINAL_RMS, STAGES
 from grounding.core.runfolder import RunFolder
 from grounding.core.signals import sigint_deferred
 from grounding.learner.checkpoint import Checkpoint
-from grounding.learner.config import ExperimentConfig, to_toml
 from grounding.learner.curriculum import load_lexicon, total_steps
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import (
@@ -41,6 +41,7 @@ from grounding.learner.replication import (
     robot_description,
     run_replication,
 )
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import open_sink
 
 from . import engines
@@ -108,16 +109,18 @@ def replicate(job: Job) -> dict:
                               exist_ok=True)
         with open_world(config, announce=engines.report_note) as world:
             metadata = log_metadata(config, lexicon, job.index, world.step_io.name)
+            hidden = config.network.hidden_units  # the model's: its steps' records say so
             with open_sink(folder.log(job.index), job.log_level, urdf=urdf, words=words,
-                           metadata=metadata) as sink:
+                           metadata=metadata, hidden_units=hidden) as sink:
                 if job.live:
                     from grounding.logging.rerun.live import LiveSink
 
                     sink = LiveSink(sink, job.live, urdf=urdf, words=words,
                                     metadata=metadata, replication=job.index)
-                result, _ = run_replication(config, lexicon, job.index, sink,
-                                            log_steps=job.log_level == "steps"
-                                            or bool(job.live),
+                recorder = StepRecorder(sink, time_step=config.sim.time_step,
+                                        steps=job.log_level == "steps" or bool(job.live),
+                                        hidden_units=hidden)
+                result, _ = run_replication(config, lexicon, job.index, recorder,
                                             progress=progress,
                                             should_stop=engines.stop_requested,
                                             on_stage_end=on_stage_end, world=world)

@@ -51,13 +51,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from grounding.config.experiment import ExperimentConfig, load_config, to_toml
 from grounding.core import files, lock, runfolder
 from grounding.core.config import ConfigError, deep_update, nested
 from grounding.core.errors import GroundingError
 from grounding.core.names import ENGINES
 from grounding.core.runfolder import RunFolder
 from grounding.core.signals import sigint_deferred
-from grounding.learner.config import ExperimentConfig, load_config, to_toml
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import replication_seed

@@ -24,10 +24,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grounding.config.experiment import ImitationConfig
 from grounding.sim.compiled import compiled_methods
 
 from .action import COL_HIDDEN, COL_OUT, COL_PE, COL_TARGET, COL_X, COL_Y
-from .config import ImitationConfig
 from .kernels import backward, forward, imitation_target, rms
 from .network import Network
 

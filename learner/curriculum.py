@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grounding.config.experiment import CurriculumConfig, ExperimentConfig
 from grounding.core.config import ConfigError
 from grounding.core.names import STAGES, TEST, TRAINING_STAGES, Word
 
-from .config import CurriculumConfig, ExperimentConfig
 from .lexicon import Lexicon
 
 

@@ -1,12 +1,13 @@
 """Acting and learning in the world, one trial at a time.
 
 A `Session` joins the world, the imitator's controller, the demonstrator, the lexicon and a
-step sink.  Training, testing and the operator's prompt all act through it, so an action means
-the same thing (and is logged the same way) whoever asked for it.  An action is one call into
+recorder (learner/records.py: whoever keeps its records; the experiment wires it to a log).
+Training, testing and the operator's prompt all act through it, so an action means the same
+thing (and is logged the same way) whoever asked for it.  An action is one call into
 the world's step backend (sim/stepio/), which runs the controller's step kernel
 (learner/controller.py) beside the demonstrator; what the steps leave is the action's trace
-(learner/action.py), scored and logged here.  Fig. 3's grounding transfer is a procedure of
-such actions (learner/transfer.py).
+(learner/action.py), scored here and handed to the recorder.  Fig. 3's grounding transfer is
+a procedure of such actions (learner/transfer.py).
 
 The order inside a control step follows section 2.2: the network computes its output for the
 word heard; the imitation algorithm (or the recorded teaching input of a transfer) gives the
@@ -19,9 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from grounding.config.experiment import ExperimentConfig
 from grounding.core.errors import GroundingError
-from grounding.logging.schema import PHASE_CODE, STAGE_CODE
-from grounding.logging.sink import StepSink
 from grounding.sim.motor import command_error
 from grounding.sim.perform import ActionSummary, Demonstrator, Recording, summarise
 from grounding.sim.stepio.base import ActionRun, Poses
@@ -29,12 +29,11 @@ from grounding.sim.world import World
 
 from . import transfer
 from .action import COL_OUT, COL_PE, COL_X, COL_Y, ActionBuffer, ActionScore, TrialContext
-from .config import ExperimentConfig
 from .controller import NetworkController
 from .curriculum import Trial
 from .lexicon import Lexicon
 from .network import Network
-from .step_batch import StepBatch
+from .records import ActionRecord, NoRecorder, Recorder, TrialRecord
 
 
 class TrainingError(GroundingError):
@@ -42,7 +41,9 @@ class TrainingError(GroundingError):
 
 
 class Session:
-    """``keep_actions``: keep both robots' last action as Recordings (``last_demonstration``,
+    """``recorder``: whoever keeps the session's records (None: nobody; its ``steps`` says
+    whether it keeps the steps' too).
+    ``keep_actions``: keep both robots' last action as Recordings (``last_demonstration``,
     ``last_imitation``), for whoever reports what they did (the operator).
     ``transfer_learns``: what a transfer trial changes, "all" or "word_input" (None: the
     config's ``curriculum.transfer_learns``; the operator passes its ``talk`` one).
@@ -51,7 +52,7 @@ class Session:
     ``curriculum.new_word_start`` says so, else none)."""
 
     def __init__(self, world: World, network: Network, lexicon: Lexicon,
-                 config: ExperimentConfig, sink: StepSink, log_steps: bool = True,
+                 config: ExperimentConfig, recorder: Recorder | None = None,
                  first_step: int = 0, keep_actions: bool = False,
                  transfer_learns: str | None = None, start_words: set[str] | None = None):
         self.world = world
@@ -59,12 +60,10 @@ class Session:
         self.controller = NetworkController(network, config.imitation)
         self.lexicon = lexicon
         self.config = config
-        self.sink = sink
-        self.batch = StepBatch(sink)  # the records of the actions not yet handed to the sink
-        self.log_steps = log_steps
+        self.recorder = recorder or NoRecorder()
+        self.log_steps = self.recorder.steps
         self.step = first_step
         self.steps_per_action = config.curriculum.steps_per_action
-        self._dt_ns = int(round(config.sim.time_step * 1e9))
         self.demonstrator = Demonstrator(world, self.steps_per_action)
         self.rest = None  # both robots at rest, read once (learner/transfer.py at_rest)
         # The recording the last action replayed (None: the demonstrator acted live), for
@@ -81,8 +80,8 @@ class Session:
         return self
 
     def __exit__(self, *exc) -> None:
-        # the records the batch holds, whatever ended the session: the log up to there is kept
-        self.batch.flush()
+        # what the recorder holds, whatever ended the session: the log up to there is kept
+        self.recorder.flush()
 
     def program(self, word: str) -> np.ndarray:
         """The demonstrator's program for any word of the lexicon (composites combine)."""
@@ -116,21 +115,18 @@ class Session:
 
     def emit(self, action: ActionBuffer, rows: int, ctx: TrialContext, phase: str, unit: int,
              cycle: int, lr: float, poses: Poses | None) -> None:
-        """The first ``rows`` steps of ``action`` into the batch (when steps are logged)."""
+        """The first ``rows`` steps of ``action`` to the recorder (when it keeps steps)."""
         if self.log_steps and rows:
-            steps, times = self.batch.rows(rows)
-            action.fill(steps, times, self._dt_ns, self.step, ctx, phase, unit, cycle, lr,
-                        poses)
-            self.batch.added()
+            self.recorder.action(ActionRecord(action.a, action.columns, rows, self.step,
+                                              ctx.stage, ctx.epoch, ctx.trial, phase, unit,
+                                              cycle, lr, poses))
         self.step += rows
 
     def trial_record(self, ctx: TrialContext, phase: str, first_step: int,
                      score: ActionScore) -> None:
-        values = {"stage": STAGE_CODE[ctx.stage], "epoch": ctx.epoch, "trial": ctx.trial,
-                  "word": self.lexicon.words[ctx.word].unit, "phase": PHASE_CODE[phase],
-                  "first_step": first_step, "n_steps": self.step - first_step,
-                  "final_posture_error": score.final, "average_posture_error": score.average}
-        self.batch.trial(values, self.step * self._dt_ns)
+        self.recorder.trial(TrialRecord(ctx.stage, ctx.epoch, ctx.trial,
+                                        self.lexicon.words[ctx.word].unit, phase, first_step,
+                                        self.step - first_step, score.final, score.average))
 
     # ------------------------------------------------------------ what went wrong
     @staticmethod

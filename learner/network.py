@@ -16,15 +16,16 @@ overhead would cost more than the physics.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import get_args
 
 import numpy as np
+
+from grounding.config.experiment import Architecture
 
 from . import kernels
 
 # The bipolar sigmoid 2 / (1 + e^-x) - 1 is tanh(x / 2), and its derivative (1 - f^2) / 2:
 # forward and backward below use it in that form.
-Architecture = Literal["modular", "full"]
 ARCHITECTURES: tuple[str, ...] = get_args(Architecture)
 
 

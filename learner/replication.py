@@ -15,18 +15,18 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from grounding.config.experiment import ExperimentConfig
 from grounding.core.names import LEVELS
-from grounding.logging.sink import StepSink
 from grounding.sim import physics_clock
 from grounding.sim.urdf import UrdfOptions, robot_urdf
 from grounding.sim.world import World
 
 from .action import ActionScore
-from .config import ExperimentConfig
 from .curriculum import epochs, learning_rate, stage_words, trials
 from .episode import Session
 from .lexicon import Lexicon
 from .network import Network
+from .records import Recorder
 
 
 def replication_seed(run_seed: int, index: int) -> int:
@@ -81,23 +81,24 @@ class ReplicationResult:
         return asdict(self)
 
 
-def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int, sink: StepSink,
-                    log_steps: bool = True,
+def run_replication(config: ExperimentConfig, lexicon: Lexicon, index: int,
+                    recorder: Recorder | None = None,
                     progress: Callable[[int], None] | None = None,
                     should_stop: Callable[[], bool] | None = None,
                     on_stage_end: Callable[[str, Network, np.random.Generator], None]
                     | None = None, world: World | None = None
                     ) -> tuple[ReplicationResult, Network]:
-    """Replication ``index`` of ``config``, in ``world`` (None: a world of its own, closed
-    at the end; a world given is the caller's to close)."""
+    """Replication ``index`` of ``config``, its records to ``recorder`` (None: kept
+    nowhere), in ``world`` (None: a world of its own, closed at the end; a world given is the
+    caller's to close)."""
     with contextlib.ExitStack() as owned:
         if world is None:
             world = owned.enter_context(open_world(config))
-        return _replicate(config, lexicon, index, sink, log_steps, progress, should_stop,
+        return _replicate(config, lexicon, index, recorder, progress, should_stop,
                           on_stage_end, world)
 
 
-def _replicate(config, lexicon, index, sink, log_steps, progress, should_stop, on_stage_end,
+def _replicate(config, lexicon, index, recorder, progress, should_stop, on_stage_end,
                world: World) -> tuple[ReplicationResult, Network]:
     seed = replication_seed(config.seed, index)
     rng = np.random.default_rng(seed)
@@ -106,7 +107,7 @@ def _replicate(config, lexicon, index, sink, log_steps, progress, should_stop, o
                                step_io=world.step_io.name)
     cur = config.curriculum
     span = physics_clock.Span()
-    with Session(world, network, lexicon, config, sink, log_steps=log_steps) as session:
+    with Session(world, network, lexicon, config, recorder) as session:
         # What exists now (the modules, numba's dispatchers, the world) lives as long as the
         # replication: out of the collector's sight, a full collection no longer walks it
         # (~0.5 % of a replication's time; issue 16).  Garbage is collected first, so that

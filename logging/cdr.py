@@ -4,8 +4,8 @@ Every field of ``grounding_msgs/msg/Step`` and ``/Trial`` is a primitive or a fi
 one, so a message has one length and each field one byte offset.  A numpy structured dtype with
 those explicit offsets therefore *is* the CDR layout: a whole block of rows packs into one
 ``(n, size)`` uint8 array with one assignment per field, and a concatenation of payloads decodes
-with one ``np.frombuffer`` — no per-message Python, which is what keeps logging inside its budget
-(DESIGN.md: ≤ 15 % of a step) and reading above 400k steps/s.
+with one ``np.frombuffer``: no per-message Python, which is what keeps logging and reading cheap
+(bench/bench_logging.py).
 
 Layout rules (OMG XCDR1 as ROS 2 uses it): a 4-byte encapsulation header ``00 01 00 00``
 (CDR_LE), then each primitive aligned to its own size counted from the byte after the header;
@@ -23,13 +23,14 @@ import numpy as np
 from grounding.logging.errors import LogFormatError
 from grounding.logging.message_records import Gather
 from grounding.logging.schema import (
+    N_HIDDEN,
     SCHEMA_NAME,
-    STEP_DTYPE,
-    STEP_FIELDS,
     TRIAL_DTYPE,
     TRIAL_FIELDS,
     TRIAL_SCHEMA_NAME,
     Field,
+    step_dtype,
+    step_fields,
 )
 
 ENCAPSULATION = bytes((0x00, 0x01, 0x00, 0x00))  # CDR little endian, no options
@@ -147,7 +148,13 @@ def gather(layout: CdrLayout) -> Gather | None:
                   np.array(spans, dtype=np.int64))
 
 
-STEP_LAYOUT = build_layout(SCHEMA_NAME, STEP_FIELDS, STEP_DTYPE)
+@functools.cache
+def step_layout(hidden_units: int = N_HIDDEN) -> CdrLayout:
+    """The /step layout of a network of ``hidden_units`` hidden units (schema.step_fields)."""
+    return build_layout(SCHEMA_NAME, step_fields(hidden_units), step_dtype(hidden_units))
+
+
+STEP_LAYOUT = step_layout()
 TRIAL_LAYOUT = build_layout(TRIAL_SCHEMA_NAME, TRIAL_FIELDS, TRIAL_DTYPE)
 
 

@@ -73,9 +73,11 @@ class LogData:
     damage: str = ""  # what is wrong with its end, read anyway with verify=False
 
 
-# a /step Message record: its body's length, and the whole record's
-STEP_LENGTH = MESSAGE_HEADER - RECORD_PREFIX + cdr.STEP_LAYOUT.size
-_STEP_RECORD_SIZE = RECORD_PREFIX + STEP_LENGTH
+def step_length(layout: cdr.CdrLayout) -> int:
+    """A /step Message record's body length (the whole record: RECORD_PREFIX more)."""
+    return MESSAGE_HEADER - RECORD_PREFIX + layout.size
+
+
 _LOG_TIME = MESSAGE_HEADER - 16  # a Message record's log time, from the record's start
 _RUN_HEAD = np.dtype(
     {
@@ -87,14 +89,14 @@ _RUN_HEAD = np.dtype(
 )
 
 
-def step_rows(u8: np.ndarray, starts: np.ndarray) -> walk.Block:
+def step_rows(u8: np.ndarray, starts: np.ndarray, layout: cdr.CdrLayout) -> walk.Block:
     """The /step rows whose Message records start at ``starts`` of ``u8`` (plain numpy: the
     reference walk's and a lone message's; ``walk.index`` finds the same in a kernel)."""
     pos = starts + MESSAGE_HEADER
     times = walk.copy_reference(u8, starts, _LOG_TIME, 8).view("<u8").reshape(len(starts))
     header = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
     ok = bool((walk.copy_reference(u8, pos, 0, cdr.HEADER_SIZE) == header).all())
-    return walk.Block(cdr.STEP_LAYOUT, u8, pos, times.astype(np.uint64), ok)
+    return walk.Block(layout, u8, pos, times.astype(np.uint64), ok)
 
 
 class _Walk:
@@ -114,6 +116,8 @@ class _Walk:
         self.urdf: str | None = None
         self.chunks = 0
         self.version_checked = False
+        # the /step layout the log's schema record says (its network's hidden units)
+        self.step_layout = cdr.STEP_LAYOUT
 
     def fail(self, why: str) -> LogFormatError:
         return LogFormatError(f"{self.path}: {why}")
@@ -165,6 +169,10 @@ class _Walk:
             raise self.fail(
                 f"log schema version {found}, this reader knows version {schema.SCHEMA_VERSION}"
             )
+        hidden = record.get("hidden_units", str(schema.N_HIDDEN))
+        if not hidden.isdigit() or not 0 < int(hidden) <= 1 << 12:
+            raise self.fail(f"its schema record says {hidden!r} hidden units")
+        self.step_layout = cdr.step_layout(int(hidden))
         self.version_checked = True
 
     def message(self, buf, pos: int, end: int) -> None:
@@ -175,10 +183,10 @@ class _Walk:
         elif cid == self.robot_channel and self.urdf is None:
             self.urdf = cdr.decode_string(buf[pos + MESSAGE_HEADER - RECORD_PREFIX : end])
         elif cid == self.step_channel:  # a lone step outside a chunk (not written by us)
-            if end - pos + RECORD_PREFIX != _STEP_RECORD_SIZE:
+            if end - pos != step_length(self.step_layout):
                 raise self.fail("/step message of the wrong length (another schema version?)")
             record = np.frombuffer(bytes(buf[pos - RECORD_PREFIX : end]), np.uint8)
-            self.step_blocks.append(step_rows(record, np.zeros(1, np.int64)))
+            self.step_blocks.append(step_rows(record, np.zeros(1, np.int64), self.step_layout))
 
     def early_version_check(self) -> None:
         """The version, as soon as the metadata that holds it has been seen (this project's
@@ -215,7 +223,8 @@ class _Walk:
     def index(self, data: bytes) -> walk.Indexed | None:
         """The compiled walk over a decompressed chunk (it holds no state: a read-ahead
         thread runs it, and ``chunk_records`` takes what it found)."""
-        return walk.index(np.frombuffer(data, np.uint8), self.step_channel, STEP_LENGTH)
+        return walk.index(np.frombuffer(data, np.uint8), self.step_channel,
+                          step_length(self.step_layout))
 
     def chunk_records(self, data: bytes, indexed: walk.Indexed | None = None) -> walk.Block:
         """A decompressed chunk's /step rows; its other messages are taken in (``message``).
@@ -226,7 +235,7 @@ class _Walk:
             return self.walk_records(data)
         for body, end in indexed.others.tolist():
             self.message(data, body, end)
-        return walk.Block(cdr.STEP_LAYOUT, np.frombuffer(data, np.uint8), indexed.pos,
+        return walk.Block(self.step_layout, np.frombuffer(data, np.uint8), indexed.pos,
                           indexed.log_time, indexed.headers_ok)
 
     def walk_records(self, data: bytes) -> walk.Block:
@@ -235,7 +244,8 @@ class _Walk:
         n = len(data)
         u8 = np.frombuffer(data, dtype=np.uint8)
         runs: list[np.ndarray] = [np.zeros(0, np.int64)]
-        size, body = _STEP_RECORD_SIZE, _STEP_RECORD_SIZE - RECORD_PREFIX
+        body = step_length(self.step_layout)
+        size = RECORD_PREFIX + body
         p = 0
         while p < n:
             if p + RECORD_PREFIX > n:
@@ -248,7 +258,7 @@ class _Walk:
                 if length != body:
                     raise self.fail(
                         f"/step message of {length - 22} bytes, expected "
-                        f"{cdr.STEP_LAYOUT.size} (another schema version?)"
+                        f"{self.step_layout.size} (another schema version?)"
                     )
                 m = self._run_length(data, p)
                 runs.append(np.arange(p, p + m * size, size, dtype=np.int64))
@@ -261,11 +271,11 @@ class _Walk:
             elif op == Opcode.CHANNEL:
                 self.channel(data, p + RECORD_PREFIX)
             p = end
-        return step_rows(u8, np.concatenate(runs))
+        return step_rows(u8, np.concatenate(runs), self.step_layout)
 
     def _run_length(self, data: bytes, p: int) -> int:
         """How many /step records follow back to back from ``p`` (at least 1)."""
-        size = _STEP_RECORD_SIZE
+        size = RECORD_PREFIX + step_length(self.step_layout)
         total = (len(data) - p) // size
         done, window = 0, _RUN_WINDOW
         while done < total:
@@ -308,11 +318,11 @@ def _gather_steps(walker: _Walk) -> tuple[np.ndarray, np.ndarray]:
     run by run of fields (cdr's spans: the fields back to back in both layouts)."""
     blocks = walker.step_blocks
     total = sum(len(b) for b in blocks)
-    steps = np.empty(total, schema.STEP_DTYPE)
+    layout = walker.step_layout
+    steps = np.empty(total, layout.rows)
     times = np.empty(total, np.uint64)
     if not all(block.headers_ok for block in blocks):
         raise walker.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
-    layout = cdr.STEP_LAYOUT
     if blocks and not layout.spans:  # a big-endian host: fields converted, not copied
         for name, column in walk.gather(blocks, list(layout.names)).items():
             steps[name] = column

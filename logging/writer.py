@@ -1,8 +1,9 @@
 """The MCAP step sink: what the experiment runner writes one replication's log through.
 
-It owns the log's contract (DESIGN.md "Data contract"): the three channels, the metadata records
-a reader needs to interpret codes without the project's source (``schema``: version, word,
-stage and phase names), the log level, and the rule that log time never goes backwards.  Bytes
+It owns the log's contract (docs/ARCHITECTURE.md, "The log"): the three channels, the metadata
+records a reader needs to interpret codes without the project's source (``schema``: version,
+the network's hidden units a step holds, word, stage and phase names), the log level, and the
+rule that log time never goes backwards.  Bytes
 and chunks are ``container``'s job, field layout is ``cdr``'s.
 
 Nothing here reads a clock or the environment, so identical calls give an identical file.
@@ -39,10 +40,8 @@ STRING_SCHEMA = "std_msgs/msg/String"
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
 _INT64_MAX = 2**63 - 1
 _UINT64 = np.dtype(np.uint64)
-_NO_STEPS = schema.empty_steps(0)
 _NO_TRIALS = schema.empty_trials(0)
 _NO_TIMES = np.zeros(0, np.uint64)
-_GATHER = {layout.name: cdr.gather(layout) for layout in (cdr.STEP_LAYOUT, cdr.TRIAL_LAYOUT)}
 
 
 def _package_version() -> str:
@@ -52,13 +51,14 @@ def _package_version() -> str:
         return "0+unknown"
 
 
-def schema_metadata(words: list[str]) -> dict[str, str]:
+def schema_metadata(words: list[str], hidden_units: int = schema.N_HIDDEN) -> dict[str, str]:
     """The ``schema`` metadata record: everything needed to read the codes in /step and /trial."""
     record = {
         "version": str(schema.SCHEMA_VERSION),
         "step_schema": schema.SCHEMA_NAME,
         "trial_schema": schema.TRIAL_SCHEMA_NAME,
-        "step_cdr_size": str(cdr.STEP_LAYOUT.size),
+        "hidden_units": str(hidden_units),
+        "step_cdr_size": str(cdr.step_layout(hidden_units).size),
         "trial_cdr_size": str(cdr.TRIAL_LAYOUT.size),
         "n_words": str(len(words)),
     }
@@ -103,7 +103,8 @@ class McapLogWriter:
     """A StepSink writing one MCAP file.  Use as a context manager, or call ``close()``.
 
     ``level="steps"`` logs every step; ``"trials"`` only /trial (and the URDF and metadata).
-    ``"off"`` is not a file at all: ``open_sink`` gives a NullSink for it.
+    ``"off"`` is not a file at all: ``open_sink`` gives a NullSink for it.  ``hidden_units``:
+    the network's, which a step record holds (schema.step_fields).
     Log times are sim time in ns and must never decrease (equal times are fine: a recall cycle
     that does not step the physics).
     """
@@ -119,6 +120,7 @@ class McapLogWriter:
         chunk_size: int | None = None,
         compression: str = "zstd",
         compression_level: int | None = None,
+        hidden_units: int = schema.N_HIDDEN,
     ):
         if level not in ("steps", "trials"):
             raise ValueError(f"McapLogWriter level must be 'steps' or 'trials', not {level!r}")
@@ -127,6 +129,11 @@ class McapLogWriter:
         _check_metadata(metadata)
         self.level = level
         self._log_steps = level == "steps"
+        self.hidden_units = hidden_units
+        self.step_layout = cdr.step_layout(hidden_units)
+        self._gather = {layout.name: cdr.gather(layout)
+                        for layout in (self.step_layout, cdr.TRIAL_LAYOUT)}
+        self._no_steps = schema.empty_steps(0, hidden_units)
         self._last_time = 0
         self._file = McapContainer(
             path,
@@ -147,7 +154,7 @@ class McapLogWriter:
     def _open(self, urdf: str, words: list[str], metadata: Mapping) -> None:
         f = self._file
         step_schema = f.add_schema(
-            schema.SCHEMA_NAME, "ros2msg", schema.ros2msg_text(schema.STEP_FIELDS).encode()
+            schema.SCHEMA_NAME, "ros2msg", schema.ros2msg_text(self.step_layout.fields).encode()
         )
         trial_schema = f.add_schema(
             schema.TRIAL_SCHEMA_NAME, "ros2msg", schema.ros2msg_text(schema.TRIAL_FIELDS).encode()
@@ -156,7 +163,7 @@ class McapLogWriter:
         self._step_channel = f.add_channel(STEP_TOPIC, step_schema, "cdr")
         self._trial_channel = f.add_channel(TRIAL_TOPIC, trial_schema, "cdr")
         robot_channel = f.add_channel(ROBOT_TOPIC, string_schema, "cdr")
-        f.add_metadata(SCHEMA_RECORD, schema_metadata(words))
+        f.add_metadata(SCHEMA_RECORD, schema_metadata(words, self.hidden_units))
         for name in sorted(metadata):
             f.add_metadata(name, dict(metadata[name]))
         urdf_payload = np.frombuffer(cdr.encode_string(urdf), dtype=np.uint8)[None, :]
@@ -169,7 +176,7 @@ class McapLogWriter:
     def batch(self) -> tuple[int, int, int]:
         """BatchSink's: each message's record bytes (none for a step at level "trials"), and
         the chunk's size, which the batch then fills as the open chunk would have."""
-        step = MESSAGE_HEADER + cdr.STEP_LAYOUT.size if self._log_steps else 0
+        step = MESSAGE_HEADER + self.step_layout.size if self._log_steps else 0
         return step, MESSAGE_HEADER + cdr.TRIAL_LAYOUT.size, self._file.chunk_size
 
     def write_steps(self, steps: np.ndarray, log_time_ns: np.ndarray) -> None:
@@ -179,13 +186,13 @@ class McapLogWriter:
         row = np.asarray(trial)  # one conversion, then attributes (cheaper than np.ndim's)
         if row.ndim > 1 or row.size != 1:
             raise ValueError(f"write_trial takes one TRIAL_DTYPE row, not {row.shape}")
-        self.write_batch(_NO_STEPS, _NO_TIMES, row.reshape(1), np.asarray([log_time_ns]))
+        self.write_batch(self._no_steps, _NO_TIMES, row.reshape(1), np.asarray([log_time_ns]))
 
     def write_batch(self, steps: np.ndarray, step_times: np.ndarray, trials: np.ndarray,
                     trial_times: np.ndarray) -> None:
         """Blocks of steps and trials in one call, written in log-time order (a trial after
         the steps logged at or before its time): the file a write_steps and a write_trial
-        call per action would give, at one call's cost (issue 16)."""
+        call per action would give, at one call's cost."""
         if self._file.closed:
             raise LogWriteError(f"log {self._file.path} is closed")
         st = self._times(step_times, len(steps))
@@ -194,7 +201,7 @@ class McapLogWriter:
                               int(tt[-1]) if len(tt) else 0)
         parts = []
         if self._log_steps and len(st):
-            parts.append(self._part(self._step_channel, steps, st, cdr.STEP_LAYOUT))
+            parts.append(self._part(self._step_channel, steps, st, self.step_layout))
         if len(tt):
             parts.append(self._part(self._trial_channel, trials, tt, cdr.TRIAL_LAYOUT))
         self._file.add_parts(parts)
@@ -223,11 +230,10 @@ class McapLogWriter:
 
     # -- internals --------------------------------------------------------------------------
 
-    @staticmethod
-    def _part(channel: int, rows: np.ndarray, times: np.ndarray, layout) -> Part:
+    def _part(self, channel: int, rows: np.ndarray, times: np.ndarray, layout) -> Part:
         """Rows as messages: their payloads written straight from the rows where the layout
         allows (cdr.gather), else CDR-encoded first; the bytes are the same."""
-        gather = _GATHER[layout.name]
+        gather = self._gather[layout.name]
         if gather is None or getattr(rows, "dtype", None) != layout.rows:
             return Part(channel, cdr.encode(rows, layout), times)  # its TypeError
         return Part(channel, rows, times, gather)

@@ -115,3 +115,10 @@ def default_posture(spec: BodySpec) -> dict[str, float]:
 
 
 PAPER_BODY = BodySpec()
+
+
+def per_kind(config, suffix: str) -> dict[str, float]:
+    """A per-kind SimConfig value (``arm_`` serves both arm joints) keyed by OUTPUT_KINDS."""
+    arm = getattr(config, f"arm_{suffix}")
+    return {"shoulder": arm, "elbow": arm, "lift": getattr(config, f"lift_{suffix}"),
+            "wheel": getattr(config, f"wheel_{suffix}")}

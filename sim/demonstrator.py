@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from grounding.config.sim import SimConfig
 from grounding.core.errors import GroundingError
 
 from .body import OUTPUT_KINDS, OUTPUT_NAMES
-from .config import SimConfig
 
 STEPS_PER_ACTION = 100  # section 2.3.1
 

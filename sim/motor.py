@@ -20,12 +20,12 @@ from typing import NamedTuple
 import numpy as np
 import pybullet as p
 
+from grounding.config.sim import SimConfig
 from grounding.core.errors import GroundingError
 
 from . import kernels, programs, torque_joints
-from .body import OUTPUT_KINDS
+from .body import OUTPUT_KINDS, per_kind
 from .compiled import compiled_methods
-from .config import SimConfig, per_kind
 from .demonstrator import combined_program
 
 

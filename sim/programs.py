@@ -31,8 +31,7 @@ import math
 
 import numpy as np
 
-from .body import OUTPUT_KINDS, OUTPUT_NAMES
-from .config import per_kind
+from .body import OUTPUT_KINDS, OUTPUT_NAMES, per_kind
 from .demonstrator import basic_spec
 
 # Every function here takes the world (sim/world.py) it derives a program in; the world's motor

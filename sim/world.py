@@ -15,11 +15,11 @@ from typing import NamedTuple
 import numpy as np
 import pybullet as p
 
+from grounding.config.sim import SimConfig
 from grounding.core.errors import GroundingError
 
 from . import kernels, physics_clock
 from .body import JOINTS, OUTPUT_JOINTS, PAPER_BODY, BodySpec, default_posture
-from .config import SimConfig
 from .motor import MOTORS, Motor, command
 from .stepio.choice import open_step_io
 from .urdf import UrdfOptions, robot_urdf

@@ -23,6 +23,7 @@ from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.runfolder import RunFolder, versions
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.errors import LogExistsError
+from grounding.logging.schema import N_HIDDEN
 from grounding.logging.sink import NullSink, StepSink
 from grounding.logging.writer import open_sink
 
@@ -51,7 +52,7 @@ class TalkLog:
 
     def __init__(self, folder: Path | None, *, urdf: str, config_toml: str,
                  run: dict[str, str], talk: dict[str, str], live: str | None = None,
-                 replication: int = 0):
+                 replication: int = 0, hidden_units: int = N_HIDDEN):
         if live is not None:  # a bad or unreachable target is refused before any file is made
             from grounding.logging.rerun.viewer import check_target
 
@@ -63,6 +64,7 @@ class TalkLog:
         self.talk = dict(talk)
         self.live_target = live
         self.replication = replication
+        self.hidden_units = hidden_units  # the network's, which its steps' records hold
         self.paths: list[Path] = []
         self._current = _Current(NullSink())
         self._live = None
@@ -111,7 +113,8 @@ class TalkLog:
                     "part": str(part), "first_step": str(first_step)}
             try:
                 sink = open_sink(path, "steps", urdf=self.urdf, words=words,
-                                 metadata=self._metadata(lexicon, talk))
+                                 metadata=self._metadata(lexicon, talk),
+                                 hidden_units=self.hidden_units)
             except LogExistsError:  # another session took it since exists() looked
                 continue
             self.paths.append(path)

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from grounding.config.experiment import config_from_toml, to_toml
 from grounding.core import runfolder
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.config import merge
@@ -33,12 +34,12 @@ from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.action import ActionScore, TrialContext
 from grounding.learner.checkpoint import TALK_STAGE, Checkpoint, CheckpointError
-from grounding.learner.config import config_from_toml, to_toml
 from grounding.learner.curriculum import steps_through, taught_through
 from grounding.learner.episode import Session, TrainingError
 from grounding.learner.lexicon import Command, Description, LexiconError
 from grounding.learner.replication import open_world, robot_description
 from grounding.logging.sink import NullSink, StepSink
+from grounding.logging.step_records import StepRecorder
 
 from .log import TalkLog
 from .results import Performance, Teaching
@@ -156,7 +157,8 @@ class Operator:
                          "replication_seed": str(checkpoint.replication_seed)},
                     talk={"checkpoint": source, "checkpoint_stage": checkpoint.stage,
                           "transfer_learns": self.config.talk.transfer_learns},
-                    live=live, replication=checkpoint.replication)
+                    live=live, replication=checkpoint.replication,
+                    hidden_units=self.network.n_hidden)
                 sink = self.log.open(self.lexicon, first)
             self.session = self._session(sink, first)
         except BaseException:
@@ -169,12 +171,15 @@ class Operator:
         self._tests = 0  # TEST trials logged so far this session
 
     def _session(self, sink: StepSink, first_step: int) -> Session:
-        """The Session every action goes through; a transfer learns as ``[talk]`` says, and
-        only a word described in this session starts from its defining words (teaching.py)."""
-        return Session(self.world, self.network, self.lexicon, self.config, sink,
-                       log_steps=self.log is not None, first_step=first_step,
-                       keep_actions=True, transfer_learns=self.config.talk.transfer_learns,
-                       start_words=set())
+        """The Session every action goes through, its records to ``sink``; a transfer learns
+        as ``[talk]`` says, and only a word described in this session starts from its defining
+        words (teaching.py)."""
+        recorder = StepRecorder(sink, time_step=self.config.sim.time_step,
+                                steps=self.log is not None,
+                                hidden_units=self.network.n_hidden)
+        return Session(self.world, self.network, self.lexicon, self.config, recorder,
+                       first_step=first_step, keep_actions=True,
+                       transfer_learns=self.config.talk.transfer_learns, start_words=set())
 
     @classmethod
     def open(cls, run: str | Path, replication: int = 0, stage: str | None = None, *,
@@ -331,7 +336,7 @@ class Operator:
         self.lexicon.words.update(words)
         self.rng.bit_generator.state = rng_state
         # a fresh session forgets the demonstrator programs of words that no longer exist
-        self.session = self._session(self.session.sink, self.session.step)
+        self.session = self._session(self.session.recorder.sink, self.session.step)
 
     # ------------------------------------------------------------ keeping
     def save(self, path: str | Path) -> Path:

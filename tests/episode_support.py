@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from grounding.config.experiment import load_config
 from grounding.learner.action import TrialContext
-from grounding.learner.config import load_config
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import new_network
+from grounding.logging.step_records import StepRecorder
 from grounding.sim.stepio.capi import CapiStepIO
 
 TINY = Lexicon.load("tiny")
@@ -43,11 +44,14 @@ def config(**sim):
         "curriculum": {"steps_per_action": STEPS}, **({"sim": sim} if sim else {})})
 
 
-def session(world, cfg=None, seed=0, **kwargs):
+def session(world, cfg=None, seed=0, log_steps=True, **kwargs):
+    """A session of a fresh network of ``seed`` whose records go to a Keep sink (every
+    step's, with ``log_steps``; the trials' always)."""
     cfg = cfg or config()
     net = new_network(cfg, np.random.default_rng(seed))
     sink = Keep()
-    return Session(world, net, TINY, cfg, sink, **kwargs), sink
+    recorder = StepRecorder(sink, time_step=cfg.sim.time_step, steps=log_steps)
+    return Session(world, net, TINY, cfg, recorder, **kwargs), sink
 
 
 def ctx(stage="BG", word="CLOSE_LEFT_ARM", epoch=2, trial=1):

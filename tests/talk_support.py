@@ -23,8 +23,8 @@ import termios
 import time
 from pathlib import Path
 
+from grounding.config.experiment import load_config, to_toml
 from grounding.experiment.runner import Job, replicate
-from grounding.learner.config import load_config, to_toml
 from grounding.learner.curriculum import load_lexicon
 
 # Measured (seeds 0-4): after 30 BG epochs, 20 teaching epochs bring a new arm-and-lift word

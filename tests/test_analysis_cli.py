@@ -51,7 +51,7 @@ def test_a_log_of_another_schema_version(cli, tmp_path, monkeypatch):
     from grounding.logging import writer
 
     original = writer.schema_metadata
-    monkeypatch.setattr(writer, "schema_metadata", lambda words: original(words) | {
+    monkeypatch.setattr(writer, "schema_metadata", lambda *args: original(*args) | {
         "version": "99"})
     write_fake_replication(tmp_path / "rep-000.mcap", SMALL, 0)
     monkeypatch.undo()

@@ -3,15 +3,14 @@
 import numpy as np
 import pytest
 
+from grounding.config.experiment import config_from_toml, load_config, to_toml
 from grounding.core.runfolder import RunFolder
 from grounding.experiment.runner import Job, replicate
 from grounding.learner.checkpoint import Checkpoint, CheckpointError
-from grounding.learner.config import config_from_toml, load_config, to_toml
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.learner.replication import run_replication
-from grounding.logging.sink import NullSink
 
 FIELDS = ("w_in", "b_hidden", "w_out", "b_out", "mask")
 
@@ -73,7 +72,7 @@ def test_the_runner_checkpoint_is_the_network_the_run_ended_with(tmp_path):
               if RunFolder(tmp_path).checkpoint(0, s).exists()]
     assert stages == ["BG", "HG1", "HG2", "TEST"]
 
-    _, network = run_replication(config, load_lexicon(config), 0, NullSink(), log_steps=False)
+    _, network = run_replication(config, load_lexicon(config), 0)
     back = Checkpoint.load(RunFolder(tmp_path).checkpoint(0, "TEST"))
     _same_network(network, back.network)
     # the runner leaves these to the curriculum (curriculum.steps_through, operator.taught_through)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from grounding.learner.config import (
+from grounding.config.experiment import (
     ConfigError,
     ExperimentConfig,
     load_config,
@@ -59,8 +59,8 @@ def test_checks_sit_beside_their_fields():
     import dataclasses
     import typing
 
+    from grounding.config.experiment import CurriculumConfig, NetworkConfig
     from grounding.core.config import Range
-    from grounding.learner.config import CurriculumConfig, NetworkConfig
 
     hints = typing.get_type_hints(CurriculumConfig, include_extras=True)
     assert Range(ge=0, le=2**16 - 1) in typing.get_args(hints["bg_epochs"])

@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from grounding.config.sim import SimConfig
 from grounding.learner.lexicon import Lexicon
 from grounding.sim.body import OUTPUT_KINDS, OUTPUT_NAMES
-from grounding.sim.config import SimConfig
 from grounding.sim.perform import record, summarise
 from grounding.sim.programs import program_for, reference
 from grounding.sim.world import World

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grounding.config.experiment import load_config
 from grounding.core.names import PHASES, STAGES
-from grounding.learner.config import load_config
 from grounding.learner.curriculum import (
     epochs,
     stage_words,

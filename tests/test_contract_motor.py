@@ -17,9 +17,9 @@ import numpy as np
 import pybullet
 import pytest
 
+from grounding.config.sim import SimConfig
 from grounding.sim import kernels
-from grounding.sim.body import OUTPUT_KINDS, OUTPUT_NAMES
-from grounding.sim.config import SimConfig, per_kind
+from grounding.sim.body import OUTPUT_KINDS, OUTPUT_NAMES, per_kind
 from grounding.sim.perform import record
 from grounding.sim.stepio.pyapi import PythonStepIO
 from grounding.sim.world import World

@@ -14,13 +14,14 @@ import pytest
 from episode_support import STEPS, TINY, Keep, ctx
 from mcap.reader import make_reader
 
+from grounding.config.experiment import load_config
 from grounding.core.names import PHASES
-from grounding.learner.config import load_config
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.learner.replication import open_world
 from grounding.learner.transfer import drives, joint_map_masks
+from grounding.logging.step_records import StepRecorder
 
 PAPER = Lexicon.load(None)
 
@@ -99,7 +100,7 @@ def _teach_grab(world, rule: str):
     cfg = _config(rule)
     net = _designed_network(cfg)
     sink = Keep()
-    s = Session(world, net, TINY, cfg, sink)
+    s = Session(world, net, TINY, cfg, StepRecorder(sink, time_step=cfg.sim.time_step))
     cycles = []
     act = s.act
 

@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from grounding.learner.config import load_config
+from grounding.config.experiment import load_config
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.reader import read_log
 from grounding.logging.schema import PHASE_CODE

@@ -1,5 +1,5 @@
 """The repository layout: one folder a job, imports one way, and no shadowed standard library
-(DESIGN.md, Layout)."""
+(docs/ARCHITECTURE.md, "The arrows")."""
 
 import ast
 import subprocess
@@ -10,17 +10,20 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# What each folder's modules may import of the project (DESIGN.md's table).  Everything else of
-# `grounding` is forbidden to it; what is not `grounding` is not this test's business.
+# What each folder's modules may import of the project (docs/ARCHITECTURE.md's table).
+# Everything else of `grounding` is forbidden to it; what is not `grounding` is not this test's
+# business.
 MAY_IMPORT = {
     "core": set(),
-    "sim": {"core"},
+    "config": {"core"},
+    "sim": {"core", "config"},
     "logging": {"core"},
-    "learner": {"core", "sim", "logging"},
-    "analysis": {"core", "logging"},
-    "experiment": {"core", "learner", "logging", "analysis"},
-    "talk": {"core", "learner", "logging"},
-    "cli": {"core", "sim", "learner", "logging", "analysis", "experiment", "talk", "configs"},
+    "learner": {"core", "config", "sim"},
+    "analysis": {"core", "config", "logging"},
+    "experiment": {"core", "config", "learner", "logging", "analysis"},
+    "talk": {"core", "config", "learner", "logging"},
+    "cli": {"core", "config", "sim", "learner", "logging", "analysis", "experiment", "talk",
+            "configs"},
     "configs": set(),
 }
 # core holds shared names and formats: the standard library only
@@ -84,11 +87,16 @@ def test_logging_folder_has_no_init():
 
 
 def test_parts_do_not_import_upwards():
-    """sim and logging know nothing of learner, experiment, talk or analysis; analysis never
-    imports sim, learner, experiment or talk (DESIGN.md: arrows point one way)."""
+    """sim and logging know nothing of learner, experiment, talk or analysis; learner nothing
+    of logging (its records go through a recorder the experiment wires to the log), the config
+    nothing but core; analysis never imports sim, learner, experiment or talk (arrows point one
+    way)."""
     upper = ("grounding.learner", "grounding.experiment", "grounding.talk", "grounding.analysis")
     forbidden = {"sim": (*upper, "grounding.logging"),
                  "logging": (*upper, "grounding.sim"),
+                 "learner": ("grounding.logging", "grounding.experiment", "grounding.talk",
+                             "grounding.analysis"),
+                 "config": (*upper, "grounding.sim", "grounding.logging"),
                  "analysis": ("grounding.learner", "grounding.experiment", "grounding.talk",
                               "grounding.sim")}
     for folder, names in forbidden.items():

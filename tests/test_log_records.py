@@ -1,8 +1,8 @@
 """The compiled record paths against their numpy references, byte for byte.
 
 logging/message_records.py builds a block's Message records in one pass, and
-learner/action.py fills a block's step records in one compiled loop; both replaced numpy
-code that is kept here as the reference (issue 16: the step log's cost).  Random rows cover
+logging/step_records.py fills a block's step records in one compiled loop; both replaced numpy
+code that is kept here as the reference.  Random rows cover
 every byte, NaNs included; the edge cases are the ones the compiled code could get wrong where
 numpy would not: a sequence number past 2**32, log times beyond int64, poses that are views
 with a zero stride (a recall's), and inputs numpy would have refused.
@@ -21,9 +21,11 @@ from grounding.learner.action import (
     ActionBuffer,
     TrialContext,
 )
+from grounding.learner.records import ActionRecord
 from grounding.logging import cdr, message_records
 from grounding.logging.mcap_layout import MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE, empty_steps
+from grounding.logging.step_records import fill
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.stepio.base import Poses
 
@@ -111,7 +113,7 @@ def test_writer_refuses_rows_of_another_dtype(tmp_path):
 
 # ------------------------------------------------------------------ the step records
 def _block_reference(action, rows, first_step, ctx, phase, unit, cycle, lr, poses):
-    """learner/action.py's numpy block, before its compiled fill."""
+    """The numpy block that the compiled fill replaced."""
     b = empty_steps(rows)
     b["step"] = np.arange(first_step, first_step + rows)
     b["stage"] = STAGE_CODE[ctx.stage]
@@ -153,10 +155,14 @@ def _action(pose_form, seed=0):
     return action, Poses(*(rng.random((n, 7)) for _ in range(4)))  # the backends' rows
 
 
-def _filled(action, rows, first_step, *rest, dt_ns=10_000_000):
-    """``ActionBuffer.fill`` into a block of its own: the records and their log times."""
-    block, times = empty_steps(rows), np.empty(rows, np.uint64)
-    action.fill(block, times, dt_ns, first_step, *rest)
+def _filled(action, rows, first_step, ctx, phase, unit, cycle, lr, poses, dt_ns=10_000_000):
+    """``step_records.fill`` of an action's record into a block of its own: the records and
+    their log times."""
+    block = empty_steps(rows)  # the paper's 8 hidden units
+    times = np.empty(rows, np.uint64)
+    record = ActionRecord(action.a, action.columns, rows, first_step, ctx.stage, ctx.epoch,
+                          ctx.trial, phase, unit, cycle, lr, poses)
+    fill(block, times, dt_ns, record)
     return block, times
 
 

@@ -146,7 +146,7 @@ def test_other_schema_version_is_a_format_error(tmp_path, monkeypatch):
     from grounding.logging import writer
 
     monkeypatch.setattr(
-        writer, "schema_metadata", lambda words: {"version": str(schema.SCHEMA_VERSION + 1)}
+        writer, "schema_metadata", lambda *args: {"version": str(schema.SCHEMA_VERSION + 1)}
     )
     path = tmp_path / "future.mcap"
     write_fake_log(path, 2)

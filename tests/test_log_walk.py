@@ -15,7 +15,7 @@ import pytest
 from mcap.opcode import Opcode
 
 from grounding.logging import cdr, schema, walk
-from grounding.logging.reader import STEP_LENGTH, _Walk, read_log
+from grounding.logging.reader import _Walk, read_log, step_length
 from grounding.logging.synthetic import FAKE_URDF, run_blocks, write_fake_log
 
 compiled = pytest.mark.skipif(not walk.COMPILED, reason="numba is off (NUMBA_DISABLE_JIT)")
@@ -215,4 +215,4 @@ def test_a_block_splits_and_gives_its_fields():
     assert tail.field("step").tolist() == list(range(4, 10))
     got = walk.gather([head, tail], ["hidden", "step"])
     assert (got["hidden"] == rows["hidden"]).all() and got["hidden"].dtype == "<f4"
-    assert STEP_LENGTH == cdr.STEP_LAYOUT.size + 22
+    assert step_length(cdr.STEP_LAYOUT) == cdr.STEP_LAYOUT.size + 22

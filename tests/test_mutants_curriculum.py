@@ -13,9 +13,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from grounding.config.experiment import CurriculumConfig, load_config
 from grounding.core.config import ConfigError
 from grounding.learner import curriculum as cur
-from grounding.learner.config import CurriculumConfig, load_config
 from grounding.learner.lexicon import Lexicon
 
 TINY = Lexicon.load("tiny")

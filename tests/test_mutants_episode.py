@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from episode_support import STEPS, TINY, config, ctx, python_loop, session
 
+from grounding.config.experiment import load_config
 from grounding.core.names import PHASES, STAGES
 from grounding.learner.action import ActionScore
-from grounding.learner.config import load_config
 from grounding.learner.curriculum import Trial
 from grounding.learner.episode import TrainingError
 from grounding.learner.network import Network

@@ -13,10 +13,10 @@ import math
 import numpy as np
 import pytest
 
+from grounding.config.experiment import ImitationConfig
 from grounding.learner import controller as lc
 from grounding.learner import kernels as lk
 from grounding.learner.action import COL_HIDDEN, COL_OUT, COL_PE, COL_TARGET, COL_X, COL_Y
-from grounding.learner.config import ImitationConfig
 from grounding.learner.network import Network
 from grounding.sim import kernels as sk
 from grounding.sim.motor import ServoMotor, TorqueMotor

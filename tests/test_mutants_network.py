@@ -157,8 +157,8 @@ def test_copy_input_copies_only_the_given_hidden_units():
 
 def test_a_step_without_a_teacher_or_with_lr_0_learns_nothing():
     """A TEST step and a step at learning rate 0 move no weight."""
+    from grounding.config.experiment import ImitationConfig
     from grounding.learner.action import COL_HIDDEN
-    from grounding.learner.config import ImitationConfig
     from grounding.learner.controller import NetworkController
 
     for teacher, lr in ((None, 0.05), ("imitate", 0.0)):

@@ -11,13 +11,14 @@ import statistics
 import numpy as np
 import pytest
 
+from grounding.config.experiment import load_config
 from grounding.core.names import STAGES
 from grounding.learner import replication as rep
 from grounding.learner.action import ActionScore
-from grounding.learner.config import load_config
 from grounding.learner.curriculum import steps_through, total_steps
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
+from grounding.logging.step_records import StepRecorder
 from grounding.sim.motor import TorqueMotor
 
 TINY = Lexicon.load("tiny")
@@ -40,6 +41,10 @@ class Keep:
         pass
 
 
+def recorder(sink, steps=True):
+    return StepRecorder(sink, time_step=CONFIG.sim.time_step, steps=steps)
+
+
 @pytest.fixture(scope="module")
 def run():
     sink, progress, stages = Keep(), [], []
@@ -47,7 +52,7 @@ def run():
     def on_stage_end(stage, network, rng):
         stages.append((stage, network.weights(), rng.bit_generator.state["state"]["state"]))
 
-    result, net = rep.run_replication(CONFIG, TINY, 2, sink, progress=progress.append,
+    result, net = rep.run_replication(CONFIG, TINY, 2, recorder(sink), progress=progress.append,
                                       on_stage_end=on_stage_end)
     return result, net, sink, progress, stages
 
@@ -142,7 +147,7 @@ def test_a_stopped_replication_says_where(run):
         return len(calls) > 4
 
     stages, sink = [], Keep()
-    result, _ = rep.run_replication(CONFIG, TINY, 2, sink, log_steps=False, should_stop=stop,
+    result, _ = rep.run_replication(CONFIG, TINY, 2, recorder(sink, steps=False), should_stop=stop,
                                     on_stage_end=lambda s, n, r: stages.append(s))
     # BG has 3 trials; the 5th check comes before HG1's second trial
     assert result.completed is False and result.stopped_at == "HG1 epoch 0"
@@ -155,7 +160,7 @@ def test_a_stopped_replication_says_where(run):
 
 def test_without_step_logging_nothing_is_written_but_the_trials():
     sink = Keep()
-    result, _ = rep.run_replication(CONFIG, TINY, 0, sink, log_steps=False)
+    result, _ = rep.run_replication(CONFIG, TINY, 0, recorder(sink, steps=False))
     assert sink.rows == 0 and result.completed and len(sink.trials) > 0
 
 

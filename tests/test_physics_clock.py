@@ -9,10 +9,9 @@ import pybullet
 import pytest
 from episode_support import STEPS, config, ctx, python_loop, session
 
-from grounding.learner.config import load_config
+from grounding.config.experiment import load_config
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import open_world, run_replication
-from grounding.logging.sink import NullSink
 from grounding.sim import physics_clock
 
 
@@ -63,7 +62,7 @@ def test_a_replication_reports_what_pybullet_stepped(monkeypatch):
     python_loop(monkeypatch)
     calls = counting_steps(monkeypatch)
     cfg = load_config(preset="smoke")
-    result, _ = run_replication(cfg, Lexicon.load(), 0, NullSink(), log_steps=False)
+    result, _ = run_replication(cfg, Lexicon.load(), 0)
     # and the one step the world's C API was checked with took (sim/stepio/capi.py's probe)
     assert result.physics_steps == calls[0] + 1 > result.steps // 2
     assert 0 < result.physics_s

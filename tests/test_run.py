@@ -142,9 +142,9 @@ def test_a_python_caller_gets_what_the_command_gives(tmp_path, undrawn_figures):
     figures are built, not drawn: conftest's ``undrawn_figures``.)"""
     import tomllib
 
+    from grounding.config.experiment import load_config
     from grounding.core.body import OUTPUT_JOINTS, OutputMap
     from grounding.experiment import run
-    from grounding.learner.config import load_config
 
     config = load_config(preset="smoke", overrides={"run": {"jobs": 1}})
     outcome = run(config, tmp_path / "run", show_progress=False)

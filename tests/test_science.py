@@ -12,10 +12,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from grounding.config.experiment import load_config
 from grounding.core.names import PHASES, STAGES
 from grounding.learner.action import ActionScore
 from grounding.learner.checkpoint import Checkpoint
-from grounding.learner.config import load_config
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.reader import read_log
 
@@ -183,14 +183,13 @@ def test_grounding_transfer_never_learns_from_the_demonstrator(monkeypatch):
     every composite word's demonstrator program replaced by zeros, the weights after the
     whole curriculum are the same to the bit."""
     from grounding.learner.replication import run_replication
-    from grounding.logging.sink import NullSink
     from grounding.sim import perform
 
     config = load_config(preset="learning", overrides={"curriculum": {
         "bg_epochs": 3, "hg1_epochs": 3, "hg2_epochs": 3}})
 
     def weights():
-        _, net = run_replication(config, TINY, 0, NullSink(), log_steps=False)
+        _, net = run_replication(config, TINY, 0)
         return net.weights()
 
     normal = weights()

@@ -7,8 +7,8 @@ the engine's.  These tests hold the physical claims the config comments make.
 import numpy as np
 import pytest
 
+from grounding.config.sim import SimConfig
 from grounding.sim.body import OUTPUT_NAMES
-from grounding.sim.config import SimConfig
 from grounding.sim.perform import record
 from grounding.sim.world import World
 

@@ -1,4 +1,4 @@
-"""The step log's batches (learner/step_batch.py, issue 16): a replication hands its records to
+"""The step log's batches (logging/step_records.py): a replication hands its records to
 the MCAP writer a chunk at a time, and the file must be the one that a write_steps and a
 write_trial call per block and trial always gave, byte for byte, at any chunk size and level,
 and after an error.  ``Unbatched`` is that reference: it forwards each call, and as it has no
@@ -9,11 +9,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grounding.learner.config import load_config
+from grounding.config.experiment import load_config
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.replication import run_replication
 from grounding.logging import schema
 from grounding.logging.sink import UNBATCHED, batch_of, write_batch
+from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 
@@ -59,7 +60,8 @@ def logged(path, batched: bool, on_stage_end=None, **writer):
         assert batch_of(log) != UNBATCHED
         sink = log if batched else Unbatched(log)
         try:
-            run_replication(CFG, LEXICON, 0, sink, log_steps=writer.get("level") != "trials",
+            run_replication(CFG, LEXICON, 0, StepRecorder(
+                sink, time_step=CFG.sim.time_step, steps=writer.get("level") != "trials"),
                             on_stage_end=on_stage_end)
         except RuntimeError:
             pass

@@ -10,10 +10,10 @@ import pytest
 from conftest import NAN_LR, faults
 from sweep_support import TINY_TOML, echo_or_die
 
+from grounding.config.experiment import ExperimentConfig
 from grounding.experiment.engines import run_local
 from grounding.experiment.grid import SweepError, parse_grid, split_values
 from grounding.experiment.runner import Job
-from grounding.learner.config import ExperimentConfig
 from grounding.learner.replication import replication_seed
 from grounding.logging.reader import read_log
 

@@ -16,13 +16,12 @@ import pytest
 import talk_support
 from conftest import trained
 
-from grounding.learner.config import ExperimentConfig, load_config
+from grounding.config.experiment import ExperimentConfig, load_config
 from grounding.learner.curriculum import Trial, load_lexicon
 from grounding.learner.episode import Session
 from grounding.learner.network import Network
 from grounding.learner.replication import open_world
 from grounding.learner.transfer import start_from_definition
-from grounding.logging.sink import NullSink
 from grounding.talk.conversation import teaching_text
 from grounding.talk.operator import Operator
 
@@ -90,7 +89,7 @@ def test_a_training_transfer_can_learn_on_the_words_input_column_alone():
         net = Network.initial(np.random.default_rng(0))
         before = net.weights()
         with open_world(config) as world:
-            Session(world, net, lexicon, config, NullSink(), log_steps=False).trial(
+            Session(world, net, lexicon, config).trial(
                 Trial("HG1", 0, 0, "GRAB", "transfer"), 0.01)
         after = net.weights()
         changed[learns] = {g for g in ("w_in", *SHARED)

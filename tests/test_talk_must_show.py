@@ -14,12 +14,11 @@ import talk_support
 from conftest import trained
 from talk_support import Terminal
 
-from grounding.learner.config import config_from_toml
+from grounding.config.experiment import config_from_toml
 from grounding.learner.episode import Session
 from grounding.learner.lexicon import Lexicon
 from grounding.logging.reader import read_log
 from grounding.logging.schema import PHASE_CODE, STAGE_CODE
-from grounding.logging.sink import NullSink
 from grounding.sim.body import OUTPUT_NAMES
 from grounding.sim.perform import perform
 from grounding.sim.world import World
@@ -39,7 +38,7 @@ def _demonstrator_alone(config_toml: str, lexicon_toml: str, word: str) -> dict[
     config = config_from_toml(config_toml)
     lexicon = Lexicon.from_toml(lexicon_toml)
     with World(config.sim) as world:
-        program = Session(world, None, lexicon, config, NullSink()).program(word)
+        program = Session(world, None, lexicon, config).program(word)
         return perform(world, 0, program).final_angles
 
 

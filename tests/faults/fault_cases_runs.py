@@ -35,9 +35,9 @@ def case_a_modular_network_that_cannot_be_built(ctx):
     return run_setting(ctx, "network.module_size=3")
 
 
-@case(2, r"network\.hidden_units must be 8 when steps are logged")
-def case_hidden_units_the_step_log_cannot_hold(ctx):
-    return run_setting(ctx, "network.architecture=full", "network.hidden_units=16")
+@case(2, r"network\.hidden_units must be 8, got 16 \(or network\.architecture = \"full\"\)")
+def case_a_modular_network_of_another_hidden_size(ctx):
+    return run_setting(ctx, "network.hidden_units=16")
 
 
 @case(2, r"sim\.object_mass must be > 0, got -1\.0")

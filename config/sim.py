@@ -182,9 +182,3 @@ class SimConfig:
     # from the robot's centre to the object's centre, along x
     object_distance: Annotated[float, Positive] = 0.595
 
-
-def per_kind(config: SimConfig, suffix: str) -> dict[str, float]:
-    """A per-kind SimConfig value (``arm_`` serves both arm joints) keyed by body.OUTPUT_KINDS."""
-    arm = getattr(config, f"arm_{suffix}")
-    return {"shoulder": arm, "elbow": arm, "lift": getattr(config, f"lift_{suffix}"),
-            "wheel": getattr(config, f"wheel_{suffix}")}

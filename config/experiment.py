@@ -28,10 +28,8 @@ from grounding.core.config import (
     to_toml,
 )
 from grounding.core.names import LogLevel
-from grounding.logging.schema import N_HIDDEN
-from grounding.sim.config import SimConfig
 
-from .network import Architecture
+from .sim import SimConfig
 
 # the config API: ours, and the mechanism's (grounding.core.config) that callers use with it
 __all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConfig",
@@ -48,6 +46,8 @@ INT64 = 2**63 - 1  # summary.json's and results.parquet's seed
 MAX_WORDS = 256  # a word's code in /step and /trial is a uint8
 MAX_HIDDEN = 4096  # learner/checkpoint.py's bound on what it loads
 MAX_ITERATIONS = 10_000  # pybullet's solver iterations and settling steps: C ints, and time
+# section 2.2's modular hidden-to-output connections, or the fully connected ablation
+Architecture = Literal["modular", "full"]
 # what a grounding-transfer trial changes: every weight and bias (section 2.2), or the
 # described word's own input column (a departure; CurriculumConfig, TalkConfig)
 TransferLearns = Literal["all", "word_input"]
@@ -206,7 +206,7 @@ class ExperimentConfig:
 
 
 def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
-    """The checks that span fields: a network that can be built, driven and logged.  Each
+    """The checks that span fields: a network that can be built and driven.  Each
     field's own range is checked where it is read (grounding.core.config); these are run on
     the config as a whole, once it is resolved."""
     n = config.network
@@ -225,10 +225,6 @@ def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
         raise ConfigError(f"sim.force_program = \"steady\" gives every joint one constant force, "
                           f"so the wheels push (sim.wheel_program = \"push\"), got "
                           f"sim.wheel_program = {config.sim.wheel_program!r}")
-    if n.hidden_units != N_HIDDEN and (config.run.log == "steps" or config.run.live):
-        raise ConfigError(f"network.hidden_units must be {N_HIDDEN} when steps are logged or "
-                          f"viewed live (the /step record holds {N_HIDDEN} hidden activations), "
-                          f"got {n.hidden_units}; log trials or nothing for another size")
     return config
 
 

@@ -1,0 +1,1 @@
+"""The experiment's configuration: typed tables whose defaults are the paper's numbers."""
