@@ -51,7 +51,7 @@ WORDS = [
     ("SHOVE", "PUSH_LEFT and LIFT_RIGHT_ARM", "wheel word + arm, forward"),
     ("NUDGE", "PUSH_RIGHT and OPEN_LEFT_ARM", "wheel word + arm, forward"),
 ]
-# the [talk] values of each setup (learner/config.py TalkConfig)
+# the [talk] values of each setup (config/experiment.py TalkConfig)
 SETUPS = {
     "default": {},
     "paper": {"transfer_learns": "all", "new_word_start": "random"},

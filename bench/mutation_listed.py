@@ -66,7 +66,7 @@ LISTED: list[tuple[str, str, str, str, list[str]]] = [
     ("a hidden-layer derivative without its 0.5", "learner/kernels.py",
      "dk = back[k] * 0.5 * (1.0 - h[k] * h[k])", "dk = back[k] * (1.0 - h[k] * h[k])",
      ["tests/test_gradient.py::test_a_backprop_step_follows_the_numeric_gradient_of_every_group"]),
-    ("a motor deadband of 0", "sim/config.py",
+    ("a motor deadband of 0", "config/sim.py",
      "deadband: Annotated[float, Range(ge=0, lt=1)] = 0.05",
      "deadband: Annotated[float, Range(ge=0, lt=1)] = 0.0",
      ["tests/test_contract_motor.py::test_the_motor_constants_are_the_documented_ones",

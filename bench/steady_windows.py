@@ -18,9 +18,9 @@ import sys
 
 import numpy as np
 
+from grounding.config.sim import SimConfig
 from grounding.learner.lexicon import Lexicon
 from grounding.sim.body import OUTPUT_NAMES
-from grounding.sim.config import SimConfig
 from grounding.sim.perform import record
 from grounding.sim.programs import program_for
 from grounding.sim.world import World

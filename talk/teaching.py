@@ -2,7 +2,7 @@
 
 Section 2.3.2 teaches a new word by grounding transfer: recall each defining word's output,
 then train the new word on it.  How far that reaches into the rest of the network is
-``talk.transfer_learns`` (learner/config.py TalkConfig; docs/INTERFERENCE.md measures both):
+``talk.transfer_learns`` (config/experiment.py TalkConfig; docs/INTERFERENCE.md measures both):
 
 - ``word_input`` (the default): the transfer trial changes the new word's own input column
   and nothing else.  No weight another word uses moves, so each epoch is the new word's trial

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grounding.config.experiment import load_config
 from grounding.core import runfolder
 from grounding.experiment.runner import Job, log_metadata, replicate
 from grounding.learner.checkpoint import Checkpoint
-from grounding.learner.config import load_config
 from grounding.learner.curriculum import load_lexicon
 from grounding.learner.network import Network
 from grounding.learner.replication import replication_seed

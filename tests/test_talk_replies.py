@@ -14,9 +14,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from grounding.config.experiment import load_config, to_toml
 from grounding.core.names import Word
 from grounding.learner.checkpoint import Checkpoint
-from grounding.learner.config import load_config, to_toml
 from grounding.learner.lexicon import Lexicon
 from grounding.learner.network import Network
 from grounding.sim.perform import ActionSummary
