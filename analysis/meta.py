@@ -129,7 +129,7 @@ def parse_lexicon(data: dict[str, Any], where: str) -> dict[str, tuple[int, tupl
 
 LEXICON_SHAPE = {"basic?": [str], "descriptions?": [str], "filler_words?": [str]}
 # what the analysis reads of a log's config: its type and range (the config's own bounds,
-# learner/config.py, which analysis does not import)
+# config/experiment.py)
 _CONFIG_VALUES = {"curriculum.bg_epochs": (int, 0, 2**16 - 1),
                   "curriculum.hg1_epochs": (int, 0, 2**16 - 1),
                   "curriculum.hg2_epochs": (int, 0, 2**16 - 1),
