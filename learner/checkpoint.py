@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from grounding.config.experiment import config_from_toml
 from grounding.core import files, inputs
 from grounding.core.body import OUTPUT_NAMES
 from grounding.core.errors import GroundingError
 from grounding.core.names import STAGES
 from grounding.core.shapes import shape_error
 
-from .config import config_from_toml
 from .lexicon import Lexicon
 from .network import Network, Weights
 
