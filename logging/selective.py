@@ -94,7 +94,7 @@ class LogScan:
     def __init__(self, log: LogChunks, stream: Stream):
         self.log = log
         if stream.topic == STEP_TOPIC:  # the log's own /step layout (its network's)
-            stream = Stream(STEP_TOPIC, log.walk.step_layout)
+            stream = Stream(STEP_TOPIC, log.walk.step_layout, stream.counter)
         self.stream = stream
         self.channel = log.channel(stream.topic)
         self.chunks = [c for c in log.chunks if c.holds(self.channel)] if self.channel >= 0 \

@@ -414,7 +414,7 @@ def test_a_live_view_follows_the_session_across_its_logs(checkpoint, tmp_path):
     view = tmp_path / "live.rrd"
     with Operator(fresh, log_dir=tmp_path, live=f"save={view}") as op:
         sink = op.log.sink
-        assert sink is not op.log._current and op.session.sink is sink
+        assert sink is not op.log._current and op.session.recorder.sink is sink
         op.command("GRAB")
         op.describe(op.parse("WAVE is LIFT_LEFT_ARM and MOVE_BACKWARD"), epochs=1)
         assert op.log.sink is sink and sink.words[16] == "WAVE"
