@@ -192,8 +192,9 @@ def departures(config: dict[str, Any], outcome: Outcome) -> list[str]:
             out.append(f"Only {outcome.composite_learned} of {outcome.composite_total} words "
                        "learned by description succeed: with sequential transfer (Fig. 3 as "
                        "printed) each defining word's cycle trains every output toward its own "
-                       "recall, so the word ends nearer its last defining word than the sum of "
-                       "both.")
+                       "recall, so each output ends near the even compromise of both words' "
+                       "values, not at the one that drives it (`curriculum.cycle_teaches = "
+                       "\"all\"`).")
         else:
             teaching = "" if teaches is None else f", `curriculum.cycle_teaches = \"{teaches}\"`"
             out.append(f"Only {outcome.composite_learned} of {outcome.composite_total} words "

@@ -95,8 +95,9 @@ def test_errors_far_above_the_papers_and_composites_that_fail_are_explained():
         "cannot hold an arm whose load changes or roll the wheels as far as the demonstrator "
         "does.",
         "Only 2 of 8 words learned by description succeed: with sequential transfer (Fig. 3 as "
-        "printed) each defining word's cycle trains every output toward its own recall, so the "
-        "word ends nearer its last defining word than the sum of both."]
+        "printed) each defining word's cycle trains every output toward its own recall, so "
+        "each output ends near the even compromise of both words' values, not at the one that "
+        "drives it (`curriculum.cycle_teaches = \"all\"`)."]
     assert model.departures(_config("hydraulic", "sequential", curriculum__cycle_teaches="driven"),
                             LARGE) == [
         "The final errors are 2–10× larger than the paper's: with `sim.motor = \"hydraulic\"` "
