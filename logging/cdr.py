@@ -35,7 +35,7 @@ from grounding.logging.schema import (
 
 ENCAPSULATION = bytes((0x00, 0x01, 0x00, 0x00))  # CDR little endian, no options
 HEADER_SIZE = len(ENCAPSULATION)
-_HEADER_FIELD = "_cdr_encapsulation"
+HEADER_FIELD = "_cdr_encapsulation"  # the payload's CDR header, a field of `wire`
 
 
 class CdrError(LogFormatError):
@@ -72,7 +72,7 @@ def _align(offset: int, alignment: int) -> int:
 
 
 def build_layout(name: str, fields: tuple[Field, ...], rows: np.dtype) -> CdrLayout:
-    names, formats, offsets = [_HEADER_FIELD], [np.dtype(("u1", (HEADER_SIZE,)))], [0]
+    names, formats, offsets = [HEADER_FIELD], [np.dtype(("u1", (HEADER_SIZE,)))], [0]
     body = 0
     for f in fields:
         prim = f.numpy_type.newbyteorder("<")
@@ -166,7 +166,7 @@ def encode(rows: np.ndarray, layout: CdrLayout) -> np.ndarray:
     if rows.dtype != layout.rows:
         raise TypeError(f"expected {layout.name} rows of dtype {layout.rows}, got {rows.dtype}")
     out = np.zeros(len(rows), dtype=layout.wire)
-    out[_HEADER_FIELD] = np.frombuffer(ENCAPSULATION, dtype=np.uint8)
+    out[HEADER_FIELD] = np.frombuffer(ENCAPSULATION, dtype=np.uint8)
     copy_fields(out, rows, layout)
     return out.view(np.uint8).reshape(len(rows), layout.size)
 
@@ -185,7 +185,7 @@ def wire_view(payloads: Buffer, layout: CdrLayout) -> np.ndarray:
             f"{buf.size} bytes is not a whole number of {layout.size}-byte {layout.name} payloads"
         )
     wire = buf.view(layout.wire)
-    if wire.size and not (wire[_HEADER_FIELD] == np.frombuffer(ENCAPSULATION, np.uint8)).all():
+    if wire.size and not (wire[HEADER_FIELD] == np.frombuffer(ENCAPSULATION, np.uint8)).all():
         raise CdrError(f"{layout.name} payload without the CDR little-endian header 00 01 00 00")
     return wire
 

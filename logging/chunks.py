@@ -142,7 +142,7 @@ class LogChunks:
 
     @property
     def walk(self) -> _Walk:
-        """The reader's record parser, primed with this file's channels (``chunk_records``)."""
+        """The reader's record parser, primed with this file's channels (``rows_of``)."""
         return self._walk
 
     def channel(self, topic: str) -> int:

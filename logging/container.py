@@ -1,13 +1,18 @@
 """A chunked, indexed MCAP file written block-wise instead of one call per message.
 
-``mcap.Writer.add_message`` builds a Python record per message (~7 µs), which alone would use half
-of the logging budget of a ~110 µs step.  Our messages come in blocks of equal-length payloads,
-so a block's Message records are one uint8 array built in one pass (message_records.py: the
-31-byte record header, then the payload, assembled straight from the caller's rows where it
-says how) and a chunk's Message Index records are two numpy columns, built on the chunk
-thread.  The rarer records (header,
-schemas, channels, metadata, chunk, summary, footer) are serialised by ``mcap.records`` so their
-layout is the library's, not ours.
+``mcap.Writer.add_message`` builds a Python record per message, which alone would cost a good
+share of a logged step.  Our messages come in blocks of equal-length payloads, so a block's
+Message records are one uint8 array built in one pass (message_records.py: the 31-byte record
+header, then the payload, assembled straight from the caller's rows where it says how) and a
+chunk's Message Index record is two numpy columns, built on the chunk thread.  The rarer
+records (header, schemas, channels, metadata, chunk, summary, footer) are serialised by
+``mcap.records`` so their layout is the library's, not ours.
+
+The chunk layout is ours to choose, and chosen so that reading is trivial: every channel has
+chunks of its own.  A /step chunk is then /step Message records of one length back to back,
+one ``np.frombuffer`` for a reader (logging/chunk_rows.py), and the /trial rows of a log are
+the trial chunks' bytes alone.  When one channel's open chunk is full, every open chunk is
+closed, in channel order, so a killed run loses no more trials than steps.
 
 Integrity: the chunk CRCs, the data section CRC in Data End (every byte before it, computed
 incrementally over the bytes as they are written) and the summary CRC in the footer are
@@ -15,15 +20,15 @@ filled, so a reader can tell a changed byte anywhere in a finished file (records
 
 Crash safety is a matter of write order: schemas, channels and metadata go to the data section
 before any chunk, and each chunk is written whole and flushed to the OS before the next one is
-written, so a SIGKILLed process leaves a valid prefix that loses only the chunk being filled and,
-in the few milliseconds a full chunk takes to compress and write, the one before it.  If a write
-is interrupted (Ctrl-C inside ``write``, a full disk), the file is cut back to the last record
+written, so a SIGKILLed process leaves a valid prefix that loses only the chunks being filled
+and, while full ones are compressed and written, the ones before them.  If a write is
+interrupted (Ctrl-C inside ``write``, a full disk), the file is cut back to the last record
 written whole before anything else is appended.
 
-Compressing and writing a full chunk (~0.5 MiB of steps, ~2 ms) happens on one background thread
-(``background``), one chunk at a time and in order, so the file's bytes are the same either
-way: zstd, the CRC and the write release the GIL, and the control loop steps on meanwhile.
-Every other record is appended by the caller's thread once the chunk in flight is written.
+Compressing and writing the closed chunks happens on one background thread (``background``),
+one hand-over at a time and in order, so the file's bytes are the same either way: zstd, the
+CRC and the write release the GIL, and the control loop steps on meanwhile.  Every other
+record is appended by the caller's thread once the chunks in flight are written.
 """
 
 from __future__ import annotations
@@ -118,7 +123,7 @@ class McapContainer:
         self._message_count = 0
         self._start_time: int | None = None
         self._end_time = 0
-        self._reset_chunk()
+        self._lanes: dict[int, _Lane] = {}  # the open chunks, by channel
         self._append(MAGIC + _record(Header(profile=profile, library=library)))
 
     # -- records outside chunks -------------------------------------------------------------
@@ -166,63 +171,45 @@ class McapContainer:
             self.add_parts([Part(channel_id, payloads, log_time, gather)])
 
     def add_parts(self, parts: list[Part]) -> None:
-        """Several channels' messages as one block of records, interleaved in log-time order
-        (``message_records.file_order``: at equal times, in the order of ``parts``): the
-        bytes that one ``add_messages`` call per message run in that order would give, in
-        one call where a batch of them costs one (issue 16).  Empty parts are skipped; the
-        callers' arrays are not kept."""
+        """Several channels' messages in one call: each channel's into the open chunk of its
+        own (at equal times in the order of ``parts``), the bytes one ``add_messages`` call
+        per message run in that order would give, where a batch of them costs one call.
+        When one channel's chunk is full, every open chunk is closed (``flush_chunk``).  Empty
+        parts are skipped; the callers' arrays are not kept."""
         parts = [p for p in parts if len(p.rows)]
         if not parts:
             return
-        sources = [message_records.as_bytes(p.rows) for p in parts]
-        gathers = [p.gather or message_records.whole(src.shape[1])
-                   for p, src in zip(parts, sources, strict=True)]
-        # copies: the Message Index is built from them later, and the caller may reuse its own
-        times = [np.array(p.log_time, np.uint64) for p in parts]
-        sizes = [MESSAGE_HEADER + g.size for g in gathers]
-        firsts = [self._channel_counts[p.channel_id] for p in parts]
-        offsets, total = message_records.file_order(times, sizes)
-        recs = np.zeros(total, np.uint8)
-        for p, src, g, t, off, size, first in zip(parts, sources, gathers, times, offsets,
-                                                  sizes, firsts, strict=True):
-            message_records.pack_at(recs, off, size, _MESSAGE, p.channel_id, first, t, src,
-                                    g.spans, g.prefix)
-        for p, t, off, first in zip(parts, times, offsets, firsts, strict=True):
-            self._channel_counts[p.channel_id] = first + len(t)
-            # the Message Index is built when the chunk is written, on the background thread
-            self._index.setdefault(p.channel_id, []).append(
-                (t, off + np.uint64(self._pending_size)))
-            self._message_count += len(t)
-        self._pending.append(recs)
-        self._pending_size += total
-        t0 = min(int(t[0]) for t in times)
-        t1 = max(int(t[-1]) for t in times)
-        if self._chunk_start is None:
-            self._chunk_start = t0
-        self._chunk_end = max(self._chunk_end, t1)
+        for channel_id in dict.fromkeys(p.channel_id for p in parts):
+            self._lane(channel_id).add([p for p in parts if p.channel_id == channel_id],
+                                       self._channel_counts[channel_id])
+        for p in parts:
+            self._channel_counts[p.channel_id] += len(p.rows)
+            self._message_count += len(p.rows)
+        t0 = min(int(p.log_time[0]) for p in parts)
         if self._start_time is None:
             self._start_time = t0
-        self._end_time = max(self._end_time, t1)
-        if self._pending_size >= self.chunk_size:
+        self._end_time = max([self._end_time] + [int(p.log_time[-1]) for p in parts])
+        if any(lane.size >= self.chunk_size for lane in self._lanes.values()):
             self.flush_chunk()
 
     def flush_chunk(self) -> None:
-        """Close the open chunk (if any message is in it) and hand it to the OS: on the
-        background thread, once the chunk before it is written (at most one in flight)."""
-        if not self._pending:
+        """Close the open chunks (each channel's that holds a message) and hand them to the
+        OS, in channel order: on the background thread, once the chunks before them are
+        written (at most one hand-over in flight)."""
+        if not self._lanes:
             return
         if self._executor is not None:
-            self.drain()  # first: a Ctrl-C that cuts this wait short leaves the chunk open
-        job = (self._pending, self._index, self._chunk_start or 0, self._chunk_end)
-        self._reset_chunk()
+            self.drain()  # first: a Ctrl-C that cuts this wait short leaves the chunks open
+        jobs = [self._lanes[cid] for cid in sorted(self._lanes)]
+        self._lanes = {}
         if self._executor is None:
-            self._write_chunk(*job)
+            self._write_chunks(jobs)
             return
-        with sigint_deferred():  # the chunk is either handed over and in flight, or still open
+        with sigint_deferred():  # the chunks are either handed over and in flight, or open
             try:
-                self._inflight = self._executor.submit(self._write_chunk, *job)
+                self._inflight = self._executor.submit(self._write_chunks, jobs)
             except RuntimeError:  # the interpreter is exiting (a writer left open to the end):
-                self._write_chunk(*job)  # its pools take no more work, so this thread writes
+                self._write_chunks(jobs)  # its pools take no more work, so this thread writes
 
     def drain(self) -> None:
         """Wait until the chunk in flight is written; its write's error is raised here.  A
@@ -239,38 +226,34 @@ class McapContainer:
             raise
         self._inflight = None
 
-    def _write_chunk(self, pending: list[np.ndarray], index: dict, start: int, end: int) -> None:
-        data = b"".join(pending)
+    def _write_chunks(self, lanes: list[_Lane]) -> None:
+        for lane in lanes:
+            self._write_chunk(lane)
+
+    def _write_chunk(self, lane: _Lane) -> None:
+        data = b"".join(lane.pending)
         compressed = self._compress(data)
         chunk = _record(
             Chunk(
                 compression=self._compress.name,
                 data=compressed,
-                message_start_time=start,
-                message_end_time=end,
+                message_start_time=lane.start,
+                message_end_time=lane.end,
                 uncompressed_crc=zlib.crc32(data),
                 uncompressed_size=len(data),
             )
         )
         chunk_offset = self._end
-        index_offset = chunk_offset + len(chunk)
-        offsets: dict[int, int] = {}
-        parts = [chunk]
-        pos = index_offset
-        for cid in sorted(index):
-            rec = message_records.message_index(cid, index[cid])
-            offsets[cid] = pos
-            pos += len(rec)
-            parts.append(rec)
-        self._append(b"".join(parts))
+        index = message_records.message_index(lane.channel_id, lane.index)
+        self._append(chunk + index)
         self._chunk_index.append(
             ChunkIndex(
-                message_start_time=start,
-                message_end_time=end,
+                message_start_time=lane.start,
+                message_end_time=lane.end,
                 chunk_start_offset=chunk_offset,
                 chunk_length=len(chunk),
-                message_index_offsets=offsets,
-                message_index_length=pos - index_offset,
+                message_index_offsets={lane.channel_id: chunk_offset + len(chunk)},
+                message_index_length=len(index),
                 compression=self._compress.name,
                 compressed_size=len(compressed),
                 uncompressed_size=len(data),
@@ -354,13 +337,11 @@ class McapContainer:
         )
         return body + footer + MAGIC
 
-    def _reset_chunk(self) -> None:
-        self._pending: list[np.ndarray] = []
-        self._pending_size = 0
-        # per channel, per block: its log times and its records' offsets in the chunk
-        self._index: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
-        self._chunk_start: int | None = None
-        self._chunk_end = 0
+    def _lane(self, channel_id: int) -> _Lane:
+        lane = self._lanes.get(channel_id)
+        if lane is None:
+            lane = self._lanes[channel_id] = _Lane(channel_id)
+        return lane
 
     def _append(self, data: bytes) -> None:
         if self._closed:
@@ -393,3 +374,37 @@ class McapContainer:
     def _error(self, what: str, exc: OSError) -> LogWriteError:
         reason = exc.strerror or str(exc)  # pragma: no mutate (message text)
         return LogWriteError(f"{what} log {self.path}: {reason}")
+
+
+class _Lane:
+    """The open chunk of one channel: its Message records (blocks of them, in order), and per
+    block their log times and offsets in the chunk, for its Message Index."""
+
+    def __init__(self, channel_id: int):
+        self.channel_id = channel_id
+        self.pending: list[np.ndarray] = []
+        self.index: list[tuple[np.ndarray, np.ndarray]] = []
+        self.size = 0
+        self.start = 0
+        self.end = 0
+
+    def add(self, parts: list[Part], first: int) -> None:
+        """This channel's parts of one call, sequence numbers from ``first``."""
+        sources = [message_records.as_bytes(p.rows) for p in parts]
+        gathers = [p.gather or message_records.whole(src.shape[1])
+                   for p, src in zip(parts, sources, strict=True)]
+        # copies: the Message Index is built from them later, and the caller may reuse its own
+        times = [np.array(p.log_time, np.uint64) for p in parts]
+        sizes = [MESSAGE_HEADER + g.size for g in gathers]
+        offsets, total = message_records.file_order(times, sizes)
+        recs = np.zeros(total, np.uint8)
+        for src, g, t, off, size in zip(sources, gathers, times, offsets, sizes, strict=True):
+            message_records.pack_at(recs, off, size, _MESSAGE, self.channel_id, first, t, src,
+                                    g.spans, g.prefix)
+            first += len(t)
+            self.index.append((t, off + np.uint64(self.size)))
+        if not self.pending:
+            self.start = min(int(t[0]) for t in times)
+        self.end = max([self.end] + [int(t[-1]) for t in times])
+        self.pending.append(recs)
+        self.size += total

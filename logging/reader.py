@@ -1,20 +1,21 @@
 """Reading a log back into numpy arrays, fast, and whether or not the run that wrote it finished.
 
-mcap's ``iter_messages`` makes a Python object per message (~100k msg/s here); analysis wants a
-million-step replication in a second.  So this walks the file's records itself: each chunk is
-decompressed once, the /step Message records inside it (all the same length) are found by a
-compiled walk, and their fields are copied by a compiled copy straight into the packed rows
-(logging/walk.py).  Python touches a chunk and a trial, never a step.  The Python walk below
-(``walk_records``, vectorised over runs of steps) is the kernel's reference, and reads any chunk
-the kernel leaves to it: one that holds other records, or is damaged.
+mcap's ``iter_messages`` makes a Python object per message; analysis wants a million-step
+replication in a second.  So this walks the file's records itself and decompresses each chunk
+once.  Our writer's chunks hold one channel's records of one length each: such a chunk's rows
+are one ``np.frombuffer`` over a structured dtype (logging/chunk_rows.py), checked record by
+record to be that layout, and copied into the packed rows a few runs of fields at a time.
+Python touches a chunk, never a step or a trial.  Any other chunk (a foreign writer's, with
+channels mixed, or one that does not check) is walked by the general walker
+(``records.walk_chunk``), which finds the same rows or says what is wrong.
 
 The walk is front to back over the data section and never needs the summary, which is why a file
 whose writer was SIGKILLed reads up to its last complete chunk (with an ``IncompleteLogWarning``).
 
 Verification (on unless asked not to): a finished file's data section CRC (every byte before
-its Data End record, the metadata included) and summary CRC are checked, ~10 % of the read;
-that covers every chunk too, so chunk CRCs are checked only in a file that has no data section
-CRC, e.g. one that was never finished.
+its Data End record, the metadata included) and summary CRC are checked; that covers every
+chunk too, so chunk CRCs are checked only in a file that has no data section CRC, e.g. one
+that was never finished.
 """
 
 from __future__ import annotations
@@ -33,11 +34,11 @@ import zstandard
 from mcap.opcode import Opcode
 
 from grounding.core import inputs
-from grounding.logging import cdr, schema, walk
+from grounding.logging import cdr, chunk_rows, schema
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.integrity import Ending, checked_ending
 from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
-from grounding.logging.records import Records, cut_before_metadata, metadata, string
+from grounding.logging.records import Records, cut_before_metadata, metadata, string, walk_chunk
 from grounding.logging.writer import (
     ROBOT_TOPIC,
     SCHEMA_RECORD,
@@ -48,7 +49,6 @@ from grounding.logging.writer import (
 
 # What damaged bytes make the decoders raise (zstd, lz4, struct and numpy have no common base)
 _DAMAGE = (struct.error, ValueError, IndexError, OverflowError, RuntimeError, zstandard.ZstdError)
-_RUN_WINDOW = 1024  # step records in the first vectorised look-ahead (a trial is ~100)
 _u16 = struct.Struct("<H").unpack_from
 _u32 = struct.Struct("<I").unpack_from
 _u64 = struct.Struct("<Q").unpack_from
@@ -73,32 +73,6 @@ class LogData:
     damage: str = ""  # what is wrong with its end, read anyway with verify=False
 
 
-def step_length(layout: cdr.CdrLayout) -> int:
-    """A /step Message record's body length (the whole record: RECORD_PREFIX more)."""
-    return MESSAGE_HEADER - RECORD_PREFIX + layout.size
-
-
-_LOG_TIME = MESSAGE_HEADER - 16  # a Message record's log time, from the record's start
-_RUN_HEAD = np.dtype(
-    {
-        "names": ["opcode", "record_length", "channel_id"],
-        "formats": ["u1", "<u8", "<u2"],
-        "offsets": [0, 1, 9],
-        "itemsize": RECORD_PREFIX + 2,
-    }
-)
-
-
-def step_rows(u8: np.ndarray, starts: np.ndarray, layout: cdr.CdrLayout) -> walk.Block:
-    """The /step rows whose Message records start at ``starts`` of ``u8`` (plain numpy: the
-    reference walk's and a lone message's; ``walk.index`` finds the same in a kernel)."""
-    pos = starts + MESSAGE_HEADER
-    times = walk.copy_reference(u8, starts, _LOG_TIME, 8).view("<u8").reshape(len(starts))
-    header = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
-    ok = bool((walk.copy_reference(u8, pos, 0, cdr.HEADER_SIZE) == header).all())
-    return walk.Block(layout, u8, pos, times.astype(np.uint64), ok)
-
-
 class _Walk:
     """State of one front-to-back pass over a file's records."""
 
@@ -110,9 +84,9 @@ class _Walk:
         self.trial_channel = -1
         self.robot_channel = -1
         self.metadata: dict[str, dict[str, str]] = {}
-        self.step_blocks: list[walk.Block] = []  # the /step rows of each chunk
-        self.trial_payloads: list[bytes] = []
-        self.trial_times: list[int] = []
+        # the /step and /trial rows of each chunk (chunk_rows.record_dtype)
+        self.step_rows: list[np.ndarray] = []
+        self.trial_rows: list[np.ndarray] = []
         self.urdf: str | None = None
         self.chunks = 0
         self.version_checked = False
@@ -175,18 +149,38 @@ class _Walk:
         self.step_layout = cdr.step_layout(int(hidden))
         self.version_checked = True
 
+    def layouts(self) -> dict[int, cdr.CdrLayout]:
+        """The layouts of the channels whose messages are rows: /step's and /trial's."""
+        out = {}
+        if self.step_channel >= 0:
+            out[self.step_channel] = self.step_layout
+        if self.trial_channel >= 0:
+            out[self.trial_channel] = cdr.TRIAL_LAYOUT
+        return out
+
+    def topic(self, channel: int) -> str:
+        return STEP_TOPIC if channel == self.step_channel else TRIAL_TOPIC
+
     def message(self, buf, pos: int, end: int) -> None:
+        """A Message record outside any chunk (not written by us), or one of a channel whose
+        messages are not rows, found in a chunk."""
         cid = _u16(buf, pos)[0]
-        if cid == self.trial_channel:
-            self.trial_times.append(_u64(buf, pos + 6)[0])
-            self.trial_payloads.append(bytes(buf[pos + MESSAGE_HEADER - RECORD_PREFIX : end]))
-        elif cid == self.robot_channel and self.urdf is None:
+        if cid == self.robot_channel and self.urdf is None:
             self.urdf = cdr.decode_string(buf[pos + MESSAGE_HEADER - RECORD_PREFIX : end])
-        elif cid == self.step_channel:  # a lone step outside a chunk (not written by us)
-            if end - pos != step_length(self.step_layout):
-                raise self.fail("/step message of the wrong length (another schema version?)")
-            record = np.frombuffer(bytes(buf[pos - RECORD_PREFIX : end]), np.uint8)
-            self.step_blocks.append(step_rows(record, np.zeros(1, np.int64), self.step_layout))
+        layout = self.layouts().get(cid)
+        if layout is None:
+            return
+        if end - pos != chunk_rows.body_length(layout):
+            raise self.fail(f"{self.topic(cid)} message of the wrong length (another schema "
+                            "version?)")
+        record = bytes(buf[pos - RECORD_PREFIX : end])
+        self.keep(cid, chunk_rows.gathered(record, np.zeros(1, np.int64), layout))
+
+    def keep(self, channel: int, rows: np.ndarray) -> None:
+        if not chunk_rows.headers_ok(rows):
+            raise self.fail(f"a {self.topic(channel)} payload lacks the CDR little-endian "
+                            "header 00 01 00 00")
+        (self.step_rows if channel == self.step_channel else self.trial_rows).append(rows)
 
     def early_version_check(self) -> None:
         """The version, as soon as the metadata that holds it has been seen (this project's
@@ -217,81 +211,35 @@ class _Walk:
         if self.verify_chunks and crc and zlib.crc32(data) != crc:
             raise self.fail(f"damaged log: the chunk at offset {pos - RECORD_PREFIX} does not "
                             "match its CRC (read it unchecked with --no-verify)")
-        self.step_blocks.append(self.chunk_records(data))
+        self.rows_of(data)
         self.chunks += 1
 
-    def index(self, data: bytes) -> walk.Indexed | None:
-        """The compiled walk over a decompressed chunk (it holds no state: a read-ahead
-        thread runs it, and ``chunk_records`` takes what it found)."""
-        return walk.index(np.frombuffer(data, np.uint8), self.step_channel,
-                          step_length(self.step_layout))
+    def rows_of(self, data, found: tuple[int, np.ndarray] | None = None) -> None:
+        """A decompressed chunk's rows, kept (``step_rows``, ``trial_rows``), and its other
+        records taken in.  ``found``: ``chunk_rows.strided(data, ...)`` if a thread ran it."""
+        layouts = self.layouts()
+        if found is None:
+            found = chunk_rows.strided(data, layouts)
+        if found is not None:
+            self.keep(*found)
+            return
+        fixed = {c: chunk_rows.body_length(layout) for c, layout in layouts.items()}
 
-    def chunk_records(self, data: bytes, indexed: walk.Indexed | None = None) -> walk.Block:
-        """A decompressed chunk's /step rows; its other messages are taken in (``message``).
-        ``indexed``: ``index(data)`` if a thread ran it already."""
-        if indexed is None or indexed.channel != self.step_channel:
-            indexed = self.index(data)
-        if indexed is None:
-            return self.walk_records(data)
-        for body, end in indexed.others.tolist():
-            self.message(data, body, end)
-        return walk.Block(self.step_layout, np.frombuffer(data, np.uint8), indexed.pos,
-                          indexed.log_time, indexed.headers_ok)
-
-    def walk_records(self, data: bytes) -> walk.Block:
-        """``chunk_records`` in Python: the reference of ``walk.index``, and the walk of any
-        chunk it leaves alone, whose damage this names."""
-        n = len(data)
-        u8 = np.frombuffer(data, dtype=np.uint8)
-        runs: list[np.ndarray] = [np.zeros(0, np.int64)]
-        body = step_length(self.step_layout)
-        size = RECORD_PREFIX + body
-        p = 0
-        while p < n:
-            if p + RECORD_PREFIX > n:
-                raise self.fail("chunk ends inside a record header")
-            op, length = data[p], _u64(data, p + 1)[0]
-            end = p + RECORD_PREFIX + length
-            if end > n:
-                raise self.fail("record runs past the end of its chunk")
-            if op == Opcode.MESSAGE and _u16(data, p + RECORD_PREFIX)[0] == self.step_channel:
-                if length != body:
-                    raise self.fail(
-                        f"/step message of {length - 22} bytes, expected "
-                        f"{self.step_layout.size} (another schema version?)"
-                    )
-                m = self._run_length(data, p)
-                runs.append(np.arange(p, p + m * size, size, dtype=np.int64))
-                p += m * size
-                continue
+        def other(op: int, body: int, end: int) -> None:
             if op == Opcode.MESSAGE:
-                self.message(data, p + RECORD_PREFIX, end)
-            elif op == Opcode.SCHEMA:
-                self.schema(data, p + RECORD_PREFIX)
-            elif op == Opcode.CHANNEL:
-                self.channel(data, p + RECORD_PREFIX)
-            p = end
-        return step_rows(u8, np.concatenate(runs), self.step_layout)
+                self.message(data, body, end)
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                (self.schema if op == Opcode.SCHEMA else self.channel)(data, body)
+                self.early_version_check()
+                fixed.update({c: chunk_rows.body_length(layout)
+                              for c, layout in self.layouts().items()})
 
-    def _run_length(self, data: bytes, p: int) -> int:
-        """How many /step records follow back to back from ``p`` (at least 1)."""
-        size = RECORD_PREFIX + step_length(self.step_layout)
-        total = (len(data) - p) // size
-        done, window = 0, _RUN_WINDOW
-        while done < total:
-            k = min(window, total - done)
-            window = min(2 * window, 1 << 14)
-            head = np.ndarray((k,), _RUN_HEAD, buffer=data, offset=p + done * size, strides=(size,))
-            ok = (
-                (head["opcode"] == Opcode.MESSAGE)
-                & (head["record_length"] == size - RECORD_PREFIX)
-                & (head["channel_id"] == self.step_channel)
-            )
-            if ok.all():
-                done += k
-            else:
-                return done + int(ok.argmin())
-        return done
+        try:
+            starts = walk_chunk(data, fixed, other)
+        except ValueError as e:
+            raise self.fail(str(e)) from None
+        for channel, at in starts.items():
+            self.keep(channel, chunk_rows.gathered(data, at, self.layouts()[channel]))
 
     # -- the file ---------------------------------------------------------------------------
 
@@ -313,28 +261,20 @@ class _Walk:
         self.check_version("" if records.complete else ending.why or records.why)
 
 
-def _gather_steps(walker: _Walk) -> tuple[np.ndarray, np.ndarray]:
-    """The /step rows of every chunk into one packed STEP_DTYPE array, copied by the kernel
-    run by run of fields (cdr's spans: the fields back to back in both layouts)."""
-    blocks = walker.step_blocks
+def packed(path, blocks: list[np.ndarray], layout: cdr.CdrLayout) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
+    """Rows of ``chunk_rows.record_dtype(layout)``, block after block, as one array of the
+    layout's packed rows (copied a run of fields at a time: cdr.copy_fields) and their log
+    times."""
     total = sum(len(b) for b in blocks)
-    layout = walker.step_layout
-    steps = np.empty(total, layout.rows)
+    rows = np.empty(total, layout.rows)
     times = np.empty(total, np.uint64)
-    if not all(block.headers_ok for block in blocks):
-        raise walker.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
-    if blocks and not layout.spans:  # a big-endian host: fields converted, not copied
-        for name, column in walk.gather(blocks, list(layout.names)).items():
-            steps[name] = column
-    rows = walk.byte_rows(steps)
-    copier = walk.Copier([layout.wire.fields[name][1] for name, _, _ in layout.spans],
-                         [rows[:, at : at + nbytes] for _, at, nbytes in layout.spans])
     a = 0
     for block in blocks:
-        copier.copy(block.buf, block.pos, a)
-        times[a : a + len(block)] = block.log_time
+        cdr.copy_fields(rows[a : a + len(block)], block, layout)
+        times[a : a + len(block)] = block["log_time"]
         a += len(block)
-    return steps, times
+    return rows, times
 
 
 def check_order(path, values: np.ndarray, topic: str, field: str, last: int = -1) -> int:
@@ -403,13 +343,10 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     if error is not None:
         raise error
 
-    steps, step_times = _gather_steps(walker)
+    steps, step_times = packed(path, walker.step_rows, walker.step_layout)
     check_order(path, steps["step"], STEP_TOPIC, "step")
-    if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walker.trial_payloads):
-        raise walker.fail("a /trial message has the wrong length (another schema version?)")
-    trials = cdr.decode(b"".join(walker.trial_payloads), cdr.TRIAL_LAYOUT)
+    trials, trial_times = packed(path, walker.trial_rows, cdr.TRIAL_LAYOUT)
     check_order(path, trials["first_step"], TRIAL_TOPIC, "first_step")
-    trial_times = np.asarray(walker.trial_times, dtype=np.uint64)
 
     try:
         words = schema_words(walker.metadata[SCHEMA_RECORD])

@@ -11,11 +11,12 @@ session, which goes back and forth between TEST and teaching) is never bisected,
 chunk whose rows break the order is an error rather than a silent gap.
 
 The key of a row is ``stage << 16 | epoch`` (epoch is a uint16); the caller says which keys it
-wants, knowing nothing of chunks.  ``blocks`` yields each read chunk's rows (where they lie in
-the decompressed bytes: ``walk.Block``), ``batches`` copies out only the fields asked for:
+wants, knowing nothing of chunks.  Only the chunks of the stream's own channel are planned: in
+our writer's files /step and /trial have chunks of their own, so a scan of /trial reads the
+trial chunks alone.  ``blocks`` yields each read chunk's rows (a structured view of the
+decompressed bytes: logging/chunk_rows.py), ``batches`` copies out only the fields asked for:
 projection costs one copy of the fields a query names, never a decode of the whole row.  The
-chunks are read, decompressed and walked (the compiled ``walk.index``) in threads ahead of the
-caller, and the copy is compiled too: none of them holds the GIL.
+chunks are read and decompressed in threads ahead of the caller (zstd lets go of the GIL).
 """
 
 from __future__ import annotations
@@ -32,12 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.logging import cdr, walk
+from grounding.logging import cdr, chunk_rows
 from grounding.logging.chunks import ChunkRef, LogChunks
 from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.reader import check_order
-from grounding.logging.walk import Block
 from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 KEY_BITS = 16  # epoch is a uint16
@@ -145,51 +145,38 @@ class LogScan:
                 keys(cdr.wire_view(record[MESSAGE_HEADER:], self.stream.layout))[0])
         return self._heads[i]
 
-    def blocks(self, plan: list[Planned], read_ahead: bool = True) -> Iterator[Block]:
+    def blocks(self, plan: list[Planned], read_ahead: bool = True) -> Iterator[np.ndarray]:
         """Each planned chunk's rows of this stream, found in the decompressed chunk.
         ``read_ahead``: the next chunks are read and walked in threads meanwhile (not for a
         reader that may stop early: it would read chunks it never uses)."""
         walker = self.log.walk
+        layouts = walker.layouts()
 
         def read(planned: Planned) -> tuple:
             data = self.log.read(planned.ref)
-            return planned, data, walker.index(data)
+            return planned, data, chunk_rows.strided(data, layouts)
 
         chunks = ahead(read, plan, READ_AHEAD if read_ahead else 0)
         last = -1
-        for planned, data, indexed in chunks:
-            walker.trial_payloads, walker.trial_times = [], []
+        for planned, data, found in chunks:
+            walker.step_rows, walker.trial_rows = [], []
             try:
-                steps = walker.chunk_records(data, indexed)
+                walker.rows_of(data, found)
             except (ValueError, IndexError, struct.error) as e:
                 raise LogFormatError(f"{self.log.path}: damaged chunk at offset "
                                      f"{planned.ref.offset} ({e})") from None
-            for block in self._chunk_blocks(walker, steps):
+            mine = walker.step_rows if self.stream.topic == STEP_TOPIC else walker.trial_rows
+            for block in mine:
+                if not len(block):
+                    continue
                 if planned.lo > 0 or planned.hi < INF:
                     self._check_order(block, planned)
-                last = check_order(self.log.path, block.field(self.stream.counter),
+                last = check_order(self.log.path, block[self.stream.counter],
                                    self.stream.topic, self.stream.counter, last)
                 yield block
 
-    def _chunk_blocks(self, walker, steps: Block) -> list[Block]:
-        if self.stream is TRIALS:
-            if not walker.trial_payloads:
-                return []
-            if any(len(p) != cdr.TRIAL_LAYOUT.size for p in walker.trial_payloads):
-                raise walker.fail("a /trial message has the wrong length (another schema "
-                                  "version?)")
-            payloads = b"".join(walker.trial_payloads)
-            cdr.wire_view(payloads, cdr.TRIAL_LAYOUT)  # checks each payload's CDR header
-            n, size = len(walker.trial_payloads), cdr.TRIAL_LAYOUT.size
-            return [Block(cdr.TRIAL_LAYOUT, np.frombuffer(payloads, np.uint8),
-                          np.arange(n, dtype=np.int64) * size,
-                          np.asarray(walker.trial_times, dtype=np.uint64))]
-        if not steps.headers_ok:
-            raise walker.fail("a /step payload lacks the CDR little-endian header 00 01 00 00")
-        return [steps] if len(steps) else []
-
-    def _check_order(self, block: Block, planned: Planned) -> None:
-        k = keys(walk.gather([block], ["stage", "epoch"]))
+    def _check_order(self, block: np.ndarray, planned: Planned) -> None:
+        k = keys(block)
         if len(k) and (k.min() < planned.lo or k.max() > planned.hi or (np.diff(k) < 0).any()):
             raise LogFormatError(f"{self.log.path}: its {self.stream.topic} rows are not in "
                                  "curriculum order, so chunks cannot be skipped by stage or "
@@ -220,33 +207,38 @@ def ahead(read: Callable, items: list, workers: int, queued: int = QUEUED) -> It
         pool.shutdown(wait=not inside, cancel_futures=True)
 
 
-def batches(blocks: Iterable[Block], fields: list[str], size: int, limit: int | None = None,
-            stats=None) -> Iterator[dict[str, np.ndarray]]:
-    """The named fields (and ``log_time``) of the rows of ``blocks`` as contiguous arrays of
-    their wire types, in batches of at most ``size`` rows and ``limit`` rows in all.  Each block
-    is copied into its batch's arrays as it comes (one copy a field, by the kernel), so that
-    the decompressed chunk it lies in is let go before the next is read."""
+def batches(blocks: Iterable[np.ndarray], fields: list[str], size: int,
+            limit: int | None = None, stats=None) -> Iterator[dict[str, np.ndarray]]:
+    """The named fields (and ``log_time``) of the rows of ``blocks`` (chunk_rows.record_dtype
+    rows) as contiguous arrays of their wire types, in batches of at most ``size`` rows and
+    ``limit`` rows in all.  Each block is copied into its batch's arrays as it comes (one copy
+    a field), so that the decompressed chunk it lies in is let go before the next is read."""
     left = math.inf if limit is None else limit
-    out = None
+    out: dict[str, np.ndarray] | None = None
+    rows = room = 0
     for block in blocks:
         while len(block) and left > 0:
             if out is None:
-                room = int(min(size, left))
-                out = walk.Columns(block.layout, fields, room)
-            head, block = block.split(room - out.rows)
-            out.add(head)
+                room, rows = int(min(size, left)), 0
+                out = {name: np.empty((room, *block.dtype[name].shape),
+                                      block.dtype[name].base) for name in fields}
+            head, block = block[:room - rows], block[room - rows:]
+            for name, column in out.items():
+                column[rows:rows + len(head)] = head[name]
+            rows += len(head)
             left -= len(head)
-            if out.rows == room or left <= 0:
-                yield _batch(out, fields, stats)
+            if rows == room or left <= 0:
+                yield _batch(out, rows, fields, stats)
                 out = None
         if left <= 0:
             return
     if out is not None:
-        yield _batch(out, fields, stats)
+        yield _batch(out, rows, fields, stats)
 
 
-def _batch(out: walk.Columns, fields: list[str], stats) -> dict[str, np.ndarray]:
+def _batch(out: dict[str, np.ndarray], rows: int, fields: list[str],
+           stats) -> dict[str, np.ndarray]:
     if stats is not None:
         stats.fields.update(fields)
-        stats.add(rows=out.rows)
-    return out.filled()
+        stats.add(rows=rows)
+    return {name: a[:rows] for name, a in out.items()}

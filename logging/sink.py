@@ -4,9 +4,9 @@ The runner knows only this protocol, so the MCAP writer, a null sink (``--log of
 sinks are interchangeable, and the learner never imports a file format.
 
 A sink may also take a whole batch of steps and trials in one call (``BatchSink``): the MCAP
-writer does, because a call per action cost more Python than the records themselves (issue
-16).  ``write_batch`` gives any sink a batch, as one call or, for a sink without the method,
-as the write_steps and write_trial calls it stands for, in the same order.
+writer does, because a call per action costs more Python than the records themselves.
+``write_batch`` gives any sink a batch, as one call or, for a sink without the method, as the
+write_steps and write_trial calls it stands for, in the same order.
 """
 
 from __future__ import annotations
@@ -33,9 +33,10 @@ class StepSink(Protocol):
 
 class BatchSink(StepSink, Protocol):
     # (a step's weight, a trial's, the batch's): the caller hands its batch over at the
-    # block or trial that brings the weight it holds to the batch's.  The MCAP writer's
-    # weights are its records' bytes and its batch is a chunk, so the batch is handed over
-    # where the open chunk would have been closed: the same file, and a crash loses no more.
+    # block or trial that brings the steps' weight or the trials' weight it holds to the
+    # batch's.  The MCAP writer's weights are its records' bytes and its batch is a chunk
+    # (a channel's: steps and trials have chunks of their own), so the batch is handed over
+    # where the open chunks would have been closed: the same file, and a crash loses no more.
     batch: tuple[int, int, int]
 
     def write_batch(self, steps: np.ndarray, step_times: np.ndarray, trials: np.ndarray,

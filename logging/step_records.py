@@ -3,8 +3,9 @@
 The recorder a run's experiment wires to its log.  An action's trace is filled straight into
 preallocated STEP rows by one compiled pass (``_fill``), its trial's score is one row
 assignment, and the sink sees one call a batch.  The sink says how large a batch is
-(``sink.BatchSink.batch``).  The MCAP writer's is its chunk, counted in its records' bytes, so
-the batch is handed over at the block or trial where the writer would have closed a chunk:
+(``sink.BatchSink.batch``).  The MCAP writer's is its chunk, counted in its records' bytes (the
+steps' and the trials' apart: each channel has chunks of its own), so the batch is handed over
+at the block or trial where the writer would have closed its chunks:
 the file is the same as one call per block and trial gives, and a killed run loses no more
 than it would.  A sink that takes no batches (the live view, `grounding talk`'s) is handed
 every block and trial as it is made.
@@ -109,7 +110,7 @@ class StepRecorder:
         self.trials = empty_trials(16)
         self.trial_times = np.empty(len(self.trials), np.uint64)
         self.n = self.k = 0  # steps, trials held
-        self.weight = 0
+        self.step_load = self.trial_load = 0  # their weights
 
     def action(self, record) -> None:
         """One action's steps (learner.records.ActionRecord)."""
@@ -122,7 +123,7 @@ class StepRecorder:
             self.rows, self.step_times = grown, np.resize(self.step_times, len(grown))
         fill(self.rows[self.n:end], self.step_times[self.n:end], self.dt_ns, record)
         self.n = end
-        self.weight += record.steps * self.step_weight
+        self.step_load += record.steps * self.step_weight
         self._added()
 
     def trial(self, record) -> None:
@@ -138,17 +139,18 @@ class StepRecorder:
         self.trials[self.k] = tuple(values[name] for name in TRIAL_DTYPE.names)
         self.trial_times[self.k] = record.end_step * self.dt_ns
         self.k += 1
-        self.weight += self.trial_weight
+        self.trial_load += self.trial_weight
         self._added()
 
     def _added(self) -> None:
         """A block or trial is in: hand the batch over if it is full."""
-        if self.weight >= self.size:
+        if max(self.step_load, self.trial_load) >= self.size:
             self.flush()
 
     def flush(self) -> None:
         """Hand over what is held (a full batch, the run's end, or an error's)."""
         if self.n or self.k:
-            n, k, self.n, self.k, self.weight = self.n, self.k, 0, 0, 0
+            n, k, self.n, self.k = self.n, self.k, 0, 0
+            self.step_load = self.trial_load = 0
             write_batch(self.sink, self.rows[:n], self.step_times[:n], self.trials[:k],
                         self.trial_times[:k])

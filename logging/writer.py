@@ -33,10 +33,11 @@ ROBOT_TOPIC = "/robot_description"
 SCHEMA_RECORD = "schema"  # the metadata record this module writes itself
 STRING_SCHEMA = "std_msgs/msg/String"
 
-# Uncompressed bytes per chunk.  A killed run loses the chunk being filled and, in the ~2 ms a
-# full one takes to compress and write on the container's background thread, the one before it:
-# at most 1 MiB of steps (~2900 steps, a fraction of a second of a run).  Trials are rare, so a
-# smaller chunk keeps the loss of a trials-only log to a few hundred trials.
+# Uncompressed bytes per chunk (of one channel: /step and /trial have chunks of their own, and
+# when one is full both are closed).  A killed run loses the chunks being filled and, while
+# full ones are compressed and written on the container's background thread, the ones before
+# them: at most 1 MiB of steps, a fraction of a second of a run.  Trials are rare, so a smaller
+# chunk keeps the loss of a trials-only log to a few hundred trials.
 DEFAULT_CHUNK_SIZE = {"steps": 1 << 19, "trials": 1 << 14}
 _INT64_MAX = 2**63 - 1
 _UINT64 = np.dtype(np.uint64)

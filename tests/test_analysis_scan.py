@@ -15,10 +15,10 @@ from grounding.analysis.frames import lookup
 from grounding.analysis.scan import conjuncts
 from grounding.analysis.source import open_run
 from grounding.core.names import PHASES, STAGES
-from grounding.logging import cdr, schema
+from grounding.logging import cdr, message_records, schema
+from grounding.logging.chunk_rows import gathered
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.reader import read_log
-from grounding.logging.selective import Block
 from grounding.logging.selective import batches as batches_of
 
 FIELDS = [f.name for f in schema.STEP_FIELDS]
@@ -159,9 +159,10 @@ def test_n_rows_stops_early(chunked):
 def test_batches_are_at_most_batch_size():
     rows = schema.empty_trials(1000)
     rows["first_step"] = np.arange(1000)
-    buf = cdr.encode(rows, cdr.TRIAL_LAYOUT).reshape(-1)
-    pos = np.arange(1000) * cdr.TRIAL_LAYOUT.size
-    blocks = [Block(cdr.TRIAL_LAYOUT, buf, pos[a:b], np.arange(a, b, dtype=np.uint64))
+    records = message_records.records(cdr.gather(cdr.TRIAL_LAYOUT), 1, 2, 0,
+                                      np.arange(1000, dtype=np.uint64), rows)
+    starts = np.arange(1000) * records.shape[1]
+    blocks = [gathered(records.reshape(-1), starts[a:b], cdr.TRIAL_LAYOUT)
               for a, b in ((0, 7), (7, 400), (400, 401), (401, 1000))]
     for size, limit in ((64, None), (1000, None), (1, 5), (300, 650)):
         stats = ScanStats()

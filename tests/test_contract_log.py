@@ -230,11 +230,12 @@ def log(logged_run: Path):
 # ------------------------------------------------------------------ the container
 def test_the_log_is_chunked_and_compressed_as_the_writer_says(mcap):
     """logging/container.py writes zstd chunks; a chunk holds only Message records (the walk
-    decodes every one).  The URDF has a chunk of its own, then the steps and trials share
-    chunks of many blocks, so the index checks below see offsets far from 0 and two channels
-    in one chunk."""
+    decodes every one), of one channel: the URDF has a chunk of its own, the steps chunks of
+    many blocks and the trials theirs, so the index checks below see offsets far from 0, and
+    each step chunk is records of one stride (logging/chunk_rows.py)."""
     assert len(mcap.chunks) >= 3
-    assert max(len(c.indexes) for c in mcap.chunks) == 2
+    assert {len(c.indexes) for c in mcap.chunks} == {1}
+    assert len({next(iter(c.indexes)) for c in mcap.chunks}) == 3
     assert {c.compression for c in mcap.chunks} == {"zstd"}
     assert all(len(c.compressed) < c.uncompressed_size for c in mcap.chunks)
 

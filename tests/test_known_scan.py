@@ -211,11 +211,11 @@ def test_a_scan_checks_crcs_only_when_asked(tmp_path):
     path = tmp_path / "rep-000.mcap"
     write_known_log(path, PLAN, known_act, chunk_size=2000)
     data = bytearray(path.read_bytes())
-    # a chunk of steps and trials (the writer's first holds none); its CRC follows the start
-    # and end times and the uncompressed size
-    body = [at for op, at, _ in Records(data) if op == Opcode.CHUNK][1]
-    crc = body + 24
-    data[crc:crc + 4] = bytes(b ^ 0xFF for b in data[crc:crc + 4])
+    # a chunk of steps and one of trials (the writer's first holds the robot); a CRC follows
+    # the start and end times and the uncompressed size
+    for body in [at for op, at, _ in Records(data) if op == Opcode.CHUNK][1:3]:
+        crc = body + 24
+        data[crc:crc + 4] = bytes(b ^ 0xFF for b in data[crc:crc + 4])
     path.write_bytes(bytes(data))
     run = open_run(path, verify=False)  # the data section's own CRC is not checked either
     for scan in (scan_run, scan_trials):

@@ -12,7 +12,6 @@ from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.selective import INF, STEPS, TRIALS, KeyFilter, LogScan, ahead, keys
 from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, trial_row, write_fake_log
-from grounding.logging.walk import gather
 from grounding.logging.writer import McapLogWriter
 
 
@@ -23,9 +22,8 @@ def _first_rows(log: LogChunks, stream) -> list[tuple[bytes, int] | None]:
     out = []
     for planned in scan.plan(None):
         block = next(scan.blocks([planned]), None)
-        at = None if block is None else int(block.pos[0])
         out.append(None if block is None else
-                   (block.buf[at:at + stream.layout.size].tobytes(), int(block.log_time[0])))
+                   (block[:1].tobytes()[MESSAGE_HEADER:], int(block["log_time"][0])))
     return out
 
 
@@ -88,7 +86,7 @@ def test_bisection_reads_the_chunks_of_one_stage(tmp_path):
     with LogChunks(path, stats) as log:
         scan = LogScan(log, STEPS)
         plan = scan.plan(_stage_filter(1))
-        rows = gather(list(scan.blocks(plan)), ["stage", "step"])
+        rows = np.concatenate(list(scan.blocks(plan)))
     got = rows["step"][rows["stage"] == 1]
     assert got.tolist() == list(range(3000, 6000))
     assert len(plan) < len(scan.chunks) / 2 and 0 < stats.chunks_probed < len(scan.chunks)
@@ -113,7 +111,7 @@ def test_a_probe_out_of_order_falls_back_to_every_chunk(tmp_path):
         scan = LogScan(log, STEPS)
         plan = scan.plan(_stage_filter(3))
         assert len(plan) == len(scan.chunks)
-        rows = gather(list(scan.blocks(plan)), ["stage"])
+        rows = np.concatenate(list(scan.blocks(plan)))
     assert (rows["stage"] == 3).sum() == 2000
 
 
