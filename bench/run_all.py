@@ -18,9 +18,9 @@ one, else the small flags below) and only checks that the suite runs: its figure
 and it writes to ``--output`` (default: a temporary file, never RESULTS.md unless asked).
 The machine should be quiet: a busy one shows in the load average and in every figure.
 ``--paper-run RUN`` keeps bench_experiment.py's 10-replication paper run in the new folder RUN
-and hands it to bench_scan.py (which runs after it), so the scan figures are a real paper run's,
-not a fake one's; with RUN already there, bench_experiment makes its own run as usual and
-bench_scan reads RUN.
+and hands it to bench_export.py and bench_scan.py (which run after it), so the export's and the
+scan's figures are a real paper run's, not a fake one's; with RUN already there,
+bench_experiment makes its own run as usual and they read RUN.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ QUICK_ARGS = {
     "bench_analysis.py": ["--replications", "2"],
     "bench_scan.py": ["--replications", "2", "--repeat", "1"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
+    "bench_export.py": ["--repeat", "1"],
 }
 
 
@@ -57,7 +58,7 @@ def paper_run_args(script: Path, run: Path, quick: bool, extra: list[str]) -> li
     it (after the experiment: the scripts run in name order)."""
     if script.name == "bench_experiment.py" and not run.exists():
         return [*extra, "--keep", str(run)]
-    if script.name == "bench_scan.py":
+    if script.name in ("bench_scan.py", "bench_export.py"):
         return ["--from", str(run)] + (["--repeat", "1"] if quick else [])
     return extra
 

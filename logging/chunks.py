@@ -59,6 +59,7 @@ class ScanStats:
     """What scans read, summed over every file and every ``collect`` that was given it."""
 
     bytes_read: int = 0  # bytes read from the log files (head, summary, chunks, probes)
+    bytes_checked: int = 0  # bytes only a CRC was computed over (LogChunks.check_crcs)
     files: int = 0  # log files opened
     files_skipped: int = 0  # log files a predicate ruled out before anything was read
     chunks_total: int = 0  # chunks holding the scanned channel, in the files opened
@@ -123,7 +124,7 @@ class LogChunks:
                 raise LogFormatError(f"{self.path}: not an MCAP file")
             with mmap.mmap(self._fd, 0, access=mmap.ACCESS_READ) as mapped:
                 end = integrity.ending(mapped, self.path)  # damage raises here
-            self.complete, self.why = end.complete, end.why
+            self.complete, self.why, self._ending = end.complete, end.why, end
             chunks = self._from_summary() if end.complete else None
             self.chunks = self._from_records() if chunks is None else chunks
             if self.channel(STEP_TOPIC) < 0 or self.channel(TRIAL_TOPIC) < 0:
@@ -206,6 +207,13 @@ class LogChunks:
                 out += inflate(more)
             except (zstandard.ZstdError, RuntimeError, ValueError) as e:
                 raise self._fail(ref, f"does not decompress ({e})") from None
+
+    def check_crcs(self) -> None:
+        """The CRCs of the file's end (its data section's, its summary's), as a whole read
+        checks them: one pass over the bytes, nothing decompressed (integrity.check)."""
+        with mmap.mmap(self._fd, 0, access=mmap.ACCESS_READ) as mapped:
+            integrity.check(mapped, self.path, self._ending)
+        self.stats.add(bytes_checked=self.size)
 
     def close(self) -> None:
         if self._fd >= 0:

@@ -19,7 +19,7 @@ import numpy as np
 
 from grounding.core import runfolder
 from grounding.core.names import STAGES
-from grounding.logging import schema
+from grounding.logging import partial, schema
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError, ReplaySelectionError
 from grounding.logging.reader import LogData, read_log
 
@@ -207,11 +207,13 @@ def choose(run_or_log: str | os.PathLike | LogData, *, verify: bool = True,
            **choice: Unpack[Choice]) -> Episode:
     """The episode of ``run_or_log`` (a run folder, a log or a LogData) that ``replication``,
     ``stage``, ``epoch`` and ``word`` choose (select_steps), one step in ``every`` shown.
-    Raises ReplaySelectionError, one line, for anything the run does not have."""
+    Raises ReplaySelectionError, one line, for anything the run does not have.  Of a finished
+    log only the chunks the episode's stage and epoch lie in are read (logging/partial.py)."""
     replication, stage, epoch, word, every = asked(choice)
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         raise ReplaySelectionError(f"every must be a whole number >= 1, not {every!r}")
-    log, where = load_replication(run_or_log, replication, verify=verify)
+    log, where = load_replication(run_or_log, replication, verify=verify,
+                                  wanted=lambda trials: episode_keys(trials, stage, epoch))
     sel = select_steps(log, stage=stage, epoch=epoch, word=word, where=where)
     given = None if isinstance(run_or_log, LogData) else Path(run_or_log)
     folder = given if given is not None and given.is_dir() else log.path.parent
@@ -220,10 +222,39 @@ def choose(run_or_log: str | os.PathLike | LogData, *, verify: bool = True,
                    asked(choice))
 
 
+def episode_keys(trials: np.ndarray, stage: str | None, epoch: int | str | None
+                 ) -> partial.KeyRanges | None:
+    """The stage and epoch keys whose steps ``select_steps`` can choose from, as the log's
+    trials say; None where every step is to be read (all stages), or where the log has not
+    what is asked (a whole read then says what it has)."""
+    name = "TEST" if stage is None else str(stage).upper()
+    if name not in schema.STAGE_CODE:
+        return None
+    code = schema.STAGE_CODE[name]
+    in_stage = trials["stage"] == code
+    if not in_stage.any():
+        return None
+    if epoch is None:
+        return partial.KeyRanges.of(code)
+    if str(epoch).lower() == "last":
+        return partial.KeyRanges.of(code, int(trials["epoch"][in_stage].max()))
+    try:
+        e = int(epoch)
+    except (TypeError, ValueError):
+        return None
+    if not 0 <= e <= 0xFFFF or not (in_stage & (trials["epoch"] == e)).any():
+        return None
+    return partial.KeyRanges.of(code, e)
+
+
+Wanted = Callable[[np.ndarray], "partial.KeyRanges | None"]
+
+
 def load_replication(run_or_log: str | os.PathLike | LogData, replication: int = 0, *,
-                     verify: bool = True) -> tuple[LogData, str]:
+                     verify: bool = True, wanted: Wanted | None = None) -> tuple[LogData, str]:
     """The log of ``replication`` of a run folder (or the log file / LogData itself), and a
-    name for it in messages; ``verify`` as read_log's."""
+    name for it in messages; ``verify`` as read_log's.  ``wanted``: given a finished log's
+    trials, the keys of the steps to read (None: all of them); without it, every step."""
     if isinstance(run_or_log, LogData):
         if replication not in (0, None):
             raise ReplaySelectionError(
@@ -250,6 +281,9 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
             raise ReplaySelectionError(
                 f"{path} has no replication {replication!r}; it has {_ranges(have)}"
             )
+        part = _read_part(logs[r], verify, wanted)
+        if part is not None:
+            return part, f"replication {r} of {path}"
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IncompleteLogWarning)
             log = read_log(logs[r], verify=verify)
@@ -267,5 +301,23 @@ def load_replication(run_or_log: str | os.PathLike | LogData, replication: int =
             raise ReplaySelectionError(
                 f"{path} is a single log: replication 0 only, not {replication}"
             )
-        return read_log(path, verify=verify), str(path)
+        part = _read_part(path, verify, wanted)
+        return (read_log(path, verify=verify) if part is None else part), str(path)
     raise ReplaySelectionError(f"{path}: no such run folder or log file")
+
+
+def _read_part(path: Path, verify: bool, wanted: Wanted | None) -> LogData | None:
+    """The log with only the steps ``wanted`` asks for, or None for a whole read: nothing is
+    wanted in part, the log is unfinished or does not read in part (a damaged one: the whole
+    read then says what is wrong, as it always has)."""
+    if wanted is None or not path.is_file():
+        return None
+    try:
+        opened = partial.read_trials(path, verify=verify)
+        if opened is None:
+            return None
+        with opened.log:
+            keys = wanted(opened.trials)
+            return None if keys is None else partial.read_keys(opened, keys)
+    except LogFormatError:
+        return None

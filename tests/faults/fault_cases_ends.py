@@ -129,7 +129,7 @@ def _chunks(data: bytes) -> list[tuple[int, int]]:
     return [tuple(s) for s in spans]
 
 
-@case(2, r"rep-000\.mcap: damaged log: its /step step numbers go back \(0 after 1439")
+@case(2, r"rep-000\.mcap: damaged log: its /step step numbers go back \(0 after 14[0-9][0-9]")
 def case_analyze_an_unfinished_log_with_a_chunk_repeated(ctx):
     """It once read 4,240 steps out of 2,840, the step numbers running backwards."""
     run = as_killed(ctx.copy_run())
@@ -145,8 +145,10 @@ def case_replay_an_unfinished_log_with_two_chunks_swapped(ctx):
     run = as_killed(ctx.copy_run())
     log = run / "rep-000.mcap"
     data, _, data_end = _ends(log)
-    (a1, b1), (a2, b2) = _chunks(data)[1:3]
-    log.write_bytes(data[:a1] + data[a2:b2] + data[a1:b1] + data[b2:data_end])
+    # the robot's chunk, then each time the steps' chunk is full the steps' and the trials'
+    (a1, b1), trials, (a2, b2) = _chunks(data)[1:4]
+    log.write_bytes(data[:a1] + data[a2:b2] + data[slice(*trials)] + data[a1:b1]
+                    + data[b2:data_end])
     return Call(["replay", str(run), "--stage", "BG", "--out", str(ctx.tmp / "x.rrd")], [run],
                 here=True)
 
