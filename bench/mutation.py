@@ -11,11 +11,13 @@ analysis's modules that compute a result; the operator) against the tests
 [tool.grounding.mutation] tests lists, then prints per module the mutants generated, killed,
 survived, timed out and without tests, and the score:
 
-    score = (killed + timeout) / (generated - equivalent)
+    score = (killed + timeout) / (generated - equivalent - not tried)
 
 where the equivalent mutants are those bench/mutation_equivalent.toml lists, each with the
-reason no test can tell it from the original.  A listed mutant is not tried (it would cost
-every test that reaches it, for nothing): it is marked skipped before mutmut runs, unless
+reason no test can tell it from the original, and a mutant is "not tried" when the run was cut
+short or given only some mutants (the score is then of those tried, says so, and the run
+fails).  A listed mutant is never run (it would cost every test that reaches it, for
+nothing): it is marked skipped before mutmut runs, unless
 ``--check-equivalent``, which tries them all and fails if one is killed.  The same table,
 and every survivor's diff, go to mutants/results.md and mutants/results.json.  Exit status 1
 if a module's score is below 95 % (so the whole run's too), or if a mutant listed as
@@ -284,7 +286,7 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
         if name not in known:
             problems.append(f"listed as equivalent but not generated: {name}")
     table = ["| module | generated | killed | timeout | survived | no tests | equivalent | "
-             "score |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "not tried | score |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     survivors: list[str] = []
     unchecked: list[str] = []
     for module, v in by_module.items():
@@ -296,36 +298,45 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
                     c[status] += 1
                 else:
                     c["equivalent"] += 1
+            elif status == "not checked":  # a run cut short, or of some mutants only
+                c["not tried"] += 1
+                unchecked.append(name)
             else:
                 c[status if status in ("killed", "timeout", "no tests") else "survived"] += 1
-                if status == "not checked":  # a run of some mutants only (MUTANT ...)
-                    unchecked.append(name)
-                elif status not in ("killed", "timeout"):
+                if status not in ("killed", "timeout"):
                     survivors.append(name)
         gen = len(v)
-        score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"], 1)
+        # the score of the mutants tried; a module with some not tried says so beside it
+        score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"] - c["not tried"], 1)
         if score < TARGET:
             problems.append(f"{module}: {100 * score:.1f} %, below {100 * TARGET:.0f} %")
+        if c["not tried"]:
+            problems.append(f"{module}: {c['not tried']} mutants not tried")
         rows.append(dict(module=module, generated=gen, killed=c["killed"],
                          timeout=c["timeout"], survived=c["survived"], no_tests=c["no tests"],
-                         equivalent=c["equivalent"], score=score))
+                         equivalent=c["equivalent"], not_tried=c["not tried"], score=score))
         table.append(f"| {module} | {gen} | {c['killed']} | {c['timeout']} | "
                      f"{c['survived']} | {c['no tests']} | {c['equivalent']} | "
-                     f"{100 * score:.1f} % |")
+                     f"{c['not tried']} | {_score(score, c['not tried'])} |")
         totals.update(generated=gen, killed=c["killed"], timeout=c["timeout"],
                       survived=c["survived"], no_tests=c["no tests"],
-                      equivalent=c["equivalent"])
+                      equivalent=c["equivalent"], not_tried=c["not tried"])
     score = (totals["killed"] + totals["timeout"]) / max(
-        totals["generated"] - totals["equivalent"], 1)
+        totals["generated"] - totals["equivalent"] - totals["not_tried"], 1)
     table.append(f"| **all** | {totals['generated']} | {totals['killed']} | "
                  f"{totals['timeout']} | {totals['survived']} | {totals['no_tests']} | "
-                 f"{totals['equivalent']} | **{100 * score:.1f} %** |")
+                 f"{totals['equivalent']} | {totals['not_tried']} | "
+                 f"**{_score(score, totals['not_tried'])}** |")
     text = "\n".join(table)
     if wall is not None:
         text += f"\n\nwall time of `mutmut run`: {wall / 60:.1f} min"
     data = {"modules": rows, "totals": dict(totals), "score": score, "wall_s": wall,
             "survivors": survivors, "not_checked": unchecked, "problems": problems}
     return text, data, score, problems
+
+
+def _score(score: float, not_tried: int) -> str:
+    return f"{100 * score:.1f} %" + (" of those tried" if not_tried else "")
 
 
 def mutmut_command() -> Path:
