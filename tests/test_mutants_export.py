@@ -20,7 +20,7 @@ from known_support import Plan, known_act, write_known_log, write_known_run
 from mcap.reader import make_reader
 
 from grounding.analysis import plots, scan_run
-from grounding.analysis.columns import _literal_strings, _unknown
+from grounding.analysis.columns import _literal_strings, _unknown, check_enum_filters
 from grounding.analysis.errors import AnalysisError
 from grounding.analysis.export import export_parquet
 from grounding.analysis.output import png_bytes
@@ -137,3 +137,11 @@ def test_the_joint_error_is_float32_like_the_angles_and_nan_not_null_on_a_recall
     recall = steps.filter(pl.col("phase_name") == "recall")["joint_error"]
     assert recall.len() == 48 and recall.null_count() == 0  # 12 recalls of 4 steps
     assert np.isnan(recall.to_numpy()).all()
+
+
+def test_a_comparison_with_a_computed_side_is_not_checked_for_names():
+    enums = {"word_name": ["A", "B"]}
+    check_enum_filters(pl.col("word_name").cast(pl.String) == "ZZ", enums)  # no column side
+    check_enum_filters(pl.col("word_name") == pl.col("other").first(), enums)  # no literal
+    with pytest.raises(AnalysisError, match="word_name holds no 'ZZ'"):
+        check_enum_filters(pl.col("word_name") == "ZZ", enums)

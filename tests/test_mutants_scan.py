@@ -90,3 +90,8 @@ def test_a_head_reads_no_chunk_ahead_of_the_rows_it_needs(run):
     stats = ScanStats()
     assert scan_run(run, stats=stats).select("step").head(5).collect().height == 5
     assert stats.chunks_read == 1 and stats.chunks_total > 3
+
+
+def test_a_scans_plan_names_its_stream_and_its_logs(run):
+    plan = scan_run(run).select("step").explain()
+    assert "grounding /step" in plan and f"1 logs of {run}" in plan

@@ -237,7 +237,7 @@ def test_the_conversation_answers_each_command(op, tmp_path):
 ])
 def test_a_bad_line_is_one_error_and_the_session_goes_on(op, line, message):
     reply = c.Conversation(op).handle(line)
-    assert not reply.ok and reply.text.startswith("error: ") and message in reply.text
+    assert reply.ok is False and reply.text.startswith("error: ") and message in reply.text
     assert op.step == 1234
 
 
