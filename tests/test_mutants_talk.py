@@ -1,0 +1,58 @@
+"""The prompt's sentences from constructed records (talk/conversation.py): the lists they join
+(both forearms on the object, several words moved or lost), a joint exactly at the tolerance
+(within it, as the success rule says)."""
+
+from __future__ import annotations
+
+from grounding.core.names import Word
+from grounding.sim.perform import ActionSummary
+from grounding.talk import conversation as c
+from grounding.talk.results import Performance, Teaching
+
+JOINTS = ("left_shoulder", "right_shoulder")
+
+
+def _summary(touch: dict[str, bool]) -> ActionSummary:
+    return ActionSummary(final_angles=dict.fromkeys(JOINTS, 0.0),
+                         angle_change=dict.fromkeys(JOINTS, 0.0), max_base_tilt_deg=0.0,
+                         base_forward_m=0.0, object_forward_m=0.0, forearms_touch_object=touch)
+
+
+def _perf(word: str, rms: float, success: bool, errors: dict[str, float] | None = None,
+          touch: dict[str, bool] | None = None) -> Performance:
+    s = _summary(touch or {"left": False, "right": False})
+    return Performance(word, "BG", rms, rms, success, True,
+                       errors or dict.fromkeys(JOINTS, 0.0), s, s)
+
+
+def test_a_movement_line_names_every_forearm_on_the_object_or_none():
+    both = c._movement_line("imitator", _summary({"left": True, "right": True}))
+    assert both.endswith("forearms on the object: left, right")
+    none = c._movement_line("imitator", _summary({"left": False, "right": False}))
+    assert none.endswith("forearms on the object: none")
+
+
+def _teaching(learns: str, before: list[Performance], retained: list[Performance],
+              result: Performance | None = None) -> Teaching:
+    return Teaching(Word("AB", 20, 1, ("A", "B")), "HG1", learns, 1, 1, 1, 0.0, 0.0, False,
+                    result or _perf("AB", 0.5, False), before, retained)
+
+
+def test_the_words_that_moved_or_were_lost_are_each_named():
+    before = [_perf("A", 0.1, True), _perf("B", 0.1, True), _perf("C", 0.1, True)]
+    after = [_perf("A", 0.2, False), _perf("B", 0.3, False), _perf("C", 0.1, True)]
+    moved = c._others_text(_teaching("word_input", before, after), 0.1)
+    assert moved.endswith("; moved although no weight they use changed: A, B")
+    lost = c._others_text(_teaching("all", before, after), 0.1)
+    assert "; lost for now: A, B (rehearsed in every epoch" in lost
+
+
+def test_a_joint_exactly_at_the_tolerance_is_not_off():
+    result = _perf("AB", 0.2, False, {"left_shoulder": 0.25, "right_shoulder": -0.25})
+    parts = [_perf("A", 0.1, True, {"left_shoulder": 0.5, "right_shoulder": 0.0}),
+             _perf("B", 0.1, True, {"left_shoulder": 0.0, "right_shoulder": 0.5})]
+    text = c._new_word_off_text(_teaching("word_input", parts, parts, result), 0.25)
+    assert "where it is off:  (a described word" in text  # neither joint is past 0.25
+    text = c._new_word_off_text(_teaching("word_input", parts, parts, result), 0.2)
+    assert ("where it is off: left_shoulder: A +0.50 rad, B +0.00 rad; right_shoulder: "
+            "A +0.00 rad, B +0.50 rad (a described") in text
