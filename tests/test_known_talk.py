@@ -68,8 +68,10 @@ def test_save_keeps_the_sessions_generator_as_it_stands(run, tmp_path):
         assert reply.ok, reply.text
         op.teach("WAVE", 1)
         went_on = _weights(op)
+        run_id = op.checkpoint.run_id
     cp = Checkpoint.load(saved)
     assert cp.rng_state == state
+    assert run_id and cp.run_id == run_id  # the run it came from, as the loaded one said
     same = np.random.default_rng()
     same.bit_generator.state = state
     assert cp.rng().random(3).tolist() == same.random(3).tolist()
