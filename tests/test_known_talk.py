@@ -68,10 +68,8 @@ def test_save_keeps_the_sessions_generator_as_it_stands(run, tmp_path):
         assert reply.ok, reply.text
         op.teach("WAVE", 1)
         went_on = _weights(op)
-        run_id = op.checkpoint.run_id
     cp = Checkpoint.load(saved)
     assert cp.rng_state == state
-    assert run_id and cp.run_id == run_id  # the run it came from, as the loaded one said
     same = np.random.default_rng()
     same.bit_generator.state = state
     assert cp.rng().random(3).tolist() == same.random(3).tolist()
@@ -79,3 +77,15 @@ def test_save_keeps_the_sessions_generator_as_it_stands(run, tmp_path):
         assert again.rng.bit_generator.state == state
         again.teach("WAVE", 1)
         assert _weights(again) == went_on
+
+
+def test_save_keeps_the_run_the_checkpoint_came_from(run, tmp_path):
+    from dataclasses import replace
+
+    from grounding.talk.operator import find_checkpoint
+
+    marked = replace(Checkpoint.load(find_checkpoint(run, stage="HG1")), run_id="run-abc")
+    marked.save(tmp_path / "marked.npz")
+    with Operator.open(tmp_path / "marked.npz", epochs=1, log=False) as op:
+        saved = op.save(tmp_path / "again.npz")
+    assert Checkpoint.load(saved).run_id == "run-abc"
