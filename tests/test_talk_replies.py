@@ -407,6 +407,16 @@ def test_a_session_logs_each_lexicon_in_a_file_of_its_own_beside_the_checkpoint(
     assert set(trials) == {1, 3}  # teaching epochs under HG1, every performance under TEST
 
 
+def _recording_names(path) -> list[str]:
+    from replay_support import Rrd
+
+    names = []
+    for rb in Rrd(path).static.get("/__properties", []):
+        if "RecordingInfo:name" in rb.schema.names:
+            names += [n for row in rb.column("RecordingInfo:name").to_pylist() for n in row]
+    return names
+
+
 def test_a_live_view_follows_the_session_across_its_logs(checkpoint, tmp_path):
     """One recording for the whole session, its words renewed when a word is taught; with no
     log folder the view alone."""
@@ -425,5 +435,8 @@ def test_a_live_view_follows_the_session_across_its_logs(checkpoint, tmp_path):
         assert op.log_paths == [] and op.log.path is None
         op.command("GRAB")
     assert alone.stat().st_size > 1000
+    # the recording is named after the session's first log, or "talk" without one
+    assert _recording_names(view) == ["talk: talk-000"]
+    assert _recording_names(alone) == ["talk"]
     with pytest.raises(Exception, match="save=FILE"):
         Operator(fresh, live="nowhere")
