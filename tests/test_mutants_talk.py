@@ -56,3 +56,22 @@ def test_a_joint_exactly_at_the_tolerance_is_not_off():
     text = c._new_word_off_text(_teaching("word_input", parts, parts, result), 0.2)
     assert ("where it is off: left_shoulder: A +0.50 rad, B +0.00 rad; right_shoulder: "
             "A +0.00 rad, B +0.50 rad (a described") in text
+
+
+def test_a_talk_log_taken_since_it_was_looked_at_is_passed_over(tmp_path):
+    """A name that looked free but cannot be made (here a dangling link: exists() says no, the
+    exclusive create refuses) is skipped for the next one, as one another session took."""
+    import os
+
+    from grounding.learner.lexicon import Lexicon
+    from grounding.logging.synthetic import FAKE_URDF
+    from grounding.talk.log import TalkLog
+
+    os.symlink(tmp_path / "nowhere", tmp_path / "talk-000.mcap")
+    log = TalkLog(tmp_path, urdf=FAKE_URDF, config_toml="", run={}, talk={})
+    try:
+        log.open(Lexicon.load(), 0)
+        assert log.paths == [tmp_path / "talk-001.mcap"]
+    finally:
+        log.close()
+    assert (tmp_path / "talk-001.mcap").stat().st_size > 0
