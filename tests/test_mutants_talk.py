@@ -75,3 +75,34 @@ def test_a_talk_log_taken_since_it_was_looked_at_is_passed_over(tmp_path):
     finally:
         log.close()
     assert (tmp_path / "talk-001.mcap").stat().st_size > 0
+
+
+def test_a_checkpoint_copied_into_a_run_folder_is_said_to_be_another_runs(run, tmp_path):
+    import json
+    from dataclasses import replace
+
+    from grounding.core import runfolder
+    from grounding.learner.checkpoint import Checkpoint
+    from grounding.talk.operator import find_checkpoint, identity_warnings
+
+    own = "run-here"
+    (run / runfolder.MANIFEST).write_text(json.dumps(runfolder.manifest(
+        replications=1, seed=0, log_level="off", status="complete", command="", run_id=own)))
+    cp = Checkpoint.load(find_checkpoint(run))
+    other = replace(cp, run_id="run-elsewhere")
+    copied = other.save(run / runfolder.CHECKPOINTS / "copied.npz")
+    (said,) = identity_warnings(copied, other)
+    assert said.startswith(f"{copied.resolve()} is not this run folder's own checkpoint: it "
+                           f"belongs to run run-elsewhere, the folder {run.resolve()} to run "
+                           f"{own} (copied in?)")
+    assert identity_warnings(copied, replace(cp, run_id=own)) == []
+    loose = other.save(tmp_path / "loose.npz")  # a :save of its own, anywhere
+    assert identity_warnings(loose, other) == []
+
+
+def test_a_word_whose_name_ends_in_x_is_performed_by_its_name(run):
+    from grounding.talk.operator import Operator
+
+    with Operator.open(run, stage="HG1", epochs=0, log=False) as op:
+        op.describe(op.parse("WAX is LIFT_LEFT_ARM and MOVE_BACKWARD"))
+        assert op.command("[WAX]").word == op.command("wax").word == "WAX"
