@@ -62,6 +62,7 @@ import contextlib
 import filecmp
 import fnmatch
 import json
+import math
 import os
 import re
 import shutil
@@ -292,8 +293,8 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
     for module, v in by_module.items():
         c: Counter = Counter()
         for name, status in v.items():
-            if name in equivalent:
-                if status not in ("survived", "skipped"):
+            if name in equivalent:  # not tried yet counts too: mutmut resets the skip mark
+                if status not in ("survived", "skipped", "not checked"):
                     problems.append(f"listed as equivalent but {status}: {name}")
                     c[status] += 1
                 else:
@@ -307,8 +308,9 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
                     survivors.append(name)
         gen = len(v)
         # the score of the mutants tried; a module with some not tried says so beside it
-        score = (c["killed"] + c["timeout"]) / max(gen - c["equivalent"] - c["not tried"], 1)
-        if score < TARGET:
+        tried = gen - c["equivalent"] - c["not tried"]
+        score = (c["killed"] + c["timeout"]) / max(tried, 1) if tried else math.nan
+        if not score >= TARGET and tried:
             problems.append(f"{module}: {100 * score:.1f} %, below {100 * TARGET:.0f} %")
         if c["not tried"]:
             problems.append(f"{module}: {c['not tried']} mutants not tried")
@@ -321,8 +323,8 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
         totals.update(generated=gen, killed=c["killed"], timeout=c["timeout"],
                       survived=c["survived"], no_tests=c["no tests"],
                       equivalent=c["equivalent"], not_tried=c["not tried"])
-    score = (totals["killed"] + totals["timeout"]) / max(
-        totals["generated"] - totals["equivalent"] - totals["not_tried"], 1)
+    tried = totals["generated"] - totals["equivalent"] - totals["not_tried"]
+    score = (totals["killed"] + totals["timeout"]) / tried if tried else math.nan
     table.append(f"| **all** | {totals['generated']} | {totals['killed']} | "
                  f"{totals['timeout']} | {totals['survived']} | {totals['no_tests']} | "
                  f"{totals['equivalent']} | {totals['not_tried']} | "
@@ -336,6 +338,8 @@ def summarise(by_module: dict[str, dict[str, str]], equivalent: dict[str, str],
 
 
 def _score(score: float, not_tried: int) -> str:
+    if score != score:
+        return "–"  # none tried
     return f"{100 * score:.1f} %" + (" of those tried" if not_tried else "")
 
 

@@ -135,8 +135,9 @@ def test_the_joint_error_is_float32_like_the_angles_and_nan_not_null_on_a_recall
     assert steps.schema["joint_error"] == steps.schema["imitator_angles"] == \
         pl.Array(pl.Float32, 8)
     recall = steps.filter(pl.col("phase_name") == "recall")["joint_error"]
-    assert recall.len() == 48 and recall.null_count() == 0  # 12 recalls of 4 steps
-    assert np.isnan(recall.to_numpy()).all()
+    assert recall.len() == 48  # 12 recalls of 4 steps
+    values = recall.explode()  # NaN in every joint, not null (numpy would show both as NaN)
+    assert values.len() == 48 * 8 and values.null_count() == 0 and values.is_nan().all()
 
 
 def test_a_comparison_with_a_computed_side_is_not_checked_for_names():
