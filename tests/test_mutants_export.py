@@ -105,7 +105,7 @@ def test_a_figure_is_a_png_at_the_reports_dpi_and_compression_and_is_closed():
     other = plt.figure()  # the current figure is another one
     want = io.BytesIO()
     fig.savefig(want, format="png", dpi=plots.DPI, pil_kwargs={"compress_level": 3})
-    with matplotlib.rc_context({"savefig.format": "pdf"}):
+    with matplotlib.rc_context({"savefig.format": "pdf", "savefig.dpi": 50}):
         data = png_bytes(fig)
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     assert Image.open(io.BytesIO(data)).size == (2 * plots.DPI, int(1.5 * plots.DPI))
