@@ -13,7 +13,6 @@ import zlib
 from pathlib import Path
 
 import matplotlib
-import numpy as np
 import polars as pl
 import pytest
 from known_support import Plan, known_act, write_known_log, write_known_run
