@@ -1,6 +1,6 @@
 """What a log says about itself: the run's config, its lexicon and what follows from them.
 
-Analysis never imports the learner (DESIGN.md: a log is read without re-running anything), so
+Analysis never imports the learner (a log is read without re-running anything), so
 the few facts it needs from the learner's world are read back from the metadata records every
 log carries: ``config`` (the resolved experiment TOML), ``lexicon`` (the pidgin-English
 descriptions), ``schema`` (input unit -> word) and ``body`` (what the outputs drive: the

@@ -3,7 +3,8 @@
     python bench/bench_experiment.py [--replications 10] [--bare-steps N] [--repeat R]
                                      [--turns A B] [--no-control] [--no-alone] [--keep RUN]
 
-The floor of an experiment is its physics (DESIGN.md, "Performance budget"): the number of
+The floor of an experiment is its physics (docs/ARCHITECTURE.md, "Performance budget"): the number
+of
 physics steps it takes times the bare step time of the world it steps, divided by the cores.
 This script measures, one after the other on the same machine:
 

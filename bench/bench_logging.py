@@ -3,7 +3,8 @@
 Writes a fake run (``grounding.logging.synthetic``: trial-shaped 100-step blocks, so compression
 sees realistic data) through ``McapLogWriter`` and reports, all from this one process:
   * writer µs/step alone, against a NullSink pass over the same blocks, and as a share of the
-    ~110 µs step of DESIGN.md (budget ≤ 15 %); mcap.Writer.add_message per step for reference;
+    ~110 µs step of docs/ARCHITECTURE.md's "Performance budget" (budget ≤ 15 %);
+    mcap.Writer.add_message per step for reference;
   * bytes per step on disk;
   * ``read_log`` steps/s, against mcap's ``iter_messages`` over the same file (the ratio);
   * ``steps_arrow`` and ``pl.from_arrow``, and the whole file → polars rate;
@@ -29,7 +30,7 @@ from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, run_blocks
 from grounding.logging.tables import steps_arrow
 from grounding.logging.writer import McapLogWriter
 
-STEP_US = 110.0  # DESIGN.md: a control step with physics and network
+STEP_US = 110.0  # docs/ARCHITECTURE.md, "Performance budget": a control step
 
 
 def _write(sink, blocks) -> float:

@@ -16,7 +16,7 @@ any of the project's code runs.  Each wall time counts everything a sweep pays p
 (worker start-up and imports included); Ray's own start-up (``ray.init``) is printed apart.
 Each figure is the best of ``--repeat`` rounds that alternate the settings.
 Speed-ups are against the 1-process time of this same run (the control's against its own),
-and the results of every logged engine are checked to be identical (DESIGN.md: 2 cores give
+and the results of every logged engine are checked to be identical (2 cores give
 ~1.95x).
 """
 

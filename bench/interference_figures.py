@@ -48,7 +48,7 @@ BACKWARD = {"MOVE_BACKWARD", "PULL"}
 WHEELS = [OUTPUT_NAMES.index("left_wheels"), OUTPUT_NAMES.index("right_wheels")]
 LATE = 40  # from this teaching epoch on, the new word's own trial hardly moves anything
 DEADBAND = 0.05  # sim.deadband: a smaller command holds its joint
-DRIVEN = 0.3  # a larger arm command reaches its stop within the action (DESIGN.md)
+DRIVEN = 0.3  # a larger arm command reaches its stop within the action
 
 
 def save(fig, path: Path) -> None:

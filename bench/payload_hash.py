@@ -1,7 +1,8 @@
 """The SHA-256 of a log's /step payloads, in log order: what "byte-identical step data" means.
 
-A refactor or a speed-up must leave it unchanged at a fixed seed and config (DESIGN.md,
-"Determinism").  Only the CDR payloads are hashed, not the file: the file also carries package
+A refactor or a speed-up must leave it unchanged at a fixed seed and config (docs/ARCHITECTURE.md,
+"Performance budget").  Only the CDR payloads are hashed, not the file: the file also carries
+package
 versions and chunk boundaries, which may change without the science changing.
 
     python bench/payload_hash.py runs/a runs/b     # every rep-*.mcap of each run folder

@@ -3,7 +3,8 @@
     python bench/sliced.py [--turn S] [--rounds R] -- CMD_A -- CMD_B [-- CMD_C ...]
 
 On this shared 2-core VM a core's speed drifts by several per cent over tens of seconds, more
-than the effects a benchmark here has to show (DESIGN.md, "Performance budget").  Commands run
+than the effects a benchmark here has to show (docs/ARCHITECTURE.md, "Performance budget").
+Commands run
 one after the other meet different spells of that drift; run together they share the cores.
 Here each command runs in a process group of its own and they take turns of S seconds: one
 group runs, the others are stopped (SIGSTOP), round and round until every command has ended.

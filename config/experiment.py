@@ -92,7 +92,8 @@ class CurriculumConfig:
     # DEPARTURE (section 3 gives no rate for it): the BG words rehearsed by imitation in HG
     # learn at the grounding-transfer rate, not BG's 0.05.
     hg_rehearsal_learning_rate: Annotated[float, NonNegative] = 0.01
-    # Silence (DESIGN.md): HG2 epochs rehearse the BG words by imitation and the HG1 words by
+    # Silence (README, "Readings of silences"): HG2 epochs rehearse the BG words by imitation and
+    # the HG1 words by
     # their descriptions, as HG1 epochs rehearse the BG words (section 2.3.2: 13 HG1 trials).
     rehearse_in_hg2: bool = True
     # Silence: the order of trials in an epoch.  Shuffled per epoch from the replication's seed,

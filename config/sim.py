@@ -76,7 +76,7 @@ class SimConfig:
     hold_force: Annotated[float, NonNegative] = 80.0  # N m holding the undriven neck and head
     # Commands smaller than this in magnitude are exactly zero (hold), and speed grows from 0
     # at the band's edge, so a network's residue of a few hundredths on an idle joint does not
-    # drift it (DESIGN.md: posture error residue).
+    # drift it (README, "Readings of silences": the posture error residue).
     deadband: Annotated[float, Range(ge=0, lt=1)] = 0.05
     # Position gains (pybullet's positionGain) of the servo: holding a joint whose command is
     # zero, and tracking the reference of a moving one (0 = a plain velocity motor).

@@ -1,4 +1,4 @@
-"""What the 8 network outputs drive (DESIGN.md "Output pairs"), and how a log carries it.
+"""What the 8 network outputs drive (section 2.2's output pairs), and how a log carries it.
 
 The simulator drives its joints by this map; the writer side puts it into every log as the
 ``body`` metadata record; a reader of a log (the replay, the analysis) takes it from there,

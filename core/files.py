@@ -1,6 +1,7 @@
 """Writing files so that they cannot half-happen, and never over something that exists.
 
-Every output of the project goes through here (DESIGN.md, "Data contract"): it is written to a
+Every output of the project goes through here (docs/ARCHITECTURE.md, "The folders"): it is written
+to a
 temporary name beside its target, flushed and fsynced, then moved into place in one step, so
 a reader, a crash, a Ctrl-C or a full disk leaves either the whole file or none (the temporary
 file is removed on the way out).  Moving into place never replaces a file unless the caller

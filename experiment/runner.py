@@ -6,7 +6,7 @@ is the config's ``[run]`` table: the processes (``jobs``), what is logged, a liv
 whether the report and the replay follow.
 
 Replications share nothing, so each runs in its own process on the local pool
-(experiment/engines.py; DESIGN.md: two cores give ~1.95x).  The parent only shows progress and
+(experiment/engines.py).  The parent only shows progress and
 collects results; a Ctrl-C asks every replication to stop after its current trial, so every
 log is closed properly and every finished replication is kept.
 """

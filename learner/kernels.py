@@ -76,7 +76,7 @@ def imitation_target(o, x, y, alpha, beta, clamp, target):
     with x the demonstrator's and y the imitator's joint angles and f the imitator's motor
     output.  The paper prints g as alpha * (2 / (1 + exp(-2 beta (x - y)))) - 1, whose
     bracket would give -0.5 at x = y; the intended alpha * tanh(beta (x - y)) is what is used
-    (docs/ARCHITECTURE.md, "Readings").  With ``clamp`` (imitation.clamp_target, a departure:
+    (README, "Readings of silences").  With ``clamp`` (imitation.clamp_target, a departure:
     the paper does not bound it) the estimate is kept inside the output range [-1, 1] of the
     bipolar units."""
     for i in range(o.size):

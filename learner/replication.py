@@ -110,7 +110,7 @@ def _replicate(config, lexicon, index, recorder, progress, should_stop, on_stage
     with Session(world, network, lexicon, config, recorder) as session:
         # What exists now (the modules, numba's dispatchers, the world) lives as long as the
         # replication: out of the collector's sight, a full collection no longer walks it
-        # (~0.5 % of a replication's time; issue 16).  Garbage is collected first, so that
+        # (a small share of a replication's time).  Garbage is collected first, so that
         # none of it is frozen for good.
         gc.collect()
         gc.freeze()

@@ -10,12 +10,10 @@ MAGIC = b"\x89MCAP0\r\n"
 RECORD_PREFIX = 9  # opcode u8 + record length u64
 MESSAGE_HEADER = RECORD_PREFIX + 2 + 4 + 8 + 8  # + channel id, sequence, log time, publish time
 COMPRESSIONS = ("zstd", "lz4", "")
-# zstd's level for a chunk that names none.  A step log's chunk thread (2.36 CPU µs a step in
-# place) spends most of its time compressing, and in a sweep that fills every core (issue 16)
-# that time is the run's: on a paper replication's chunks, level 1 takes 0.83 CPU µs a step
-# against level 3's 1.56 (about 1 % of a 73 µs logged step) for 168 bytes a step on disk
-# against 162 (+4 %): `python bench/bench_logged.py`, which prints every level from one run
-# (bench/RESULTS.md, 2026-12-23).
+# zstd's level for a chunk that names none.  A step log's chunk thread spends most of its time
+# compressing, and in a sweep that fills every core that time is the run's: level 1 costs about
+# half of level 3's CPU for a few per cent more bytes on disk (`python bench/bench_logged.py`
+# prints every level from one run; bench/RESULTS.md).
 ZSTD_LEVEL = 1
 
 

@@ -2,10 +2,10 @@
 
 Built with numpy, a block's records take a structured array, a field assignment each for the
 record header's six fields, a CDR array with its own copies (cdr.encode) and the payload copy:
-about a dozen whole-array operations, each a few µs on the cold caches that a physics step
-leaves.  In a replication's 7,500 blocks (and its trial records, one each) that was most of
-what the step log cost (issue 16: 134 µs a 100-step block, 77 µs a trial record).  One pass
-over the rows writes the same bytes in a few µs: tests/test_log_records.py holds them
+about a dozen whole-array operations, each costly on the cold caches that a physics step
+leaves, and over a replication's blocks (and its trial records, one each) that was most of
+what the step log cost.  One pass over the rows writes the same bytes at a fraction of it:
+tests/test_log_records.py holds them
 against the numpy reference (``cdr.encode`` and ``mcap_layout.message_record_dtype``).
 A batch of several channels' blocks (``Part``) is one block of records in log-time order
 (``file_order``, ``pack_at``), and a chunk's Message Index records are built from the

@@ -81,7 +81,7 @@ class JointInfo:
 
 
 # The 12 DOF in URDF order.  Driven joints map onto the 8 network outputs in pairs
-# (DESIGN.md "Output pairs"): left arm, right arm, the two lifts, the two wheel sides.
+# (core/body.py, the output map): left arm, right arm, the two lifts, the two wheel sides.
 JOINTS: tuple[JointInfo, ...] = (
     JointInfo("wheel_front_left", "wheel", "left"),
     JointInfo("wheel_back_left", "wheel", "left"),

@@ -1,6 +1,6 @@
 """The physics' own time in a run: every ``stepSimulation`` timed where it happens.
 
-An experiment's floor is its physics (issue 16; DESIGN.md, "Performance budget"): the steps it
+An experiment's floor is its physics (docs/ARCHITECTURE.md, "Performance budget"): the steps it
 takes times what a bare step of its world costs.  A bare step measured at rest, the robots
 still, is cheaper than a step of a training world, whose arms swing, press on their stops and
 push the object: bench/bench_sim.py measures both.  So a world times its own steps, and a run

@@ -88,6 +88,7 @@ def test_analysis_imports_only_logging_polars_numpy_pyarrow_matplotlib():
             for name in names:
                 top = name.split(".")[0]
                 assert top in allowed or top in sys.stdlib_module_names, f"{path.name}: {name}"
-                if top == "grounding":  # the arrows of DESIGN.md: analysis -> core, logging
+                # the arrows of docs/ARCHITECTURE.md: analysis -> core, logging
+                if top == "grounding":
                     assert name.startswith(("grounding.logging", "grounding.core")), \
                         f"{path.name}: {name}"

@@ -198,7 +198,8 @@ def test_a_force_program_performed_follows_its_reference(torque, word):
 
 # ------------------------------------------------------------------ composites
 def test_the_lexicon_defines_the_composites_by_their_words():
-    """configs/lexicon.toml (DESIGN.md "Readings"): what the demonstrator performs for a
+    """configs/lexicon.toml (the README, "Readings of silences"): what the demonstrator performs
+    for a
     composite is its defining words' basic words, in definition order."""
     parts = {name: list(LEXICON.words[name].parts) for name in COMPOSITES}
     assert parts == {"GRAB": ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"],

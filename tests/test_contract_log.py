@@ -1,4 +1,5 @@
-"""The run log's contract (DESIGN.md "Data contract (MCAP)"), checked on a real run's log.
+"""The run log's contract (docs/ARCHITECTURE.md, "The log's chunk layout", and logging/schema.py),
+checked on a real run's log.
 
 The run is conftest's ``logged_run`` (a smoke run by `grounding run`, every step logged: all
 four stages, the paper's 16 words, merge transfers), which the session makes once anyway;
@@ -337,7 +338,7 @@ def test_the_summary_offsets_and_metadata_index_point_at_their_records(mcap):
 
 
 def test_log_time_is_sim_time_and_sequences_count_each_channel(mcap):
-    """DESIGN.md: sim time is the log time.  A step's record holds the state after its
+    """The contract: sim time is the log time.  A step's record holds the state after its
     physics step, so step s is logged at (s + 1) * time_step; a trial at the end of its last
     step.  Sequence numbers count each channel's messages from 0."""
     ids = channel_ids(mcap)
@@ -509,7 +510,7 @@ def test_the_papers_schedule():
     """Section 3 with the paper's lexicon (8 basic, 5 first-order, 3 second-order words):
     BG 50 epochs x 8 trials, HG1 100 x 13 (5 new + 8 rehearsed), HG2 150 x 16 (rehearse_in_hg2),
     the test 16; 100 steps an action, a merge transfer 2 recalls + 1 training action.  So a
-    replication logs 751,600 steps and steps the physics 411,600 times (DESIGN.md: a recall
+    replication logs 751,600 steps and steps the physics 411,600 times (a recall
     does not move)."""
     cfg = load_config()
     lexicon = Lexicon.load(None)

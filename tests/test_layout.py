@@ -105,3 +105,30 @@ def test_parts_do_not_import_upwards():
             for name in names:
                 assert f"import {name}" not in text and f"from {name}" not in text, \
                     f"{path.relative_to(ROOT)} imports {name}"
+
+
+def _tracked(*suffixes: str) -> list[Path]:
+    """The repository's files (as git knows them, this one's untracked ones included)."""
+    listed = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+                            cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    return [ROOT / p for p in listed if p.endswith(suffixes) and (ROOT / p).is_file()]
+
+
+def test_nothing_refers_to_a_design_file_outside_the_repository():
+    """What the code needs of its design is docs/ARCHITECTURE.md's and the README's."""
+    banned = "DESIGN"  # the notes' name, in any form ("DESIGN.md", "../shared/DESIGN.md")
+    found = [f"{p.relative_to(ROOT)}:{i}" for p in _tracked(".py", ".md", ".toml")
+             if p != Path(__file__).resolve()
+             for i, line in enumerate(p.read_text().splitlines(), 1) if banned in line]
+    assert not found, found
+
+
+def test_no_issue_numbers_in_the_packages_comments_and_docstrings():
+    """The story of a change is git's: the package says why, not which issue."""
+    import re
+
+    issue = re.compile(r"\bissues? #?[0-9]+", re.IGNORECASE)
+    found = [f"{p.relative_to(ROOT)}:{i}" for folder in MAY_IMPORT
+             for p in (ROOT / folder).rglob("*.py")
+             for i, line in enumerate(p.read_text().splitlines(), 1) if issue.search(line)]
+    assert not found, found

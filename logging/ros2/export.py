@@ -1,6 +1,7 @@
 """An episode of a run as a ROS 2 MCAP file, which rerun and Foxglove animate as it is.
 
-The training log is lean on purpose (one fixed-layout /step message a step, DESIGN.md): it has
+The training log is lean on purpose (one fixed-layout /step message a step: docs/ARCHITECTURE.md,
+"The log's chunk layout"): it has
 the 8 driven angles and the base and object poses, but no /tf and no joint states, which are
 what a ROS tool poses a URDF with.  ``write_ros2`` derives them, for a selection of one
 replication (the same choice as the replay: logging/select.py), as robot_state_publisher
