@@ -4,7 +4,7 @@ Builds two run folders from one paper-sized replication log: ``one/`` with it, `
 ten hard links to it (identical logs read ten times, which costs what ten different ones do),
 then times ``write_report`` on each in a fresh process and reports its peak memory.  The log
 is a real one (``--from RUN_OR_LOG``, e.g. a ``grounding run`` folder of the paper's config)
-or, by default, a fake paper-sized replication (``grounding.analysis.synthetic``: 50 + 100 +
+or, by default, a fake paper-sized replication (``tools/fake_runs.py``: 50 + 100 +
 150 epochs of 100-step actions, ~750k steps).  ``--distinct`` writes ten different fake logs
 instead of links (slower to prepare).
 
@@ -27,6 +27,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+TOOLS = Path(__file__).resolve().parents[1] / "tools"  # the fakes
+sys.path.insert(0, str(TOOLS))
 
 
 def _measure(folder: str, workers: int) -> None:
@@ -71,10 +74,11 @@ def _source_log(args, tmp: Path) -> Path:
     t = time.perf_counter()
     path = tmp / "fake.mcap"
     # in a child process, for the reason given in main()
-    code = ("import sys; from pathlib import Path; from grounding.analysis.synthetic import "
+    code = ("import sys; sys.path.insert(0, sys.argv[2]); from pathlib import Path; "
+                    "from fake_runs import "
             "FakeRun, write_fake_replication as w; "
             "w(Path(sys.argv[1]), FakeRun(50, 100, 150, 100, replications=1), 0)")
-    subprocess.run([sys.executable, "-c", code, str(path)], check=True)
+    subprocess.run([sys.executable, "-c", code, str(path), str(TOOLS)], check=True)
     print(f"wrote a fake paper-sized replication in {time.perf_counter() - t:.1f} s")
     return path
 
@@ -85,7 +89,7 @@ def _folder(tmp: Path, name: str, source: Path, n: int, distinct: bool) -> Path:
     logs = [f"rep-{i:03d}.mcap" for i in range(n)]
     for i, log in enumerate(logs):
         if distinct and i > 0:
-            from grounding.analysis.synthetic import FakeRun, write_fake_replication
+            from fake_runs import FakeRun, write_fake_replication
 
             write_fake_replication(folder / log, FakeRun(50, 100, 150, 100, replications=n), i)
         else:

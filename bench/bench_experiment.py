@@ -15,7 +15,7 @@ This script measures, one after the other on the same machine:
    replication's training rate in one process against its own physics;
 3. ``grounding run --replications N`` as a user runs it, in a subprocess: the training time
    (``summary.json``'s ``elapsed_s``) and the wall time of the whole command, report and replay
-   included.  It runs in turns (bench/sliced.py) with a process that does nothing but bare
+   included.  It runs in turns (tools/sliced.py) with a process that does nothing but bare
    steps of that world: A seconds the run, B seconds bare physics (default 5 and 0.5), the
    other stopped.  That gives the bare step time *beside* the run, in the spells of the shared
    host it met: on this VM a core's speed moves by 10-20 % over minutes (step 1's best-of-R
@@ -55,7 +55,9 @@ import time
 from pathlib import Path
 
 import pybullet
-from sliced import last_json, run_sliced, stop_here
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # fakes, sliced
+from sliced import last_json, run_sliced, stop_here  # noqa: E402
 
 from grounding.config.experiment import load_config
 from grounding.learner.curriculum import load_lexicon

@@ -10,7 +10,7 @@ as a user runs it (target <= 3 s), and what its choice of the episode read of th
     whole read of the log (``read_log``), the way every choice was made before.
 
 The log is ``--from RUN`` (a run folder of a paper replication, or one log), or by default a
-fake paper-sized replication (``grounding.analysis.synthetic``, as bench_analysis.py writes it).
+fake paper-sized replication (``tools/fake_runs.py``, as bench_analysis.py writes it).
 Files are read once first, so every figure is with the page cache warm.
 
     .venv/bin/python bench/bench_export.py [--from RUN] [--repeat 3] [--word GRAB]
@@ -30,6 +30,9 @@ from grounding.logging import partial
 from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.reader import read_log
 from grounding.logging.select import choose
+
+TOOLS = Path(__file__).resolve().parents[1] / "tools"  # the fakes
+sys.path.insert(0, str(TOOLS))
 
 
 def _best(fn, repeat: int) -> tuple[float, object]:
@@ -68,10 +71,11 @@ def main() -> None:
         else:
             t = time.perf_counter()
             log = tmp / "rep-000.mcap"
-            code = ("import sys; from pathlib import Path; from grounding.analysis.synthetic "
+            code = ("import sys; sys.path.insert(0, sys.argv[2]); from pathlib import Path; "
+                    "from fake_runs "
                     "import FakeRun, write_fake_replication as w; "
                     "w(Path(sys.argv[1]), FakeRun(50, 100, 150, 100, replications=1), 0)")
-            subprocess.run([sys.executable, "-c", code, str(log)], check=True)
+            subprocess.run([sys.executable, "-c", code, str(log), str(TOOLS)], check=True)
             print(f"wrote a fake paper-sized replication in {time.perf_counter() - t:.1f} s")
         size = log.stat().st_size
         print(f"log: {log} ({size / 1e6:.0f} MB)")

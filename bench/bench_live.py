@@ -10,7 +10,7 @@ The same curriculum (cut to a few epochs) runs in this process, alternating, bes
     this script spawns (needs the ``rerun`` executable and a Vulkan driver, e.g. Debian's
     mesa-vulkan-drivers), so the viewer's own CPU use competes with the run as it would.
 Then the sink alone, robust to a busy machine: 200 000 trial-shaped steps
-(``grounding.logging.synthetic``) through ``LiveSink(NullSink(), "save=…")`` with a clock that
+(``tools/fake_logs.py``) through ``LiveSink(NullSink(), "save=…")`` with a clock that
 says the run goes at 10 000 or 3 000 steps/s; its CPU time per step (all threads) against the
 run's own time per step.
 Prints steps/s and the throughput ratio to "logged" (budget: >= 0.80), the process's CPU time
@@ -35,6 +35,9 @@ from grounding.logging.rerun.live import LiveSink
 from grounding.logging.step_records import StepRecorder
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
+
+TOOLS = Path(__file__).resolve().parents[1] / "tools"  # the fakes
+sys.path.insert(0, str(TOOLS))
 
 
 def one(config, lexicon, folder: Path, target: str | None
@@ -74,8 +77,9 @@ class _Clock:
 
 def sink_alone(folder: Path, rate: float, trials: int = 2000) -> tuple[float, int, int]:
     """(CPU µs per step of LiveSink over a NullSink, steps streamed, stride) at ``rate``."""
+    from fake_logs import FAKE_WORDS, run_blocks
+
     from grounding.logging.sink import NullSink
-    from grounding.logging.synthetic import FAKE_WORDS, run_blocks
 
     blocks = list(run_blocks(trials))
     clock = _Clock()

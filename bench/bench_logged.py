@@ -36,7 +36,9 @@ import lz4.frame
 import zstandard
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
-from sliced import last_json, run_sliced, stop_here
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # fakes, sliced
+from sliced import last_json, run_sliced, stop_here  # noqa: E402
 
 from grounding.config.experiment import load_config, to_toml
 from grounding.learner.lexicon import Lexicon

@@ -1,6 +1,6 @@
 """Logging cost and reading speed, measured in one run (issue 4's "what it must show").
 
-Writes a fake run (``grounding.logging.synthetic``: trial-shaped 100-step blocks, so compression
+Writes a fake run (``tools/fake_logs.py``: trial-shaped 100-step blocks, so compression
 sees realistic data) through ``McapLogWriter`` and reports, all from this one process:
   * writer µs/step alone, against a NullSink pass over the same blocks, and as a share of the
     ~110 µs step of docs/ARCHITECTURE.md's "Performance budget" (budget ≤ 15 %);
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -26,9 +27,12 @@ import numpy as np
 from grounding.logging import cdr
 from grounding.logging.reader import read_log
 from grounding.logging.sink import NullSink
-from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, run_blocks
-from grounding.logging.tables import steps_arrow
-from grounding.logging.writer import McapLogWriter
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # fakes, sliced
+from fake_logs import FAKE_URDF, FAKE_WORDS, run_blocks  # noqa: E402
+
+from grounding.logging.tables import steps_arrow  # noqa: E402
+from grounding.logging.writer import McapLogWriter  # noqa: E402
 
 STEP_US = 110.0  # docs/ARCHITECTURE.md, "Performance budget": a control step
 

@@ -6,7 +6,7 @@ Budgets (issue 6): one episode (the default replay: the TEST stage) < 2 s, a who
 (``stage="all"``, ~750k steps) < 60 s, each including reading the MCAP log.  Without ``--run``
 the log is made here, shaped like a paper replication (BG 50 x 8 imitations; HG1 100 x
 (8 imitations + 5 two-word transfers); HG2 150 x (8 + 5 + 3 transfers); TEST 16 words; 100
-steps an action, a transfer 300: 751 600 steps) from ``grounding.logging.synthetic``'s
+steps an action, a transfer 300: 751 600 steps) from ``tools/fake_logs.py``'s
 trial-shaped blocks and the real URDF, so the file sizes mean something too.  ``--quick``
 makes it 2 epochs a stage (checks that the script runs; its figures mean nothing).
 """
@@ -14,6 +14,7 @@ makes it 2 epochs a stage (checks that the script runs; its figures mean nothing
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,9 +25,12 @@ from grounding.core import runfolder
 from grounding.logging import schema
 from grounding.logging.reader import read_log
 from grounding.logging.rerun.export import write_replay
-from grounding.logging.synthetic import block_times, trial_block, trial_row
-from grounding.logging.writer import McapLogWriter
-from grounding.sim.urdf import robot_urdf
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # fakes, sliced
+from fake_logs import block_times, trial_block, trial_row  # noqa: E402
+
+from grounding.logging.writer import McapLogWriter  # noqa: E402
+from grounding.sim.urdf import robot_urdf  # noqa: E402
 
 WORDS = ["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM", "OPEN_LEFT_ARM", "OPEN_RIGHT_ARM", "LIFT_LEFT_ARM",
          "LIFT_RIGHT_ARM", "MOVE_FORWARD", "MOVE_BACKWARD", "GRAB", "PUSH_LEFT", "PUSH_RIGHT",

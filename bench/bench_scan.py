@@ -9,7 +9,7 @@ query's bytes and time, and a full-column scan's rate.
     beside ``frames.steps(run, <every field>)`` and ``read_log`` over the same logs.
 
 The run is ``--from RUN`` (a run folder of ``grounding run --replications 10``), or by default
-a fake paper-sized replication (``grounding.analysis.synthetic``) linked ``--replications``
+a fake paper-sized replication (``tools/fake_runs.py``) linked ``--replications``
 times, as bench_analysis.py builds it (fake logs compress better than real ones, so their
 bytes share and rates are not a real run's).  Files are read once first, so every figure is
 with the page cache warm; times are the best of ``--repeat`` runs.

@@ -6,8 +6,8 @@
 A side is ``off`` (``--log off``), ``null`` (every step's record made, into a NullSink: the
 pose readout and the fills without a file) or ``mcap`` (the MCAP writer, as ``--log steps``).
 
-Alone, it is a command for ``bench/sliced.py``, which times processes in turns, e.g.
-``python bench/sliced.py -- python bench/log_sides.py off -- python bench/log_sides.py off``
+Alone, it is a command for ``tools/sliced.py``, which times processes in turns, e.g.
+``python tools/sliced.py -- python bench/log_sides.py off -- python bench/log_sides.py off``
 for the place-in-the-turns effect (README, "Benchmarks"): each side's time includes its
 start-up.
 

@@ -15,7 +15,7 @@ scratch, the nanoseconds and the steps so far.
 
 The clock is a wall clock (a thread's CPU clock is a system call, ~0.5 µs a read here): it
 runs on while the thread waits for a core (beside another worker's log thread, say) or is
-stopped (SIGSTOP, in bench/sliced.py's turns).  Such a wait lands in a physics step as often as
+stopped (SIGSTOP, in tools/sliced.py's turns).  Such a wait lands in a physics step as often as
 physics fills the thread's time, so ``Span`` gives the physics as CPU time: its share of the
 span's wall time, times the CPU time the thread got in the span.
 """

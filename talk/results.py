@@ -1,7 +1,7 @@
 """What the operator hands back: a word performed, and a word taught with what it cost.
 
 Plain records, apart from the operator that fills them and the conversation that words them,
-so that a script (bench/interference.py) reads the same facts the prompt prints.
+so that a script (studies/interference.py) reads the same facts the prompt prints.
 """
 
 from __future__ import annotations

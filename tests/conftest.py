@@ -9,8 +9,12 @@ from pathlib import Path
 from typing import NamedTuple
 
 import pytest
-import talk_support
-from report_support import UNDRAWN_MAIN, undrawn_save
+
+# the fakes (tools/fake_logs.py, tools/fake_runs.py) and the developer tools the tests import
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+
+import talk_support  # noqa: E402
+from report_support import UNDRAWN_MAIN, undrawn_save  # noqa: E402
 
 
 def pytest_configure(config):

@@ -28,13 +28,13 @@ from pathlib import Path
 
 import numpy as np
 import polars as pl
+from fake_logs import FAKE_URDF
 
 from grounding.analysis.meta import RunMeta, run_meta
 from grounding.core import runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.names import LEVELS, STAGES, level_name
 from grounding.logging import schema
-from grounding.logging.synthetic import FAKE_URDF
 from grounding.logging.writer import McapLogWriter
 
 H = [f"h{i}" for i in range(8)]

@@ -8,12 +8,12 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from fake_logs import block_times, trial_block, trial_row
 from rerun.chunk import RrdReader
 
 from grounding.core import runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.logging import schema
-from grounding.logging.synthetic import block_times, trial_block, trial_row
 from grounding.logging.writer import McapLogWriter
 from grounding.sim.urdf import robot_urdf
 

@@ -3,8 +3,7 @@
 import json
 
 import pytest
-
-from grounding.analysis.synthetic import FakeRun, write_fake_replication, write_fake_run
+from fake_runs import FakeRun, write_fake_replication, write_fake_run
 
 SMALL = FakeRun(bg_epochs=1, hg1_epochs=1, hg2_epochs=1, steps_per_action=8, replications=1)
 

@@ -2,11 +2,11 @@
 
 import polars as pl
 import pytest
+from fake_runs import FakeRun, write_fake_run
 
 from grounding.analysis import curves, fig4, frames
 from grounding.analysis.collect import STEP_COLUMNS
 from grounding.analysis.source import open_run
-from grounding.analysis.synthetic import FakeRun, write_fake_run
 
 
 @pytest.mark.parametrize("transfer", ["merge", "sequential"])

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import polars as pl
 import pytest
+from fake_runs import FakeRun, paper_lexicon_toml, write_fake_run
 
 from grounding.analysis import frames
 from grounding.analysis.errors import AnalysisError
 from grounding.analysis.meta import parse_lexicon
 from grounding.analysis.source import open_run
-from grounding.analysis.synthetic import FakeRun, paper_lexicon_toml, write_fake_run
 
 ROOT = Path(__file__).resolve().parents[1]
 FAKE = FakeRun(bg_epochs=2, hg1_epochs=3, hg2_epochs=2, steps_per_action=10, replications=2)
@@ -71,7 +71,7 @@ def test_unknown_step_column_is_refused(fake_run):
 
 
 def test_a_log_without_the_runner_metadata_is_refused(tmp_path):
-    from grounding.logging.synthetic import write_fake_log
+    from fake_logs import write_fake_log
 
     write_fake_log(tmp_path / "bare.mcap", 3)
     with pytest.raises(AnalysisError, match="no 'config' metadata"):

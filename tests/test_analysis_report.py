@@ -15,11 +15,11 @@ from pathlib import Path
 
 import polars as pl
 import pytest
+from fake_runs import FakeRun, write_fake_run
 from polars.testing import assert_frame_equal
 from report_reading import paragraph, section, shows_mean_sd, table
 
 from grounding.analysis.report import write_report
-from grounding.analysis.synthetic import FakeRun, write_fake_run
 from grounding.logging.reader import read_log
 
 FIGURES = ["fig4", "curves_levels", "curves_words", "hidden_at_test", "signature",

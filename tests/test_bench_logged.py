@@ -8,15 +8,14 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from grounding.logging.synthetic import write_fake_log
+from fake_logs import write_fake_log
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
 @pytest.fixture(scope="module")
 def bench_logged():
-    sys.path.insert(0, str(BENCH))  # its own import of sliced.py
+    sys.path.insert(0, str(BENCH))  # as a script of bench/ runs
     try:
         spec = importlib.util.spec_from_file_location("bench_logged", BENCH / "bench_logged.py")
         module = importlib.util.module_from_spec(spec)

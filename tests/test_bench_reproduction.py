@@ -1,4 +1,4 @@
-"""bench/reproduction_table.py's per-word table and bench/transfer_split.py's fit, on made-up
+"""studies/reproduction_table.py's per-word table and studies/transfer_split.py's fit, on made-up
 inputs whose answers are known."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
+BENCH = Path(__file__).resolve().parents[1] / "studies"
 
 
 def _module(name: str):

@@ -1,4 +1,4 @@
-"""bench/run_all.py's RESULTS.md: a refresh of one section keeps every other section whole."""
+"""tools/run_all.py's RESULTS.md: a refresh of one section keeps every other section whole."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-RUN_ALL = Path(__file__).resolve().parents[1] / "bench" / "run_all.py"
+RUN_ALL = Path(__file__).resolve().parents[1] / "tools" / "run_all.py"
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +20,7 @@ def run_all():
 
 EARLIER = """# Benchmark results
 
-Written by `python bench/run_all.py`.
+Written by `python tools/run_all.py`.
 
 ## Machine
 

@@ -1,4 +1,4 @@
-"""bench/sliced.py: commands timed in turns get their turns in order, one group running at a
+"""tools/sliced.py: commands timed in turns get their turns in order, one group running at a
 time, and an open-ended one is ended once the others have, with what it printed kept."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-SLICED = Path(__file__).resolve().parents[1] / "bench" / "sliced.py"
+SLICED = Path(__file__).resolve().parents[1] / "tools" / "sliced.py"
 BUSY = "import time\nt = time.thread_time()\nwhile time.thread_time() - t < {s}: pass"
 FOREVER = ("import json, signal, sys, time\nsys.path.insert(0, sys.argv[1])\n"
            "from sliced import stop_here\nended = []\n"

@@ -47,7 +47,7 @@ def _modules(folder: str) -> list[Path]:
 
 def test_every_package_folder_has_a_row():
     folders = {p.parent.relative_to(ROOT).parts[0] for p in ROOT.glob("*/*.py")
-               if p.parent.name not in ("tests", "bench", "examples", ".venv")}
+               if p.parent.name not in ("tests", "bench", "studies", "tools", "examples", ".venv")}
     assert folders <= set(MAY_IMPORT), folders - set(MAY_IMPORT)
     pyproject = (ROOT / "pyproject.toml").read_text()
     for folder in MAY_IMPORT:

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_logs import FAKE_URDF, run_blocks, write_fake_log
 from mcap.opcode import Opcode
 
 from grounding.logging import cdr, chunk_rows, schema
 from grounding.logging.reader import _Walk, read_log
-from grounding.logging.synthetic import FAKE_URDF, run_blocks, write_fake_log
 
 STEP, TRIAL, ROBOT, OTHER = 1, 2, 3, 9  # channel ids of the walker below
 

@@ -5,13 +5,13 @@ import threading
 
 import numpy as np
 import pytest
+from fake_logs import FAKE_URDF, FAKE_WORDS, trial_row, write_fake_log
 
 from grounding.logging import schema
 from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.errors import LogFormatError
 from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.selective import INF, STEPS, TRIALS, KeyFilter, LogScan, ahead, keys
-from grounding.logging.synthetic import FAKE_URDF, FAKE_WORDS, trial_row, write_fake_log
 from grounding.logging.writer import McapLogWriter
 
 

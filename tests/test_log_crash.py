@@ -1,16 +1,22 @@
 """A log whose writer died still reads up to its last complete chunk; Ctrl-C finishes it."""
 
+import os
 import signal
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_logs import write_fake_log
 
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.reader import read_log
-from grounding.logging.synthetic import write_fake_log
+
+# the children import the fakes too (tools/fake_logs.py)
+CHILD_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [str(Path(__file__).resolve().parents[1] / "tools"), os.environ.get("PYTHONPATH", "")])}
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +76,7 @@ def test_cut_before_metadata_is_a_format_error(whole, tmp_path):
 CHILD = textwrap.dedent(
     """
     import sys, time
-    from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
+    from fake_logs import run_blocks, FAKE_URDF, FAKE_WORDS
     from grounding.logging.writer import McapLogWriter
     n_ready, chunk_size = int(sys.argv[2]), int(sys.argv[3])
     with McapLogWriter(sys.argv[1], urdf=FAKE_URDF, words=FAKE_WORDS, metadata={},
@@ -91,6 +97,7 @@ def _child(path, n_ready, chunk_size):
         [sys.executable, "-c", CHILD, str(path), str(n_ready), str(chunk_size)],
         stdout=subprocess.PIPE,
         text=True,
+        env=CHILD_ENV,
     )
     assert proc.stdout.readline().strip() == "ready"
     return proc
@@ -149,7 +156,7 @@ WAIT_INTERRUPTED = textwrap.dedent(
     """
     import os, signal, sys, threading, time
     from grounding.logging import container
-    from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
+    from fake_logs import run_blocks, FAKE_URDF, FAKE_WORDS
     from grounding.logging.writer import McapLogWriter
     real, armed, let_go = container.McapContainer._write_chunk, threading.Event(), threading.Event()
 
@@ -182,7 +189,7 @@ WAIT_INTERRUPTED = textwrap.dedent(
 def test_ctrl_c_while_a_chunk_is_in_flight_loses_nothing(tmp_path):
     path = tmp_path / "interrupted.mcap"
     proc = subprocess.run([sys.executable, "-c", WAIT_INTERRUPTED, str(path)],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60, env=CHILD_ENV)
     assert "KeyboardInterrupt" in proc.stderr and proc.returncode != 0
     assert proc.stdout.split() == ["flushed", "9"]  # the Ctrl-C cut the second flush short
     log = read_log(path)  # no warning: finished, with every step written before the Ctrl-C
@@ -197,7 +204,7 @@ FULL_DISK = textwrap.dedent(
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, resource.RLIM_INFINITY))
     from grounding.logging.errors import LogError
-    from grounding.logging.synthetic import write_fake_log
+    from fake_logs import write_fake_log
     try:
         write_fake_log(sys.argv[1], 100, chunk_size=50_000)
     except LogError as exc:
@@ -210,7 +217,8 @@ FULL_DISK = textwrap.dedent(
 def test_full_disk_is_one_line_and_leaves_a_readable_prefix(tmp_path):
     path = tmp_path / "full.mcap"
     proc = subprocess.run(
-        [sys.executable, "-c", FULL_DISK, str(path)], capture_output=True, text=True, timeout=60
+        [sys.executable, "-c", FULL_DISK, str(path)], capture_output=True, text=True, timeout=60,
+        env=CHILD_ENV,
     )
     assert proc.returncode == 3, proc.stderr
     assert proc.stderr == ""
@@ -243,7 +251,7 @@ def test_writer_left_open_at_exit_is_finished_silently(tmp_path):
     child = textwrap.dedent(
         """
         import sys
-        from grounding.logging.synthetic import run_blocks, FAKE_URDF, FAKE_WORDS
+        from fake_logs import run_blocks, FAKE_URDF, FAKE_WORDS
         from grounding.logging.writer import McapLogWriter
         w = McapLogWriter(sys.argv[1], urdf=FAKE_URDF, words=FAKE_WORDS, metadata={})
         for i, (block, times, row, t) in enumerate(run_blocks(10**6)):
@@ -253,7 +261,7 @@ def test_writer_left_open_at_exit_is_finished_silently(tmp_path):
                 break
         """)
     done = subprocess.run([sys.executable, "-c", child, str(path)], capture_output=True,
-                          text=True, timeout=60)
+                          text=True, timeout=60, env=CHILD_ENV)
     assert done.returncode == 0 and done.stderr == ""
     log = read_log(path)
     assert log.complete and len(log.trials) == 31

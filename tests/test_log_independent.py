@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from fake_logs import FAKE_URDF, block_times, write_fake_log
 
 from grounding.logging import schema
-from grounding.logging.synthetic import FAKE_URDF, block_times, write_fake_log
 
 N_TRIALS = 30
 

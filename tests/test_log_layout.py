@@ -7,19 +7,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fake_logs import write_fake_log
+from fake_runs import FakeRun, write_fake_replication
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import ChunkIndex
 
 from grounding.analysis import ScanStats, scan_trials
-from grounding.analysis.synthetic import FakeRun, write_fake_replication
 from grounding.logging import cdr, chunk_rows
 from grounding.logging.chunks import LogChunks
 from grounding.logging.integrity import FOOTER_SIZE
 from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
 from grounding.logging.reader import read_log
 from grounding.logging.records import Records
-from grounding.logging.synthetic import write_fake_log
 
 
 def chunk_index(path: Path) -> list[ChunkIndex]:

@@ -4,8 +4,8 @@ and gives the episode a whole read gives."""
 
 import numpy as np
 import pytest
+from fake_runs import FakeRun, write_fake_replication
 
-from grounding.analysis.synthetic import FakeRun, write_fake_replication
 from grounding.logging import partial, select
 from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.reader import read_log

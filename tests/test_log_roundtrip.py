@@ -2,18 +2,18 @@
 
 import numpy as np
 import pytest
-
-from grounding.logging import schema
-from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
-from grounding.logging.reader import read_log
-from grounding.logging.sink import NullSink
-from grounding.logging.synthetic import (
+from fake_logs import (
     FAKE_URDF,
     FAKE_WORDS,
     block_times,
     run_blocks,
     write_fake_log,
 )
+
+from grounding.logging import schema
+from grounding.logging.errors import LogExistsError, LogFormatError, LogWriteError
+from grounding.logging.reader import read_log
+from grounding.logging.sink import NullSink
 from grounding.logging.writer import McapLogWriter, open_sink
 
 KW = {"urdf": FAKE_URDF, "words": FAKE_WORDS, "metadata": {}}

@@ -3,9 +3,9 @@
 import numpy as np
 import polars as pl
 import pyarrow as pa
+from fake_logs import write_fake_log
 
 from grounding.logging.reader import read_log
-from grounding.logging.synthetic import write_fake_log
 from grounding.logging.tables import steps_arrow, trials_arrow
 
 

@@ -7,11 +7,11 @@ import sys
 
 import numpy as np
 import pytest
+from fake_logs import run_blocks
 from replay_support import WORDS, Rrd
 
 from grounding.logging.errors import LogWriteError, ViewerError
 from grounding.logging.rerun.live import LiveSink, parse_target
-from grounding.logging.synthetic import run_blocks
 from grounding.sim.urdf import robot_urdf
 
 

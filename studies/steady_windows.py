@@ -9,7 +9,7 @@ lift either reaches its stop or stalls.  And a composite may need other forces t
 parts: PULL's gripping elbows carry the dragged box, GRAB's do not.  docs/REPRODUCTION.md
 quotes these tables.
 
-    python bench/steady_windows.py
+    python studies/steady_windows.py
 """
 
 from __future__ import annotations

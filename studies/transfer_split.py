@@ -12,7 +12,7 @@ composite should copy each output from its driver, so the fit is printed per out
 (``--outputs``: per output, the share of B, over the words and replications where A and B
 disagree on it).  docs/REPRODUCTION.md quotes it.
 
-    python bench/transfer_split.py runs/torque-seq-all
+    python studies/transfer_split.py runs/torque-seq-all
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ For every word that failed in some replication: how many of its failures had eac
 than the success tolerance off at the last step, and in how many the two wheel sides were off
 in opposite directions (the robot turned).  docs/REPRODUCTION.md reads its mechanisms from it.
 
-    python bench/failure_joints.py runs/torque-seq-driven
+    python studies/failure_joints.py runs/torque-seq-driven
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Issue 15's table: new words taught at the prompt, and the known words each one costs.
 
-    python bench/interference.py RUN --out DIR [--replications 0,1,2] [--stage TEST]
+    python studies/interference.py RUN --out DIR [--replications 0,1,2] [--stage TEST]
                                  [--setups default,paper]
-    python bench/interference.py --table DIR        # only print the table of DIR's rows
+    python studies/interference.py --table DIR        # only print the table of DIR's rows
 
 Each word of WORDS is taught alone, by its description, to the checkpoint of ``--stage``
 (default TEST; at BG only the words made of basic words can be taught) of each replication

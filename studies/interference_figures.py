@@ -1,9 +1,9 @@
 """docs/INTERFERENCE.md's figures and numbers, from the logs alone.
 
-    python bench/interference_figures.py --sessions S --table T --training-off A \\
+    python studies/interference_figures.py --sessions S --table T --training-off A \\
         --training-on B --out FIGDIR
 
-S: bench/interference_sessions.py's folder; T: bench/interference.py's; A and B: runs of the
+S: studies/interference_sessions.py's folder; T: studies/interference.py's; A and B: runs of the
 paper's config with curriculum.transfer_learns off ("all") and on ("word_input"), logged
 (trials at least; a steps log of A's replication 0 adds the stage starts' weight changes);
 ``--training-start C``: the same with curriculum.new_word_start = "defining_words".
@@ -242,7 +242,7 @@ def untouched(sessions: Path, words: list[str]) -> dict:
 
 
 def lost_figure(table: Path, out: Path) -> dict:
-    """Across bench/interference.py's teachings (read from their talk logs): how often each
+    """Across studies/interference.py's teachings (read from their talk logs): how often each
     known word is lost, and how far off the lost ones end, per joint kind."""
     setups = [s for s in SETUPS if any((table / s).glob("rep-*/*/talk-001.mcap"))]
     lost: dict[str, dict[str, int]] = {s: {} for s in setups}

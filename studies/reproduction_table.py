@@ -6,8 +6,8 @@ paper's (HG1 < BG < HG2), and the words that succeed in at least 9 of 10 replica
 ``--words`` prints the per-word table instead: a row per word, a column per run, each cell the
 replications in which the word succeeded, and its final (average) RMS, means over them.
 
-    python bench/reproduction_table.py "servo, merge=runs/servo-merge" "torque, sequential=..."
-    python bench/reproduction_table.py --words "servo, merge=runs/servo-merge" ...
+    python studies/reproduction_table.py "servo, merge=runs/servo-merge" "torque, sequential=..."
+    python studies/reproduction_table.py --words "servo, merge=runs/servo-merge" ...
 """
 
 from __future__ import annotations

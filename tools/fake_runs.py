@@ -1,6 +1,6 @@
 """Fake run folders shaped like the curriculum, so analysis tests and the bench need no simulator.
 
-``grounding.logging.synthetic`` makes trial-shaped noise; the analysis needs more: the paper's
+``tools/fake_logs.py`` makes trial-shaped noise; the analysis needs more: the paper's
 lexicon and stages, recall and transfer cycles, a /trial row per trial, a manifest and a
 summary, and dynamics that behave like learning (errors shrink with training, and more slowly
 at higher levels; a composite word's hidden pattern drifts toward that of the defining word
@@ -16,15 +16,14 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from fake_logs import FAKE_URDF
 
+from grounding.analysis.meta import parse_lexicon
 from grounding.core import runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.names import LEVELS, level_name
 from grounding.logging import schema
-from grounding.logging.synthetic import FAKE_URDF
 from grounding.logging.writer import McapLogWriter
-
-from .meta import parse_lexicon
 
 
 @dataclass(frozen=True)
@@ -39,7 +38,7 @@ class FakeRun:
     dt_ns: int = 10_000_000
 
     def config_toml(self) -> str:
-        return (f"# fake run (grounding.analysis.synthetic)\nseed = {self.seed}\n"
+        return (f"# fake run (tools/fake_runs.py)\nseed = {self.seed}\n"
                 f"replications = {self.replications}\nlexicon = \"\"\n\n[network]\n"
                 "input_units = 26\nhidden_units = 8\noutput_units = 8\n"
                 "architecture = \"modular\"\nmodule_size = 2\ninit_range = 1.0\n\n"
@@ -233,7 +232,7 @@ def write_fake_run(folder: str | Path, fake: FakeRun = FakeRun(), *,
         results = results[:-1]
     runfolder.write_json(folder.manifest, runfolder.manifest(
         replications=fake.replications, seed=fake.seed, log_level="steps", status=status,
-        command="grounding.analysis.synthetic"))
+        command="fake_runs"))
     words = list(results[0]["words"]) if results else []
     runfolder.write_json(folder.summary, runfolder.summary(
         results, words, asked=fake.replications, status=status))

@@ -1,6 +1,6 @@
 """Run every benchmark and rewrite bench/RESULTS.md with their figures and the machine.
 
-    python bench/run_all.py [--quick] [--only NAME ...] [--paper-run RUN] [--output FILE]
+    python tools/run_all.py [--quick] [--only NAME ...] [--paper-run RUN] [--output FILE]
                             [--timeout S]
 
 Runs each ``bench/bench_*.py`` (bare physics and the control loop, logged vs unlogged, MCAP
@@ -35,7 +35,7 @@ import tempfile
 import time
 from pathlib import Path
 
-BENCH = Path(__file__).resolve().parent
+BENCH = Path(__file__).resolve().parents[1] / "bench"
 RESULTS = BENCH / "RESULTS.md"
 NOTES = "Notes"  # a hand-written section every rewrite keeps, at the end
 # small sizes for the scripts that have no --quick flag of their own
@@ -190,7 +190,7 @@ def main() -> int:
         if rc:
             failed.append(script.name)
     lines = ["# Benchmark results", ""]
-    lines.append("Written by `python bench/run_all.py`" + (" --quick" if args.quick else "")
+    lines.append("Written by `python tools/run_all.py`" + (" --quick" if args.quick else "")
                  + "; run it again to refresh this file (`--only NAME` refreshes one section). "
                  "Each section is one script's own output, with when and at which commit it "
                  "ran; the ratios inside a section were measured in the same run.")

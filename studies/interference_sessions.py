@@ -1,9 +1,9 @@
 """The logged sessions behind docs/INTERFERENCE.md's figures: a word taught one epoch at a time.
 
-    python bench/interference_sessions.py RUN --out DIR [--replication 0]
+    python studies/interference_sessions.py RUN --out DIR [--replication 0]
                                           [--setups default,paper]
 
-For each word of SESSIONS and each setup (bench/interference.py SETUPS: the prompt's default
+For each word of SESSIONS and each setup (studies/interference.py SETUPS: the prompt's default
 and the paper's rule), a fresh copy of the replication's TEST checkpoint learns the word by
 ``describe`` with one epoch, then ``teach(word, 1)`` for every further epoch up to the
 config's number.  Each call performs every other taught word before and after it (no
@@ -11,7 +11,7 @@ learning), so the talk log holds a test of every word after every epoch; the tes
 nothing from the random generator and change no weight, so the epochs learn exactly what one
 uninterrupted teaching would.  The imitator is saved at
 the end (DIR/<setup>-<WORD>/after.npz), so that the weights the log's gradients imply can be
-checked against the weights themselves (bench/interference_figures.py).
+checked against the weights themselves (studies/interference_figures.py).
 """
 
 from __future__ import annotations

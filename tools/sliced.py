@@ -1,6 +1,6 @@
 """Two or more commands timed against each other in turns, so that each meets the same host.
 
-    python bench/sliced.py [--turn S] [--rounds R] -- CMD_A -- CMD_B [-- CMD_C ...]
+    python tools/sliced.py [--turn S] [--rounds R] -- CMD_A -- CMD_B [-- CMD_C ...]
 
 On this shared 2-core VM a core's speed drifts by several per cent over tens of seconds, more
 than the effects a benchmark here has to show (docs/ARCHITECTURE.md, "Performance budget").

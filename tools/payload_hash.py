@@ -5,8 +5,8 @@ A refactor or a speed-up must leave it unchanged at a fixed seed and config (doc
 package
 versions and chunk boundaries, which may change without the science changing.
 
-    python bench/payload_hash.py runs/a runs/b     # every rep-*.mcap of each run folder
-    python bench/payload_hash.py runs/a/rep-000.mcap
+    python tools/payload_hash.py runs/a runs/b     # every rep-*.mcap of each run folder
+    python tools/payload_hash.py runs/a/rep-000.mcap
 """
 
 from __future__ import annotations

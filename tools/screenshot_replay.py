@@ -7,11 +7,11 @@ through ``rerun.experimental.ViewerClient`` instead: it starts a headless viewer
 window size on a free port, opens the file, waits until the viewer reports that nothing is loading
 any more, moves the time cursor, lets the viewer paint, and saves one PNG per time point.
 
-    python bench/screenshot_replay.py /tmp/vis/carry.rrd --at 0.5 1 --out /tmp/vis/carry
+    python tools/screenshot_replay.py /tmp/vis/carry.rrd --at 0.5 1 --out /tmp/vis/carry
     # -> /tmp/vis/carry-050.png, /tmp/vis/carry-100.png (fractions of the step timeline)
-    python bench/screenshot_replay.py replay.rrd --step 751349 --view 3d --eye 3,-3.5,1.8 \\
+    python tools/screenshot_replay.py replay.rrd --step 751349 --view 3d --eye 3,-3.5,1.8 \\
         --look 0.8,-2.5,0.5 --out /tmp/vis/imitator_close
-    python bench/screenshot_replay.py ros2-rep000-TEST.mcap --view 3d --maximize --at 0.1 0.6
+    python tools/screenshot_replay.py ros2-rep000-TEST.mcap --view 3d --maximize --at 0.1 0.6
 
 An .mcap is opened as it is, by the viewer's own MCAP importer (what ``rerun FILE.mcap`` does),
 so the shot shows what a user of the file sees; its timeline is ``message_log_time`` (the log
