@@ -23,7 +23,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from grounding.logging import partial
@@ -31,17 +30,9 @@ from grounding.logging.chunks import LogChunks, ScanStats
 from grounding.logging.reader import read_log
 from grounding.logging.select import choose
 
-TOOLS = Path(__file__).resolve().parents[1] / "tools"  # the fakes
-sys.path.insert(0, str(TOOLS))
-
-
-def _best(fn, repeat: int) -> tuple[float, object]:
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_analysis import _source_log  # noqa: E402  (the same fake replication)
+from bench_scan import _best  # noqa: E402
 
 
 def _counted(log: Path, verify: bool, choice: dict) -> tuple[ScanStats, int]:
@@ -65,18 +56,7 @@ def main() -> None:
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_export_"))
     try:
-        if args.source:
-            src = Path(args.source)
-            log = src / "rep-000.mcap" if src.is_dir() else src
-        else:
-            t = time.perf_counter()
-            log = tmp / "rep-000.mcap"
-            code = ("import sys; sys.path.insert(0, sys.argv[2]); from pathlib import Path; "
-                    "from fake_runs "
-                    "import FakeRun, write_fake_replication as w; "
-                    "w(Path(sys.argv[1]), FakeRun(50, 100, 150, 100, replications=1), 0)")
-            subprocess.run([sys.executable, "-c", code, str(log), str(TOOLS)], check=True)
-            print(f"wrote a fake paper-sized replication in {time.perf_counter() - t:.1f} s")
+        log = _source_log(args, tmp)  # bench_analysis's: --from, or a fake paper replication
         size = log.stat().st_size
         print(f"log: {log} ({size / 1e6:.0f} MB)")
         log.read_bytes()  # the page cache warm
