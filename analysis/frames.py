@@ -37,7 +37,7 @@ STEP_FIELDS = {f.name for f in schema.STEP_FIELDS}
 def lookup(code: str, table: dict[int, object], dtype: pl.DataType,
            strict: bool = False) -> pl.Expr:
     """``table[code]`` for each row: null for a code the table lacks, or (``strict``) an error
-    for one past its largest.  A gather from a short Series: ~5x cheaper than ``replace_strict``
+    for one past its largest.  A gather from a short Series: cheaper than ``replace_strict``
     (which hashes every row), the price of a derived column on a full scan."""
     values = pl.Series([table.get(c) for c in range(max(table, default=-1) + 1)], dtype=dtype)
     index = pl.col(code) if strict else pl.when(pl.col(code) < len(values)).then(pl.col(code))

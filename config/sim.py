@@ -38,9 +38,8 @@ class SimConfig:
     demonstrator_replay: bool = True
     # Sequential-impulse iterations a step (the paper's ODE world gives none).  Every word's
     # demonstration meets tests/test_sim_demo.py's criteria at 3, 4, 5, 6, 8 and 10 (measured
-    # with `grounding demo --json --config`); each iteration
-    # costs ~2.5 us of a ~90 us step, and 4 is what brings the two-robot world past 10,000
-    # steps/s (bench/bench_sim.py measures 10 beside it).  Under the servo.
+    # with `grounding demo --json --config`); each iteration costs a share of a step, and 4 is
+    # the fewest that meets them (bench/bench_sim.py measures 10 beside it).  Under the servo.
     solver_iterations: Annotated[int, Iterations] = 4
     # Under torque nothing holds a joint but the solver: at 4 iterations the dry-friction
     # motors do not converge and a held posture creeps by up to 0.061 rad an action, at 10 by

@@ -49,7 +49,7 @@ from grounding.learner.replication import ReplicationResult, replication_seed
 RAY_CONNECT_TIMEOUT_S = 3.0
 POLL_S = 0.2
 # How often a worker sends its progress.  A put wakes the queue's feeder thread, which pickles
-# and writes it: once a trial (~5 ms of training) that was a thread switch every trial, on a
+# and writes it: once a trial that was a thread switch every trial, on a
 # core the other worker needs; the bar refreshes at POLL_S anyway.
 PROGRESS_EVERY_S = 0.25
 

@@ -119,7 +119,7 @@ def _block_dtype(offset: int, nbytes: int, itemsize: int) -> np.dtype:
 
 def field_bytes(arr: np.ndarray, offset: int, nbytes: int) -> np.ndarray:
     """``nbytes`` at ``offset`` of every element of a structured array, as one void field: a
-    copy of it moves whole blocks (~3x faster than copying a float field of a wide record)."""
+    copy of it moves whole blocks (faster than copying a float field of a wide record)."""
     return arr.view(_block_dtype(offset, nbytes, arr.dtype.itemsize))["b"]
 
 

@@ -5,7 +5,7 @@ step is wanted.  A lazy scan wants a few chunks of a 150 MB file, so this module
 without touching the rest: the footer points at the summary, whose Chunk Index records give
 each chunk's offset, length and channels; a chunk is then read with one ``pread`` and
 decompressed, or *probed*: decompressed only until the first record of one channel appears
-(the first zstd block, ~9 % of a chunk), which is all a scan needs to learn where the chunk
+(the first zstd block, a small part of a chunk), which is all a scan needs to learn where the chunk
 stands in the curriculum.  ``ScanStats`` counts what was read, so the benchmarks and tests can
 say how much of a log a query cost.
 

@@ -13,7 +13,7 @@ A clock is one int64 array, so that compiled code can add to it: the C function 
 (``clock_gettime``; 0 where none was found: steps are then counted, not timed), a timespec of
 scratch, the nanoseconds and the steps so far.
 
-The clock is a wall clock (a thread's CPU clock is a system call, ~0.5 µs a read here): it
+The clock is a wall clock (a thread's CPU clock is a system call, dearer to read): it
 runs on while the thread waits for a core (beside another worker's log thread, say) or is
 stopped (SIGSTOP, in tools/sliced.py's turns).  Such a wait lands in a physics step as often as
 physics fills the thread's time, so ``Span`` gives the physics as CPU time: its share of the

@@ -3,7 +3,7 @@
 ``LiveSink`` wraps the run's own sink (the MCAP writer, or a NullSink), hands it every block
 first and untouched, and streams a thinned copy to rerun: one step in ``k``, with ``k`` chosen
 from the run's measured step rate so that about ``rate_hz`` steps a second reach the viewer
-(training runs ~100x faster than real time: nobody can watch every step, and a viewer that
+(training runs far faster than real time: nobody can watch every step, and a viewer that
 receives every one falls behind and fills its memory).  Every trial's final and average posture
 error is streamed (they are few), and stage and epoch changes are text events.
 

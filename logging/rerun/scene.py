@@ -64,7 +64,7 @@ def _field(steps: np.ndarray, name: str) -> np.ndarray:
 
 
 def _repeat(text: str, n: int) -> pa.Array:
-    """``[text] * n`` as an Arrow string array, built from buffers (a list would take ~40 ms
+    """``[text] * n`` as an Arrow string array, built from buffers (a list would cost far more
     per million rows, and every row of a transform between named frames names its frames)."""
     b = text.encode("utf-8")
     offsets = np.arange(n + 1, dtype=np.int32) * len(b)
