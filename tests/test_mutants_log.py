@@ -49,7 +49,7 @@ def test_messages_read_back_with_their_channel_sequence_and_times(tmp_path):
     path = _write(tmp_path / "a.mcap", [(1, 5, 0), (2, 3, 5), (1, 4, 8)])
     with open(path, "rb") as f:
         got = [(ch.topic, m.sequence, m.log_time, m.publish_time, bytes(m.data))
-               for _, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+               for _, ch, m in make_reader(f).iter_messages(log_time_order=True)]
     expect = ([("/a", i, (i + 1) * DT) for i in range(5)] + [("/b", i, (6 + i) * DT)
                                                             for i in range(3)]
               + [("/a", 5 + i, (9 + i) * DT) for i in range(4)])
@@ -69,7 +69,7 @@ def test_the_header_and_the_statistics(tmp_path):
     assert stats.message_count == 8 and stats.channel_message_counts == {1: 5, 2: 3}
     assert stats.message_start_time == 3 * DT and stats.message_end_time == 10 * DT
     assert (stats.schema_count, stats.channel_count, stats.attachment_count,
-            stats.metadata_count, stats.chunk_count) == (1, 2, 0, 0, 1)
+            stats.metadata_count, stats.chunk_count) == (1, 2, 0, 0, 2)  # a chunk a channel
 
 
 def test_a_log_without_messages_has_zero_times(tmp_path):
@@ -304,7 +304,9 @@ def test_every_index_points_at_its_record(tmp_path):
     b = path.read_bytes()
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    assert len(summary.chunk_indexes) == 2
+    # a chunk a channel, and both closed when /a's is full: /a's 7 and /b's 2, then /b's last
+    assert len(summary.chunk_indexes) == 3
+    assert [len(ci.message_index_offsets) for ci in summary.chunk_indexes] == [1, 1, 1]
     for ci in summary.chunk_indexes:
         at = ci.chunk_start_offset
         assert b[at] == 0x06  # Chunk
