@@ -63,8 +63,9 @@ def test_a_talk_log_taken_since_it_was_looked_at_is_passed_over(tmp_path):
     exclusive create refuses) is skipped for the next one, as one another session took."""
     import os
 
+    from fake_logs import FAKE_URDF
+
     from grounding.learner.lexicon import Lexicon
-    from grounding.logging.synthetic import FAKE_URDF
     from grounding.talk.log import TalkLog
 
     os.symlink(tmp_path / "nowhere", tmp_path / "talk-000.mcap")
