@@ -100,12 +100,13 @@ class CurriculumConfig:
     # so no word is always learned last.
     shuffle_trials: bool = True
     # Grounding transfer (Fig. 3, section 2.3.2).  "sequential" is the figure as printed: one
-    # full-vector training cycle per defining word.  "merge" is a DEPARTURE from it, motivated
-    # by the Discussion's "merge the results of the two motor simulations": one cycle whose
-    # target takes each output unit from the defining word that drives it (largest mean
-    # |output| in the agent's own recall).  It is the default because Fig. 3 as printed fails
-    # section 3 under both motors (docs/REPRODUCTION.md).
-    transfer: Literal["merge", "sequential"] = "merge"
+    # recall and one training cycle per defining word, the default.  "merge" is a DEPARTURE
+    # from it, an option, motivated by the Discussion's "merge the results of the two motor
+    # simulations": one cycle whose target takes each output unit from the defining word that
+    # drives it (largest mean |output| in the agent's own recall).  docs/REPRODUCTION.md
+    # measures both: under the servo, sequential with cycle_teaches = "driven" meets section 3
+    # as merge does, and with "all" it fails.
+    transfer: Literal["merge", "sequential"] = "sequential"
     # Which outputs each of Fig. 3's training cycles corrects (read under transfer =
     # "sequential"; merge's one cycle takes each output from one word already).  Section 2.3.2
     # says each defining word's recorded output is "used as a target input for back
@@ -115,18 +116,19 @@ class CurriculumConfig:
     # the log, and that cycle changes nothing of it (learner/kernels.py backward).
     # "all", a READING: every cycle teaches all 8 outputs, so each output ends between its
     #   defining words' values, the last cycle weighing most.
-    # "driven", a READING: each cycle teaches the outputs its own defining word drives, as
-    #   the learner judges from its own recall (learner/transfer.py drives): an output is
-    #   driven by the defining word whose recalled output stands farthest from the median of
-    #   what the agent's other known words (of a lower level than the new word) put there.
-    #   Every output is taught by exactly one cycle, a hold that neither word moves included.
+    # "driven", a READING, the default: each cycle teaches the outputs its own defining word
+    #   drives, as the learner judges from its own recall (learner/transfer.py drives): an
+    #   output is driven by the defining word whose recalled output stands farthest from the
+    #   median of what the agent's other known words (of a lower level than the new word) put
+    #   there.  Every output is taught by exactly one cycle, a hold that neither word moves
+    #   included.
     # "strongest", a measured alternative: the same partition by the largest |recalled
     #   output| (merge's criterion), which gives a hold against gravity to whichever word
     #   holds hardest.
     # "joint_map", an ORACLE control, not a model: each cycle teaches every output except
     #   those another defining word's basic words move in the demonstrator's programs, which
     #   the learner is never said to know (docs/REPRODUCTION.md measures what it is worth).
-    cycle_teaches: Literal["all", "driven", "strongest", "joint_map"] = "all"
+    cycle_teaches: Literal["all", "driven", "strongest", "joint_map"] = "driven"
     # Which parameters a grounding-transfer trial changes.  "all" is section 2.2 as printed
     # ("All weights and biases are subject to change").  "word_input" is a DEPARTURE from it
     # (an option, off for `grounding run`): the described word's own input column alone, read
