@@ -30,7 +30,8 @@ TRIAL_KEYS = ["replication", "stage", "epoch", "trial"]
 def scored_actions(steps: pl.DataFrame, meta: RunMeta) -> pl.DataFrame:
     """One row per scored trial: ``final``, ``average`` (RMS, rad) and ``final_max_joint_error``
     from the angles.  Trials whose scored action was cut short (a killed run) are left out."""
-    n = meta.steps_per_action
+    n = pl.col("word").replace_strict(meta.action_steps, default=meta.steps_per_action,
+                                      return_dtype=pl.Int64)
     actions = (
         steps.filter(pl.col("phase") != PHASE_CODE["recall"])
         .with_columns(action=pl.col("step").cast(pl.Int64) - pl.col("trial_step"))

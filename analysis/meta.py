@@ -18,7 +18,7 @@ from typing import Any
 import polars as pl
 
 from grounding.core.body import OutputMap
-from grounding.core.names import STAGES, TRAINING_STAGES, Word, level_name
+from grounding.core.names import SEQUENCE, STAGES, TRAINING_STAGES, Word, level_name, segments
 from grounding.core.shapes import shape_error
 from grounding.logging import schema
 from grounding.logging.writer import schema_words
@@ -92,6 +92,12 @@ class RunMeta:
     def composite(self) -> list[Word]:
         return [w for w in self.words if w.parts]
 
+    @property
+    def action_steps(self) -> dict[int, int]:
+        """Input unit -> how many steps its word's action lasts (a sequence's are more)."""
+        by_name = {w.name: w for w in self.words}
+        return {w.unit: self.steps_per_action * segments(w, by_name) for w in self.words}
+
 
 def _toml(metadata: dict[str, dict[str, str]], record: str, where: str) -> tuple[str, dict]:
     text = metadata.get(record, {}).get("toml")
@@ -104,26 +110,29 @@ def _toml(metadata: dict[str, dict[str, str]], record: str, where: str) -> tuple
         raise AnalysisError(f"{where}: the log's {record!r} metadata is not TOML: {e}") from None
 
 
-def parse_lexicon(data: dict[str, Any], where: str) -> dict[str, tuple[int, tuple[str, ...]]]:
-    """Word -> (level, defining words), from the lexicon TOML (``basic``, ``descriptions``).
+def parse_lexicon(data: dict[str, Any], where: str
+                  ) -> dict[str, tuple[int, tuple[str, ...], bool]]:
+    """Word -> (level, defining words, a sequence?), from the lexicon TOML (``basic``,
+    ``descriptions``).
 
-    A description is ``NEW [is] KNOWN [and] KNOWN``; filler words (bracketed or not) are
-    dropped as the paper's parser does (note 2).
+    A description is ``NEW [is] KNOWN [and] KNOWN``, or ``NEW [is] KNOWN [then] KNOWN`` for a
+    sequence; filler words (bracketed or not) are dropped as the paper's parser does (note 2).
     """
     wrong = shape_error(data, LEXICON_SHAPE)
     if wrong is not None:
         raise AnalysisError(f"{where}: the log's lexicon metadata is damaged: {wrong}")
     fillers = {f.lower() for f in data.get("filler_words", ["is", "and"])}
-    words: dict[str, tuple[int, tuple[str, ...]]] = {b.upper(): (0, ()) for b in data.get(
-        "basic", [])}
+    words: dict[str, tuple[int, tuple[str, ...], bool]] = {
+        b.upper(): (0, (), False) for b in data.get("basic", [])}
     for text in data.get("descriptions", []):
         tokens = [t.strip("[]") for t in text.replace("[", " [").replace("]", "] ").split()]
-        content = [t.upper() for t in tokens if t and t.lower() not in fillers]
+        content = [t.upper() for t in tokens if t and t.lower() not in (*fillers, SEQUENCE)]
         if len(content) != 3 or any(p not in words for p in content[1:]):
             raise AnalysisError(f"{where}: the log's lexicon has a description it cannot "
                                 f"read: {text!r}")
         new, *parts = content
-        words[new] = (1 + max(words[p][0] for p in parts), tuple(parts))
+        words[new] = (1 + max(words[p][0] for p in parts), tuple(parts),
+                      SEQUENCE in (t.lower() for t in tokens))
     return words
 
 

@@ -34,6 +34,7 @@ from .sim import SimConfig
 # the config API: ours, and the mechanism's (grounding.core.config) that callers use with it
 __all__ = ["ConfigError", "CurriculumConfig", "ExperimentConfig", "ImitationConfig",
            "NetworkConfig", "RunConfig", "ScoringConfig", "TalkConfig", "check_buildable",
+           "output_connections",
            "config_from_toml", "load_config", "parse_override", "parse_overrides",
            "preset_names", "to_toml"]
 
@@ -46,8 +47,11 @@ INT64 = 2**63 - 1  # summary.json's and results.parquet's seed
 MAX_WORDS = 256  # a word's code in /step and /trial is a uint8
 MAX_HIDDEN = 4096  # learner/checkpoint.py's bound on what it loads
 MAX_ITERATIONS = 10_000  # pybullet's solver iterations and settling steps: C ints, and time
-# section 2.2's modular hidden-to-output connections, or the fully connected ablation
-Architecture = Literal["modular", "full"]
+# section 2.2's modular hidden-to-output connections, the fully connected ablation, or the
+# follow-up's simple recurrent network (NetworkConfig)
+Architecture = Literal["modular", "full", "recurrent"]
+# how a recurrent network's hidden units feed its outputs: section 2.2's pairs, or all of them
+OutputConnections = Literal["modular", "full"]
 # what a grounding-transfer trial changes: every weight and bias (section 2.2), or the
 # described word's own input column (a departure; CurriculumConfig, TalkConfig)
 TransferLearns = Literal["all", "word_input"]
@@ -69,6 +73,26 @@ class NetworkConfig:
     # section 3: weights initialised in +-1.0 (beyond +-10 every unit saturates, and numpy
     # cannot draw from a range past +-1e308 at all)
     init_range: Annotated[float, Range(gt=0, le=10)] = 1.0
+    # architecture = "recurrent" is NOT the 2006 paper's model but its authors' follow-up
+    # (Stramandinoli, Marocco & Cangelosi 2012, Neural Networks): an Elman simple recurrent
+    # network.  Its context units hold the previous step's hidden activations (0, the bipolar
+    # units' rest, before an action's first step) and feed every hidden unit beside the word's
+    # localist input, so its output can change within an action (docs/RECURRENT.md).  It
+    # learns online at every control step as section 2.2 says, by Elman's one-step gradient:
+    # the context is an input like the word, copied, never differentiated through.  That is
+    # the gradient of the step's own error (the paper's rule, one backprop step per step, at
+    # the cost of one more matrix product), where truncated backprop through time would replay
+    # a horizon of past steps at every step, many times the step's arithmetic, for dependencies
+    # the imitation target already carries from the angles of each step.
+    # How a recurrent network's hidden units feed its outputs (read only under "recurrent"):
+    # section 2.2's four pairs ("modular"), or every hidden unit every output ("full").
+    recurrent_outputs: OutputConnections = "modular"
+    # A READING for the recurrent network (off: the paper's and the follow-up's word-only
+    # input): the imitator's own 8 driven joint angles as it observes them before a step
+    # (wheels counted from the action's start, as logged) feed every hidden unit too.  In a
+    # Fig. 3 recall the robot does not move, so this input reads the body at rest after a
+    # reset for every recalled step (learner/transfer.py at_rest).
+    proprioception: bool = False
 
 
 @dataclass(frozen=True)
@@ -216,19 +240,27 @@ def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
     if n.output_units != len(OUTPUT_NAMES):
         raise ConfigError(f"network.output_units must be {len(OUTPUT_NAMES)}, one per driven "
                           f"joint of the body ({', '.join(OUTPUT_NAMES)}), got {n.output_units}")
-    if n.architecture == "modular":
+    if n.proprioception and n.architecture != "recurrent":
+        raise ConfigError("network.proprioception feeds the recurrent network "
+                          f"(network.architecture = \"recurrent\"), not a {n.architecture} one")
+    if output_connections(n) == "modular":
         if n.output_units % n.module_size:
             raise ConfigError(f"network.module_size must divide network.output_units "
                               f"({n.output_units}) into whole modules, got {n.module_size}")
         if n.hidden_units != n.output_units:
             raise ConfigError(f"a modular network pairs each module's hidden units with its "
                               f"outputs: network.hidden_units must be {n.output_units}, got "
-                              f"{n.hidden_units} (or network.architecture = \"full\")")
+                              f"{n.hidden_units} (or full output connections)")
     if config.sim.force_program == "steady" and config.sim.wheel_program != "push":
         raise ConfigError(f"sim.force_program = \"steady\" gives every joint one constant force, "
                           f"so the wheels push (sim.wheel_program = \"push\"), got "
                           f"sim.wheel_program = {config.sim.wheel_program!r}")
     return config
+
+
+def output_connections(n: NetworkConfig) -> str:
+    """How the network's hidden units feed its outputs: "modular" or "full"."""
+    return n.recurrent_outputs if n.architecture == "recurrent" else n.architecture
 
 
 def preset_names() -> list[str]:

@@ -8,6 +8,7 @@ the training stages and the levels share their names.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -45,11 +46,28 @@ class Word:
     unit: int  # localist input unit
     level: int  # 0 basic, 1 first order, 2 second order, ...
     parts: tuple[str, ...] = ()  # defining words; empty for a basic word
+    # described as "NEW is A then B": its action is A's steps followed by B's, where "A and B"
+    # performs both at once
+    sequence: bool = False
 
     @property
     def level_name(self) -> str:
         return level_name(self.level)
 
     @property
+    def connective(self) -> str:
+        return SEQUENCE if self.sequence else "and"
+
+    @property
     def definition(self) -> str:
-        return " and ".join(self.parts) if self.parts else "basic (imitation)"
+        return f" {self.connective} ".join(self.parts) if self.parts else "basic (imitation)"
+
+
+# The word that makes a description a sequence ("REACH_AND_TAKE is ... then ...").
+SEQUENCE = "then"
+
+
+def segments(word: Word, words: Mapping[str, Word]) -> int:
+    """How many basic actions' worth of steps ``word``'s action lasts: 1, or for a sequence
+    the sum of its parts' (a sequence of sequences runs on)."""
+    return sum(segments(words[p], words) for p in word.parts) if word.sequence else 1

@@ -35,6 +35,7 @@ class CheckpointError(GroundingError):
 
 
 FIELDS = ("w_in", "b_hidden", "w_out", "b_out", "mask", "lexicon", "config", "meta")
+RECURRENT_FIELDS = ("w_context", "w_proprio")  # a recurrent network's, both or neither
 META = {"rng_state": dict, "stage": str, "replication": int, "replication_seed": int,
         "step?": (int, type(None)), "taught?": ([str], type(None)), "run_id?": str}
 TALK_STAGE = "TALK"  # the stage a checkpoint written by `grounding talk`'s `:save` is taken at
@@ -64,8 +65,9 @@ class Checkpoint:
         the path)."""
         path = Path(path)
         w = self.network.weights()
+        recurrent = dict(w_context=w.w_context, w_proprio=w.w_proprio) if w.recurrent else {}
         arrays = dict(w_in=w.w_in, b_hidden=w.b_hidden, w_out=w.w_out, b_out=w.b_out,
-                      mask=w.mask, lexicon=np.array(self.lexicon.to_toml()),
+                      mask=w.mask, **recurrent, lexicon=np.array(self.lexicon.to_toml()),
                       config=np.array(self.config_toml),
                       meta=np.array(json.dumps({"rng_state": self.rng_state,
                                                 "stage": self.stage,
@@ -96,7 +98,7 @@ class Checkpoint:
                 if missing:
                     raise CheckpointError(f"{path} is not a grounding checkpoint (no "
                                           f"{', '.join(missing)} in the archive)")
-                arrays = {k: z[k] for k in FIELDS}
+                arrays = {k: z[k] for k in FIELDS + RECURRENT_FIELDS if k in z.files}
         except OSError as e:
             raise CheckpointError(f"cannot read checkpoint {path}: {files.why(e)}") from None
         except (zipfile.BadZipFile, zlib.error, EOFError) as e:
@@ -124,9 +126,15 @@ def _text(path, arrays: dict, name: str) -> str:
 
 
 def _weights(path, arrays: dict) -> Weights:
-    """The five arrays, checked: floating point, finite, of one network's shapes, the mask
-    0 or 1 and every masked weight exactly 0 (as the network keeps them)."""
-    for name in FIELDS[:5]:
+    """The five arrays (seven, a recurrent network's), checked: floating point, finite, of one
+    network's shapes, the mask 0 or 1 and every masked weight exactly 0 (as the network keeps
+    them)."""
+    recurrent = [k for k in RECURRENT_FIELDS if k in arrays]
+    if recurrent and len(recurrent) != len(RECURRENT_FIELDS):
+        raise CheckpointError(f"{path}: damaged checkpoint: a recurrent network's "
+                              f"{' and '.join(RECURRENT_FIELDS)} come together, it has "
+                              f"{recurrent[0]} alone")
+    for name in (*FIELDS[:5], *recurrent):
         a = arrays[name]
         if a.dtype.kind != "f" or not np.isfinite(a).all():
             raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite floating "
@@ -138,6 +146,11 @@ def _weights(path, arrays: dict) -> Weights:
     hidden = w_in.shape[0]
     want = {"b_hidden": (hidden,), "w_out": (len(OUTPUT_NAMES), hidden),
             "b_out": (len(OUTPUT_NAMES),), "mask": (len(OUTPUT_NAMES), hidden)}
+    if recurrent:
+        want["w_context"] = (hidden, hidden)
+        want["w_proprio"] = (hidden, arrays["w_proprio"].shape[-1])
+        if want["w_proprio"][1] not in (0, len(OUTPUT_NAMES)):
+            want["w_proprio"] = (hidden, len(OUTPUT_NAMES))
     for name, shape in want.items():
         if arrays[name].shape != shape:
             raise CheckpointError(f"{path}: damaged checkpoint: {name} has shape "
@@ -145,7 +158,7 @@ def _weights(path, arrays: dict) -> Weights:
     if not np.isin(mask, (0.0, 1.0)).all() or (w_out[mask == 0] != 0).any():
         raise CheckpointError(f"{path}: damaged checkpoint: its connection mask is not 0/1, "
                               "or a weight it masks out is not 0")
-    return Weights(w_in, b_h, w_out, b_o, mask)
+    return Weights(w_in, b_h, w_out, b_o, mask, *(arrays[k] for k in recurrent))
 
 
 def _meta(path, text: str) -> dict:

@@ -28,7 +28,7 @@ from grounding.config.experiment import ImitationConfig
 from grounding.sim.compiled import compiled_methods
 
 from .action import COL_HIDDEN, COL_OUT, COL_PE, COL_TARGET, COL_X, COL_Y
-from .kernels import backward, forward, imitation_target, rms
+from .kernels import backward, forward, imitation_target, jit, rms
 from .network import Network
 
 # What teaches an action's steps: nothing (a test), the imitation rule, a target recorded in
@@ -57,12 +57,7 @@ class NetworkStep(NamedTuple):
     clamp: bool  # the rule's target kept in [-1, 1] (imitation.clamp_target)
 
     def observe(self, t, x, y) -> None:
-        row = self.trace[t]
-        n = x.size
-        for i in range(n):
-            row[COL_X + i] = x[i]
-            row[COL_Y + i] = y[i]
-        row[COL_PE] = rms(row[COL_X:COL_X + n], row[COL_Y:COL_Y + n])
+        observe_into(self.trace[t], x, y)
 
     def act(self, t):
         n = self.b_o.size
@@ -89,6 +84,28 @@ class NetworkStep(NamedTuple):
 compiled_methods(NetworkStep, "observe", "act", "learn")
 
 
+@jit
+def observe_into(row, x, y) -> None:
+    """Both robots' angles into a trace row, with the posture error between them."""
+    n = x.size
+    for i in range(n):
+        row[COL_X + i] = x[i]
+        row[COL_Y + i] = y[i]
+    row[COL_PE] = rms(row[COL_X:COL_X + n], row[COL_Y:COL_Y + n])
+
+
+def teaching_mode(trace: np.ndarray, n: int, teacher, word_input: bool) -> int:
+    """The kernel's ``mode`` for ``teacher`` (NetworkController.kernel), the targets the
+    action does not compute put into the trace now."""
+    if teacher is None:
+        trace[1:, COL_TARGET:COL_TARGET + n] = np.nan
+        return NO_TEACHER
+    if isinstance(teacher, str):
+        return IMITATE
+    trace[1:, COL_TARGET:COL_TARGET + n] = teacher
+    return RECORDED_INPUT if word_input else RECORDED
+
+
 class NetworkController:
     """The paper's controller: ``network`` taught by imitation (``imitation``'s rule) or by a
     recorded target, one step of backprop a control step."""
@@ -107,15 +124,7 @@ class NetworkController:
         None (no learning), "imitate", or a recorded target per step ((steps, 8): grounding
         transfer); ``word_input``: a recorded target learns on ``unit``'s input column
         alone.  The targets the action does not compute go into the trace now."""
-        n = self.network.n_out
-        if teacher is None:
-            mode = NO_TEACHER
-            trace[1:, COL_TARGET:COL_TARGET + n] = np.nan
-        elif isinstance(teacher, str):
-            mode = IMITATE
-        else:
-            mode = RECORDED_INPUT if word_input else RECORDED
-            trace[1:, COL_TARGET:COL_TARGET + n] = teacher
+        mode = teaching_mode(trace, self.network.n_out, teacher, word_input)
         net, rule = self.network, self.imitation
         return NetworkStep(net.w_in_t, net.b_h, net.w_out, net.b_o, net.links, net.n_links,
                            net.back, trace, int(unit), mode, float(learning_rate),
@@ -124,6 +133,21 @@ class NetworkController:
     def recall(self, unit: int) -> tuple[list[float], list[float]]:
         """The hidden and output activations for the word on ``unit``, nothing learned."""
         return self.network.forward(unit)
+
+    def recall_action(self, unit: int, steps: int, rest: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """Fig. 3's recall: the hidden and output activations of each of an action's
+        ``steps`` ((steps, hidden), (steps, outputs)) for the word on ``unit``, the robot not
+        moving, nothing learned.  The output is the same at every step, so one forward pass
+        serves them all; ``rest``, the robots' angles at rest (a trace row's first columns),
+        is what a controller that feels its body would feel."""
+        h, o = self.recall(unit)
+        return np.tile(np.array(h), (steps, 1)), np.tile(np.array(o), (steps, 1))
+
+    def pattern(self, unit: int, steps: int, rest: np.ndarray) -> list[float]:
+        """The output a word calls up, for the choices a transfer makes from the learner's
+        own recall (learner/transfer.py): here the one it gives at every step."""
+        return self.recall(unit)[1]
 
     def finite(self) -> bool:
         return self.network.finite()

@@ -29,11 +29,11 @@ from grounding.sim.world import World
 
 from . import transfer
 from .action import COL_OUT, COL_PE, COL_X, COL_Y, ActionBuffer, ActionScore, TrialContext
-from .controller import NetworkController
 from .curriculum import Trial
 from .lexicon import Lexicon
 from .network import Network
 from .records import ActionRecord, NoRecorder, Recorder, TrialRecord
+from .recurrent import controller_for
 
 
 class TrainingError(GroundingError):
@@ -57,7 +57,7 @@ class Session:
                  transfer_learns: str | None = None, start_words: set[str] | None = None):
         self.world = world
         self.net = network
-        self.controller = NetworkController(network, config.imitation)
+        self.controller = controller_for(network, config.imitation)
         self.lexicon = lexicon
         self.config = config
         self.recorder = recorder or NoRecorder()
@@ -85,7 +85,7 @@ class Session:
 
     def program(self, word: str) -> np.ndarray:
         """The demonstrator's program for any word of the lexicon (composites combine)."""
-        return self.demonstrator.program(word, self.lexicon.basic_parts(word))
+        return self.demonstrator.program(word, self.lexicon.segments(word))
 
     # ------------------------------------------------------------ one action
     def act(self, ctx: TrialContext, unit: int, demo_word: str, phase: str, lr: float,
@@ -94,7 +94,7 @@ class Session:
         ``demo_word``.  ``teacher``: None (no learning), "imitate", or a recorded target per
         step (grounding transfer, whose ``cycle`` the log records).  ``word_input``: a
         recorded target learns on ``unit``'s input column alone."""
-        parts = self.lexicon.basic_parts(demo_word)
+        parts = self.lexicon.segments(demo_word)
         demonstration = self.demonstrator.demonstration(demo_word, parts)
         self.last_demonstration = self.demonstrator.recording(demo_word, parts)
         lr = lr if teacher is not None and lr > 0 else 0.0

@@ -28,6 +28,12 @@ def forward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o):
     2 / (1 + e^-x) - 1 is tanh(x / 2)), written into ``h`` and ``o``."""
     for k in range(b_h.size):
         h[k] = math.tanh(0.5 * (w_in_t[unit, k] + b_h[k]))
+    outputs(w_out, b_o, links, n_links, h, o)
+
+
+@jit
+def outputs(w_out, b_o, links, n_links, h, o):
+    """The output units from the hidden activations ``h``, into ``o``."""
     for i in range(b_o.size):
         s = b_o[i]
         for j in range(n_links[i]):
@@ -65,6 +71,40 @@ def backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, ba
         w_in_t[unit, k] += lr * dk
         if shared:
             b_h[k] += lr * dk
+
+
+@jit
+def forward_recurrent(w_in_t, w_context, w_proprio, b_h, w_out, b_o, links, n_links, unit,
+                      context, proprio, h, o):
+    """The simple recurrent network's step (learner/recurrent.py): the word's column, the
+    context (the previous step's hidden activations) and the proprioceptive angles into the
+    hidden units, then the same outputs as ``forward``."""
+    for k in range(b_h.size):
+        s = w_in_t[unit, k] + b_h[k]
+        for j in range(context.size):
+            s += w_context[k, j] * context[j]
+        for j in range(proprio.size):
+            s += w_proprio[k, j] * proprio[j]
+        h[k] = math.tanh(0.5 * s)
+    outputs(w_out, b_o, links, n_links, h, o)
+
+
+@jit
+def backward_recurrent(w_in_t, w_context, w_proprio, b_h, w_out, b_o, links, n_links, unit,
+                       context, proprio, h, o, target, lr, back, shared=True, untaught=False):
+    """Elman's one-step gradient for ``forward_recurrent``: ``backward``'s step, and the
+    context and proprioceptive weights by the same hidden deltas, the context taken as the
+    input it was (copied, not differentiated through).  Those weights are shared by every
+    word, so ``shared=False`` leaves them alone."""
+    backward(w_in_t, b_h, w_out, b_o, links, n_links, unit, h, o, target, lr, back, shared,
+             untaught)
+    if shared:
+        for k in range(b_h.size):
+            dk = lr * (back[k] * 0.5 * (1.0 - h[k] * h[k]))
+            for j in range(context.size):
+                w_context[k, j] += dk * context[j]
+            for j in range(proprio.size):
+                w_proprio[k, j] += dk * proprio[j]
 
 
 @jit

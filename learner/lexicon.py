@@ -2,9 +2,13 @@
 
 Two kinds of utterance exist: a *command* names one known word; a *description* names a new
 word and two known ones ("GRAB [is] CLOSE_LEFT_ARM [and] CLOSE_RIGHT_ARM"), the filler words
-being dropped by the parser (note 2 of the paper), brackets or not.  The lexicon is data (a TOML
-file), so the training curriculum, the demonstrator's composite actions and the operator's
-prompt all read the same definitions.
+being dropped by the parser (note 2 of the paper), brackets or not.  A description whose two
+words are joined by "then" (``SEQUENCE``; "REACH_AND_TAKE is OPEN_ARMS then GRAB") is a
+sequence, the 2012 follow-up's kind of word and not the 2006 paper's: its action is its first
+word's steps followed by its second's, so it lasts as long as both.  A sequence cannot be
+done at once with another word, so it is never a part of an "and" description.  The lexicon
+is data (a TOML file), so the training curriculum, the demonstrator's composite actions and
+the operator's prompt all read the same definitions.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from pathlib import Path
 
 from grounding.core import inputs
 from grounding.core.errors import GroundingError
-from grounding.core.names import Word
+from grounding.core.names import SEQUENCE, Word, segments
 
 
 class LexiconError(GroundingError):
@@ -54,6 +58,7 @@ class Command:
 class Description:
     new: str
     parts: tuple[str, str]
+    sequence: bool = False  # "NEW is A then B"
 
 
 @dataclass
@@ -127,10 +132,16 @@ class Lexicon:
         self._check_room(d.new)
         for part in d.parts:
             self.require(part)
-        if d.parts[0] == d.parts[1]:
+        if d.parts[0] == d.parts[1] and not d.sequence:
             raise LexiconError(f"{d.new} needs two different words, got {d.parts[0]} twice")
+        if not d.sequence:
+            for part in d.parts:
+                if self.words[part].sequence:
+                    raise LexiconError(
+                        f"{part} is a sequence ({self.words[part].definition}) and cannot be "
+                        f"done at once with another word: describe {d.new} with {SEQUENCE}")
         level = 1 + max(self.words[p].level for p in d.parts)
-        word = Word(d.new, len(self.words), level, tuple(d.parts))
+        word = Word(d.new, len(self.words), level, tuple(d.parts), d.sequence)
         self.words[d.new] = word
         return word
 
@@ -139,7 +150,8 @@ class Lexicon:
         return token.strip().strip("[]").upper()
 
     def _is_filler(self, token: str) -> bool:
-        return token.strip("[]").lower() in self.filler_words
+        """A filler word, or the sequence's "then" (a connective the parser drops too)."""
+        return token.strip("[]").lower() in (*self.filler_words, SEQUENCE)
 
     def _check_word_name(self, name: str) -> None:
         if not name or self._is_filler(name):
@@ -158,7 +170,7 @@ class Lexicon:
         tokens = [t for t in tokens if t.strip("[]")]
         if not tokens:
             raise LexiconError("empty line: type a command (a word) or a description "
-                               "(NEW is WORD and WORD)")
+                               "(NEW is WORD and WORD, or NEW is WORD then WORD)")
         content = [t for t in tokens if not self._is_filler(t)]
         fillers = [t for t in tokens if self._is_filler(t)]
         if len(content) == 1 and not fillers:
@@ -172,7 +184,9 @@ class Lexicon:
                 raise LexiconError(f"misplaced filler word in {text.strip()!r}: write "
                                    "NEW is WORD and WORD")
             new, a, b = (self._normalise(t) for t in content)
-            return Description(new, (a, b))
+            between = tokens[positions[1] + 1:positions[2]]
+            return Description(new, (a, b), any(t.strip("[]").lower() == SEQUENCE
+                                                for t in between))
         if len(content) <= 1:
             raise LexiconError(f"a filler word stands where a word should in {text.strip()!r}: "
                                "a command is one word, a description NEW is WORD and WORD")
@@ -190,11 +204,25 @@ class Lexicon:
 
     def basic_parts(self, name: str) -> list[str]:
         """The basic words a word is made of, in definition order (CARRY: the GRAB arms and
-        MOVE_FORWARD) — what the demonstrator performs for it."""
+        MOVE_FORWARD) — what the demonstrator performs for it (a sequence: over its
+        ``segments``)."""
         word = self.require(self._normalise(name))
         if not word.parts:
             return [word.name]
         return [b for part in word.parts for b in self.basic_parts(part)]
+
+    def segments(self, name: str) -> list[list[str]]:
+        """What the demonstrator performs for a word, one action's steps after another: the
+        basic words done at once in each (one segment for any word but a sequence, whose
+        segments are its first word's and then its second's)."""
+        word = self.require(self._normalise(name))
+        if not word.sequence:
+            return [self.basic_parts(word.name)]
+        return [seg for part in word.parts for seg in self.segments(part)]
+
+    def action_steps(self, name: str, steps_per_action: int) -> int:
+        """How many control steps the word's action lasts."""
+        return steps_per_action * segments(self.require(self._normalise(name)), self.words)
 
     def by_level(self, level: int) -> list[Word]:
         return [w for w in self.words.values() if w.level == level]
@@ -210,7 +238,7 @@ class Lexicon:
         """The lexicon back as TOML, in unit order, so a checkpoint or log carries the words
         taught after training too."""
         basic = [w.name for w in self.words.values() if not w.parts]
-        desc = [f"{w.name} [is] {w.parts[0]} [and] {w.parts[1]}"
+        desc = [f"{w.name} [is] {w.parts[0]} [{w.connective}] {w.parts[1]}"
                 for w in sorted(self.words.values(), key=lambda w: w.unit) if w.parts]
         lines = [f"input_units = {self.input_units}",
                  f"filler_words = [{', '.join(repr(f) for f in self.filler_words)}]",

@@ -38,6 +38,14 @@ class Weights:
     w_out: np.ndarray  # (outputs, hidden); masked entries are exactly 0
     b_out: np.ndarray  # (outputs,)
     mask: np.ndarray  # (outputs, hidden) 1 where a connection exists
+    # the recurrent network's (None in a feed-forward one): the context units' weights into
+    # the hidden units (hidden, hidden) and the proprioceptive angles' (hidden, 0 or 8)
+    w_context: np.ndarray | None = None
+    w_proprio: np.ndarray | None = None
+
+    @property
+    def recurrent(self) -> bool:
+        return self.w_context is not None
 
 
 def connection_mask(n_out: int, n_hidden: int, architecture: str, module_size: int = 2):
@@ -58,15 +66,24 @@ class Network:
     @classmethod
     def initial(cls, rng: np.random.Generator, n_in: int = 26, n_hidden: int = 8,
                 n_out: int = 8, architecture: str = "modular", init_range: float = 1.0,
-                module_size: int = 2) -> Network:
+                module_size: int = 2, recurrent_outputs: str = "modular",
+                n_proprio: int = 0) -> Network:
         """Weights and biases uniform in +-init_range (section 3: "initialized in the range
-        +-1.0"), drawn in one fixed order from the replication's generator."""
-        mask = connection_mask(n_out, n_hidden, architecture, module_size)
+        +-1.0"), drawn in one fixed order from the replication's generator; a recurrent
+        network's context and proprioceptive weights after the rest, so that its other
+        weights are the feed-forward network's of the same seed."""
+        recurrent = architecture == "recurrent"
+        mask = connection_mask(n_out, n_hidden, recurrent_outputs if recurrent else architecture,
+                               module_size)
         w_in = rng.uniform(-init_range, init_range, (n_hidden, n_in))
         b_h = rng.uniform(-init_range, init_range, n_hidden)
         w_out = rng.uniform(-init_range, init_range, (n_out, n_hidden)) * mask
         b_o = rng.uniform(-init_range, init_range, n_out)
-        return cls(Weights(w_in, b_h, w_out, b_o, mask))
+        if not recurrent:
+            return cls(Weights(w_in, b_h, w_out, b_o, mask))
+        w_context = rng.uniform(-init_range, init_range, (n_hidden, n_hidden))
+        w_proprio = rng.uniform(-init_range, init_range, (n_hidden, n_proprio))
+        return cls(Weights(w_in, b_h, w_out, b_o, mask, w_context, w_proprio))
 
     # --------------------------------------------------------------- state
     def load(self, w: Weights) -> None:
@@ -89,10 +106,20 @@ class Network:
             self.links[i, :ks.size] = ks
         self.back = np.zeros(self.n_hidden)  # backprop's scratch
         self._params = (self.w_in_t, self.b_h, self.w_out, self.b_o, self.links, self.n_links)
+        self.recurrent = w.recurrent
+        self.w_context = self.w_proprio = None
+        if self.recurrent:
+            self.w_context = np.array(w.w_context, dtype=np.float64, order="C")
+            self.w_proprio = np.array(w.w_proprio, dtype=np.float64, order="C")
+
+    @property
+    def n_proprio(self) -> int:
+        return self.w_proprio.shape[1] if self.recurrent else 0
 
     def weights(self) -> Weights:
+        extra = (self.w_context.copy(), self.w_proprio.copy()) if self.recurrent else ()
         return Weights(self.w_in_t.T.copy(), self.b_h.copy(), self.w_out.copy(),
-                       self.b_o.copy(), self.mask.copy())
+                       self.b_o.copy(), self.mask.copy(), *extra)
 
     def modules(self) -> list[tuple[list[int], list[int]]]:
         """The groups of outputs that hang on the same hidden units, with those units: the
@@ -108,11 +135,20 @@ class Network:
         self.w_in_t[unit, hidden] = self.w_in_t[source, hidden]
 
     def finite(self) -> bool:
-        return all(np.isfinite(a).all() for a in (self.w_in_t, self.b_h, self.w_out, self.b_o))
+        arrays = (self.w_in_t, self.b_h, self.w_out, self.b_o)
+        if self.recurrent:
+            arrays += (self.w_context, self.w_proprio)
+        return all(np.isfinite(a).all() for a in arrays)
 
     # --------------------------------------------------------------- compute
     def forward_into(self, unit: int, h: np.ndarray, out: np.ndarray) -> None:
-        """The forward pass into preallocated arrays (the hot loop's form)."""
+        """The forward pass into preallocated arrays (the hot loop's form); a recurrent
+        network's first step of an action, from an empty context and no proprioception."""
+        if self.recurrent:
+            kernels.forward_recurrent(self.w_in_t, self.w_context, self.w_proprio, self.b_h,
+                                      self.w_out, self.b_o, self.links, self.n_links, unit,
+                                      np.zeros(self.n_hidden), np.zeros(self.n_proprio), h, out)
+            return
         kernels.forward(*self._params, unit, h, out)
 
     def backward_arrays(self, unit: int, h: np.ndarray, out: np.ndarray, target: np.ndarray,

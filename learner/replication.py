@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from grounding.config.experiment import ExperimentConfig
+from grounding.core.body import OUTPUT_NAMES
 from grounding.core.names import LEVELS
 from grounding.sim import physics_clock
 from grounding.sim.urdf import UrdfOptions, robot_urdf
@@ -47,7 +48,8 @@ def robot_description(config: ExperimentConfig) -> str:
 def new_network(config: ExperimentConfig, rng: np.random.Generator) -> Network:
     n = config.network
     return Network.initial(rng, n.input_units, n.hidden_units, n.output_units, n.architecture,
-                           n.init_range, n.module_size)
+                           n.init_range, n.module_size, n.recurrent_outputs,
+                           len(OUTPUT_NAMES) if n.proprioception else 0)
 
 
 @dataclass

@@ -15,6 +15,9 @@ procedure; what it leaves open is each a config value:
 - ``curriculum.new_word_start``: where a new word's input column starts
   (``start_from_definition``).
 
+A sequence word ("X is A then B", learner/lexicon.py) is not a figure's: its one training
+cycle learns, step by step, A's recall followed by B's, whatever ``curriculum.transfer`` says.
+
 The demonstrator performs the described word only so that the action can be scored: it never
 teaches (section 3: its angles "are never used by the imitator during back propagation").
 """
@@ -57,7 +60,14 @@ def transfer_trial(session, ctx: TrialContext, lr: float) -> ActionScore:
         session.unstarted.discard(word.name)
         start_from_definition(session.net, lexicon, word)
     own = session.transfer_learns == "word_input"
-    if curriculum.transfer == "sequential":
+    if word.sequence:
+        # the first word's recall, then the second's, learned as one action of their steps
+        target = np.concatenate([
+            recall(session, ctx, part.unit, cycle,
+                   lexicon.action_steps(part.name, session.steps_per_action))
+            for cycle, part in enumerate(parts)])
+        score = session.act(ctx, word.unit, word.name, "transfer", lr, target, word_input=own)
+    elif curriculum.transfer == "sequential":
         score = None
         taught = taught_outputs(session, word, parts)
         for cycle, part in enumerate(parts):
@@ -75,16 +85,20 @@ def transfer_trial(session, ctx: TrialContext, lr: float) -> ActionScore:
     return score
 
 
-def recall(session, ctx: TrialContext, unit: int, cycle: int) -> np.ndarray:
-    """Fig. 3's first phase: the defining word's output, recorded for the action's steps
-    without moving and without learning.  With no learning the network's output is the
-    same at every step, so one forward pass serves them all; returns (steps, 8).  Nothing
-    moves, so every logged row holds the robots at rest after a reset (``at_rest``)."""
-    h, o = session.controller.recall(unit)
-    n = session.steps_per_action
+def recall(session, ctx: TrialContext, unit: int, cycle: int, steps: int | None = None
+           ) -> np.ndarray:
+    """Fig. 3's first phase: the defining word's output, recorded for each of the action's
+    steps without moving and without learning (the controller's ``recall_action``: the paper's
+    network gives one output for them all, the recurrent one a sequence); returns (steps, 8).
+    Nothing moves, so every logged row holds the robots at rest after a reset
+    (``at_rest``).  ``steps``: the recalled word's action's (a sequence's are more than
+    ``curriculum.steps_per_action``)."""
+    n = steps or session.steps_per_action
+    row = at_rest(session, n)[0] if session.log_steps or session.net.n_proprio else None
+    h, o = session.controller.recall_action(unit, n, row)
     if session.log_steps:
-        row, still = at_rest(session)
-        action = ActionBuffer(n, len(h))
+        still = at_rest(session, n)[1]
+        action = ActionBuffer(n, h.shape[1])
         a = action.a
         a[:, :COL_OUT] = row
         a[1:, COL_OUT:COL_OUT + 8] = o
@@ -94,23 +108,24 @@ def recall(session, ctx: TrialContext, unit: int, cycle: int) -> np.ndarray:
         session.emit(action, n, ctx, "recall", unit, cycle, 0.0, still)
     else:
         session.step += n
-    return np.tile(np.array(o), (n, 1))
+    return o
 
 
-def at_rest(session) -> tuple[np.ndarray, Poses]:
-    """Both robots' 8 angles (demonstrator, imitator) after a reset, and an action's poses
-    that hold them there: the same every time (the reset is exact), so read once a session."""
+def at_rest(session, steps: int) -> tuple[np.ndarray, Poses]:
+    """Both robots' 8 angles (demonstrator, imitator) after a reset, and the poses that hold
+    them there for ``steps`` steps: the same every time (the reset is exact), so read once a
+    session."""
     if session.rest is None:
-        w, n = session.world, session.steps_per_action
+        w = session.world
         w.reset()
         row = np.empty(COL_OUT)
         w.read(0, row[COL_X:COL_X + 8])
         w.read(1, row[COL_Y:COL_Y + 8])
-        demonstrator, imitator, demonstrator_object, imitator_object = (
-            np.broadcast_to(np.array(pose), (n, 7)) for pose in w.poses())
-        session.rest = (row, Poses(imitator, imitator_object, demonstrator,
-                                   demonstrator_object))
-    return session.rest
+        session.rest = (row, [np.array(pose) for pose in w.poses()])
+    row, poses = session.rest
+    demonstrator, imitator, demonstrator_object, imitator_object = (
+        np.broadcast_to(pose, (steps, 7)) for pose in poses)
+    return row, Poses(imitator, imitator_object, demonstrator, demonstrator_object)
 
 
 def taught_outputs(session, word: Word, parts: list[Word]) -> np.ndarray | None:
@@ -123,10 +138,15 @@ def taught_outputs(session, word: Word, parts: list[Word]) -> np.ndarray | None:
         return None
     if rule == "joint_map":
         return joint_map_masks(session.lexicon, word)
-    remember = session.controller.recall
-    recalled = [remember(p.unit)[1] for p in parts]
+    n = session.steps_per_action
+    rest = at_rest(session, n)[0] if session.net.n_proprio else None
+
+    def remember(unit: int) -> list[float]:
+        return session.controller.pattern(unit, n, rest)
+
+    recalled = [remember(p.unit) for p in parts]
     known = [] if rule == "strongest" else [
-        remember(w.unit)[1] for w in session.lexicon.words.values()
+        remember(w.unit) for w in session.lexicon.words.values()
         if w.level < word.level and w.name not in word.parts]
     return drives(np.array(recalled), np.array(known))
 

@@ -68,26 +68,29 @@ class Demonstrator:
         self._recordings: dict[str, Recording] = {}
         self._demonstrations: dict[str, Demonstration] = {}
 
-    def program(self, word: str, basic_words: list[str]) -> np.ndarray:
-        """The (steps, 8) program of ``word``, made of ``basic_words``."""
+    def program(self, word: str, segments: list[list[str]]) -> np.ndarray:
+        """The program of ``word``: per segment, the (steps, 8) program of its basic words
+        done at once, one segment after another (a sequence word's action: its first word's
+        program, then its second's, each as it is performed alone)."""
         if word not in self._programs:
-            self._programs[word] = program_for(self.world, basic_words, self.steps)
+            self._programs[word] = np.concatenate(
+                [program_for(self.world, basic_words, self.steps) for basic_words in segments])
         return self._programs[word]
 
-    def recording(self, word: str, basic_words: list[str]) -> Recording | None:
+    def recording(self, word: str, segments: list[list[str]]) -> Recording | None:
         """The recorded performance of ``word``, or None when it performs live."""
         if not self.replay:
             return None
         if word not in self._recordings:
-            self._recordings[word] = record(self.world, 0, self.program(word, basic_words))
+            self._recordings[word] = record(self.world, 0, self.program(word, segments))
         return self._recordings[word]
 
-    def demonstration(self, word: str, basic_words: list[str]) -> Demonstration:
+    def demonstration(self, word: str, segments: list[list[str]]) -> Demonstration:
         """What the demonstrator does while the imitator acts (sim/stepio/base.py)."""
         if word not in self._demonstrations:
-            rec = self.recording(word, basic_words)
+            rec = self.recording(word, segments)
             if rec is None:
-                self._demonstrations[word] = Live(self.program(word, basic_words))
+                self._demonstrations[word] = Live(self.program(word, segments))
             else:
                 self._demonstrations[word] = Replay(np.array([rec.start, *rec.angles]),
                                                     np.array(rec.base), np.array(rec.object))

@@ -13,11 +13,12 @@ from grounding.learner.network import Network
 from grounding.learner.replication import run_replication
 
 FIELDS = ("w_in", "b_hidden", "w_out", "b_out", "mask")
+RECURRENT = ("w_context", "w_proprio")
 
 
 def _trained(architecture: str) -> tuple[Network, np.random.Generator]:
     rng = np.random.default_rng(7)
-    net = Network.initial(rng, architecture=architecture)
+    net = Network.initial(rng, architecture=architecture, n_proprio=8)
     for _ in range(300):  # weights far from their float32-representable initial values
         unit = int(rng.integers(26))
         h, o = net.forward(unit)
@@ -27,7 +28,8 @@ def _trained(architecture: str) -> tuple[Network, np.random.Generator]:
 
 def _same_network(a: Network, b: Network) -> None:
     wa, wb = a.weights(), b.weights()
-    for name in FIELDS:
+    assert wa.recurrent == wb.recurrent
+    for name in FIELDS + (RECURRENT if wa.recurrent else ()):
         x, y = getattr(wa, name), getattr(wb, name)
         assert x.dtype == y.dtype == np.float64 and x.shape == y.shape
         assert x.tobytes() == y.tobytes(), name
@@ -38,12 +40,13 @@ def _same_network(a: Network, b: Network) -> None:
         assert np.array(oa).tobytes() == np.array(ob).tobytes()
 
 
-@pytest.mark.parametrize("architecture", ["modular", "full"])
+@pytest.mark.parametrize("architecture", ["modular", "full", "recurrent"])
 def test_save_and_load_restore_weights_and_outputs_bit_for_bit(tmp_path, architecture):
     net, rng = _trained(architecture)
     lexicon = Lexicon.load()
     lexicon.define(lexicon.parse("WAVE is ARMS_UP and MOVE_BACKWARD"))
-    config = load_config(overrides={"seed": 3, "network": {"architecture": architecture}})
+    config = load_config(overrides={"seed": 3, "network": {
+        "architecture": architecture, "proprioception": architecture == "recurrent"}})
     cp = Checkpoint(net, lexicon, to_toml(config), rng.bit_generator.state, "HG1", 2, 12345,
                     step=4321, taught=["CLOSE_LEFT_ARM", "WAVE"])
     back = Checkpoint.load(cp.save(tmp_path / "cp.npz"))

@@ -44,6 +44,8 @@ def test_resolved_config_round_trips_through_toml(tmp_path):
     ("curriculum.shuffle_trials=1", "must be true or false"),
     ("sim.object_size=[1, 2]", "must have 3 elements"),
     ("sim.push_peak_arm=1.5", "sim.push_peak_arm must be in [0, 1]"),
+    ("network.proprioception=true", "feeds the recurrent network"),
+    ("network.recurrent_outputs=\"pairs\"", "network.recurrent_outputs must be one of"),
 ])
 def test_bad_values_are_refused_with_the_key(override, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
@@ -65,7 +67,7 @@ def test_checks_sit_beside_their_fields():
     hints = typing.get_type_hints(CurriculumConfig, include_extras=True)
     assert Range(ge=0, le=2**16 - 1) in typing.get_args(hints["bg_epochs"])
     assert typing.get_args(typing.get_type_hints(NetworkConfig)["architecture"]) == (
-        "modular", "full")
+        "modular", "full", "recurrent")
     assert {f.name for f in dataclasses.fields(ExperimentConfig())} >= {"run", "sim"}
 
 

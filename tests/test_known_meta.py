@@ -21,10 +21,13 @@ def test_a_words_level_is_one_more_than_its_highest_defining_word():
     words = parse_lexicon({"basic": ["a", "B"], "filler_words": ["IS", "plus"],
                            "descriptions": ["ab is a plus b", "X [is] AB [plus] A",
                                             "Y B X", "Z is [Y] plus [b]"]}, "here")
-    assert words == {"A": (0, ()), "B": (0, ()), "AB": (1, ("A", "B")), "X": (2, ("AB", "A")),
-                     "Y": (3, ("B", "X")), "Z": (4, ("Y", "B"))}
-    default = parse_lexicon({"basic": ["A", "B"], "descriptions": ["C is A and B"]}, "here")
-    assert default["C"] == (1, ("A", "B"))
+    assert words == {"A": (0, (), False), "B": (0, (), False), "AB": (1, ("A", "B"), False),
+                     "X": (2, ("AB", "A"), False), "Y": (3, ("B", "X"), False),
+                     "Z": (4, ("Y", "B"), False)}
+    default = parse_lexicon({"basic": ["A", "B"], "descriptions": ["C is A and B",
+                                                                   "D is C [then] A"]}, "here")
+    assert default["C"] == (1, ("A", "B"), False)
+    assert default["D"] == (2, ("C", "A"), True)  # a sequence
 
 
 @pytest.mark.parametrize("text", ["C is A", "C is A and B and A", "C is A and D", "is A and B"])

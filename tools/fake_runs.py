@@ -78,7 +78,7 @@ class _Replication:
             goals[w][2 * m : 2 * m + 2] = sign * rng.uniform(0.4, 0.8, 2)
             targets[w][2 * m : 2 * m + 2] = sign * rng.uniform(0.6, 0.9, 2)
         for w in words:
-            level, parts = lexicon[w]
+            level, parts, _ = lexicon[w]
             if parts:
                 goals[w], targets[w] = np.zeros(8), self.rest.copy()
                 for m in range(4):
@@ -156,7 +156,7 @@ def write_fake_replication(path: Path, fake: FakeRun, index: int,
                     stage_words[i] for i in rng.permutation(len(stage_words))]
                 for trial, word in enumerate(order):
                     first = step
-                    level, parts = lexicon[word]
+                    level, parts, _ = lexicon[word]
                     unit = words.index(word)
                     lr = 0.0 if stage == "TEST" else (0.05 if stage == "BG" else 0.01)
                     blocks = []
