@@ -179,7 +179,8 @@ def _banner(op) -> str:
     cp = op.checkpoint
     return (f"talking to replication {cp.replication} at stage {cp.stage} ({op.source}): "
             f"{len(op.lexicon.words)} words, {op.free_units} free input units; {log}.\n"
-            "Type a word, a description (NEW is WORD and WORD) or :help.")
+            "Type a word, a description (NEW is WORD and WORD, or NEW is WORD then WORD) "
+            "or :help.")
 
 
 # ---------------------------------------------------------------------- readline

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.config.experiment import CurriculumConfig, ExperimentConfig
+from grounding.config.experiment import UINT16, CurriculumConfig, ExperimentConfig
 from grounding.core.config import ConfigError
 from grounding.core.names import STAGES, TEST, TRAINING_STAGES, Word
 
@@ -55,6 +55,12 @@ def load_lexicon(config: ExperimentConfig) -> Lexicon:
         raise ConfigError(f"the lexicon has {lexicon.input_units} input units but "
                           f"network.input_units is {config.network.input_units}")
     check_lexicon(lexicon)
+    longest = max((lexicon.action_steps(w, config.curriculum.steps_per_action)
+                   for w in lexicon.words), default=0)
+    if longest > UINT16:
+        raise ConfigError(f"the lexicon's longest sequence lasts {longest:,} control steps, more "
+                          f"than the log's step within an action holds ({UINT16:,}, a uint16): "
+                          "fewer curriculum.steps_per_action")
     steps = total_steps(lexicon, config.curriculum)
     if steps > MAX_STEPS:
         raise ConfigError(f"the curriculum makes {steps:,} control steps a replication, more "
@@ -111,13 +117,15 @@ def trials(lexicon: Lexicon, cfg: CurriculumConfig, rng: np.random.Generator):
 
 def steps_of(trial: Trial, lexicon: Lexicon, cfg: CurriculumConfig) -> int:
     """Control steps a trial logs: one action, or for a described word a recall per defining
-    word plus its training cycle(s)."""
+    word plus its training cycle(s) (a sequence word's: one, of both recalls' length)."""
     n = cfg.steps_per_action
+    own = lexicon.action_steps(trial.word, n)
     if trial.kind != "transfer":
-        return n
-    parts = len(lexicon.words[trial.word].parts)
-    cycles = 1 if cfg.transfer == "merge" else parts
-    return n * (parts + cycles)
+        return own
+    word = lexicon.words[trial.word]
+    recalls = sum(lexicon.action_steps(p, n) for p in word.parts)
+    cycles = 1 if cfg.transfer == "merge" or word.sequence else len(word.parts)
+    return recalls + cycles * own
 
 
 def steps_through(stage: str, lexicon: Lexicon, cfg: CurriculumConfig) -> int:

@@ -61,7 +61,7 @@ def step_fields(hidden_units: int = N_HIDDEN) -> tuple[Field, ...]:
         Field("stage", "uint8", 1, "0 BG, 1 HG1, 2 HG2, 3 TEST"),
         Field("epoch", "uint16", 1, "epoch within the stage, from 0 (TEST: 0)"),
         Field("trial", "uint16", 1, "trial within the epoch, from 0"),
-        Field("trial_step", "uint16", 1, "step within the action, 0..99"),
+        Field("trial_step", "uint16", 1, "step within the action, from 0"),
         Field("phase", "uint8", 1, "0 imitate, 1 recall, 2 transfer, 3 test"),
         Field("word", "uint8", 1,
               "input unit of the word heard (metadata 'words' maps it to a name)"),

@@ -25,6 +25,8 @@ HELP = """\
   WORD                      perform a known word, beside the demonstrator performing it too
   NEW is WORD and WORD      teach a new word from two known ones by grounding transfer
                             ("is" and "and" may be left out or bracketed: NEW [is] A [and] B)
+  NEW is WORD then WORD     teach a sequence: NEW's action is the first word's, then the
+                            second's (the 2012 follow-up's kind of word; docs/RECURRENT.md)
   :words                    the lexicon: each word's unit, level and definition
   :test [WORD ...]          perform every word (or those named) and tabulate the errors
   :teach WORD [EPOCHS]      more teaching epochs for a described word
@@ -179,7 +181,7 @@ def teaching_text(t: Teaching, tolerance: float, again: bool = False) -> str:
               else f"{t.epochs_done} epoch{'s' if t.epochs_done != 1 else ''}")
     what = ("with rehearsal of the other words" if t.rehearsed
             else f"on {w.name}'s own input weights")
-    lines = [f"{how} {w.name} ({w.level_name}, input unit {w.unit}) = {' and '.join(w.parts)}: "
+    lines = [f"{how} {w.name} ({w.level_name}, input unit {w.unit}) = {w.definition}: "
              f"{epochs}, {t.trials} trial{'s' if t.trials != 1 else ''} {what}, "
              f"{t.seconds:.1f} s"]
     if t.epochs_asked == 0:

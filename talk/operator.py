@@ -235,14 +235,16 @@ class Operator:
         for part in d.parts:
             word = self.lexicon.require(part)
             if word.name not in self.taught:
-                how = (f"teach it first: {word.name} is {' and '.join(word.parts)}"
+                how = (f"teach it first: {word.name} is {word.definition}"
                        if word.parts else "basic words are learned by imitation in a run's BG")
                 raise LexiconError(f"{word.name} has not been taught to this imitator yet "
                                    f"(checkpoint of stage {self.checkpoint.stage}), so it cannot "
                                    f"ground a new word; {how}")
         existing = self.lexicon.words.get(d.new)
         if existing is not None and existing.name not in self.taught:
-            if set(existing.parts) != set(d.parts):
+            same = (existing.parts == d.parts if d.sequence else
+                    set(existing.parts) == set(d.parts))
+            if not same or existing.sequence != d.sequence:
                 was = (f"as {existing.definition}" if existing.parts else "as a basic word")
                 raise LexiconError(f"{d.new} is in this run's lexicon {was}, not taught yet; "
                                    "describe it so, or choose another name")
@@ -308,7 +310,7 @@ class Operator:
         if not word.parts:
             raise OperatorError(f"{word.name} is a basic word: it is learned by imitation, "
                                 "not from a description")
-        self._check_description(Description(word.name, word.parts))
+        self._check_description(Description(word.name, word.parts, word.sequence))
         if epochs is not None and epochs < 0:
             raise OperatorError(f"epochs must be >= 0, got {epochs}")
         saved = self._snapshot()

@@ -39,6 +39,10 @@ RUNS = {
                                                         "hg2_epochs": 0}}},
     # the learning fixture (configs/presets/learning.toml): 5 words, all learned, in seconds
     "learning": {"preset": "learning", "overrides": {}},
+    # the recurrent network with proprioception, its basic words only (tests/test_talk_sequence)
+    "recurrent-bg": {"preset": "learning", "overrides": {
+        "network": {"architecture": "recurrent", "proprioception": True},
+        "curriculum": {"bg_epochs": BG_EPOCHS, "hg1_epochs": 0, "hg2_epochs": 0}}},
 }
 
 

@@ -71,3 +71,25 @@ def test_to_toml_round_trips(lex):
     lex.define(lex.parse("WAVE is ARMS_UP and MOVE_BACKWARD"))
     again = Lexicon.from_toml(lex.to_toml())
     assert again.words == lex.words
+
+
+def test_a_sequence_description_is_its_parts_in_turn():
+    from grounding.learner.lexicon import LexiconError
+
+    lex = Lexicon.load("sequences")
+    word = lex.words["PUSH_THEN_RETREAT"]
+    assert word.sequence and word.parts == ("PUSH_LEFT", "MOVE_BACKWARD") and word.level == 2
+    assert word.definition == "PUSH_LEFT then MOVE_BACKWARD"
+    assert lex.segments("PUSH_THEN_RETREAT") == [["CLOSE_LEFT_ARM", "MOVE_FORWARD"],
+                                                 ["MOVE_BACKWARD"]]
+    assert lex.segments("CARRY") == [["CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM", "MOVE_FORWARD"]]
+    assert lex.action_steps("PUSH_THEN_RETREAT", 100) == 200
+    assert lex.action_steps("CARRY", 100) == 100
+    d = lex.parse("BACK_AND_FORTH [is] MOVE_BACKWARD [then] MOVE_FORWARD")
+    assert d.sequence and not lex.parse("W is MOVE_BACKWARD and GRAB").sequence
+    twice = lex.define(lex.parse("AGAIN is PUSH_THEN_RETREAT then PUSH_THEN_RETREAT"))
+    assert lex.action_steps(twice.name, 100) == 400
+    with pytest.raises(LexiconError, match="is a sequence .* cannot be done at once"):
+        lex.define(lex.parse("BOTH is PUSH_THEN_RETREAT and ARMS_UP"))
+    back = Lexicon.from_toml(lex.to_toml())
+    assert back.words["AGAIN"].sequence and back.words["CARRY"].sequence is False
