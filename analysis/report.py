@@ -40,7 +40,8 @@ from .sections import Context
 from .source import Run, open_run
 
 STUDIES = (studies.hidden_at_test, studies.transfer_signature,
-           studies.categorical_perception, studies.pca, studies.module_activity)
+           studies.categorical_perception, studies.pca, studies.module_activity,
+           studies.hidden_trajectories)
 
 
 def default_out(run: Run) -> Path:

@@ -12,7 +12,7 @@ import polars as pl
 
 from grounding.core.names import level_name
 
-from . import categorical, hidden, modules, projection, signature
+from . import categorical, hidden, modules, projection, signature, trajectories
 from .document import Block, Figure, Heading, Para, Table
 from .sections import Context, and_list
 from .stats import fmt, plural
@@ -226,3 +226,50 @@ def module_activity(ctx: Context) -> list[Block]:
                               "per level (mean ± sd over replications)."),
             Para(f"A word uses on average {and_list(counts)} modules (mean ± sd over "
                  f"replications); the most driven module is {and_list(tops)}.")]
+
+
+def hidden_trajectories(ctx: Context) -> list[Block]:
+    """The recurrent network's studies (analysis/trajectories.py); none for a network whose
+    test actions carry one hidden pattern each."""
+    if ctx.meta.architecture != "recurrent":
+        return []
+    title = "Hidden trajectories at test (recurrent network)"
+    states = trajectories.test_states(ctx.data.run)
+    if not states.height:
+        return _no_test(title)
+    points, explained = trajectories.projected(states)
+    nearest = trajectories.nearest_parts(states, ctx.meta)
+    ctx.table("trajectory_points", points, "per replication, word and test step: the hidden "
+              "state on the replication's first two principal components")
+    blocks: list[Block] = [Heading(title, 3)]
+    path = trajectories.plot_trajectories(points, nearest, ctx.meta, ctx.figure(
+        "trajectories", "hidden trajectories at test, and each described word's nearest part"))
+    share = explained["explained"].to_list()
+    blocks += [Para("The recurrent network's output can change within an action, so each "
+                    "word's test action is a trajectory of hidden states. Each replication's "
+                    "states (every word, every step) are projected on their own first two "
+                    "principal components; for a described word, every step's state is "
+                    "compared with the nearest state of each defining word's test "
+                    "trajectory."),
+               Figure(path.name, "Left: test trajectories in the PCA plane. Right: for each "
+                                 "described word, which defining word's trajectory passes "
+                                 "nearest at every step."),
+               Para(f"The two components explain {100 * np.mean(share):.0f} % of the test "
+                    f"states' variance{_range(share, len(share))}.")]
+    if nearest.height:
+        table = trajectories.order_table(nearest, ctx.meta)
+        ctx.table("trajectory_parts", nearest, "per replication, described word and step: "
+                  "the distance to each part's nearest state, and the nearest part")
+        ctx.table("trajectory_order", table, "per described word: the share of steps "
+                  "nearest its first part, in order (sequences) and the mean distance")
+        rows = [[r["word_name"], f"{r['part_1']} {'then' if r['sequence'] else 'and'} "
+                 f"{r['part_2']}", f"{100 * r['near_1']:.0f} %",
+                 "–" if r["in_order"] is None else f"{100 * r['in_order']:.0f} %",
+                 f"{r['distance']:.3f}"] for r in table.iter_rows(named=True)]
+        over = plural(int(table["n_replications"].max()), "replication")
+        blocks.append(Table(["word", "definition", "steps nearest the first part",
+                             "steps in order (sequences)", "mean distance to the nearer part"],
+                            rows, f"Mean over {over}; a sequence is in order at a step of its "
+                            "first part's action when that step lies nearest the first part, "
+                            "and after it when nearest the second."))
+    return blocks

@@ -600,3 +600,9 @@ def test_a_single_logs_report_goes_beside_it():
     assert default_out(log) == Path("/runs/a/talk-003-report")
     folder = Run(path=Path("/runs/a"), is_folder=True, logs=[], meta=None)
     assert default_out(folder) == Path("/runs/a/report")
+
+
+def test_a_feed_forward_report_has_no_trajectory_study(known):
+    """The trajectories apply to the recurrent network alone (analysis/studies.py)."""
+    assert "Hidden trajectories at test" not in known["md"]
+    assert not (known["out"] / "trajectories.png").exists()

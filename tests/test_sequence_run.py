@@ -43,6 +43,15 @@ def test_a_sequence_words_long_action_flows_through_log_analysis_replay_and_expo
     assert scored["final"].to_list() == pytest.approx([words["REACH_AND_TAKE"]["final_rms"]],
                                                      abs=1e-6)  # float32 in the log
 
+    # the report's trajectory studies, there for the recurrent network
+    order = pl.read_parquet(folder / "report" / "trajectory_order.parquet")
+    seq = order.filter(pl.col("word_name") == "REACH_AND_TAKE").row(0, named=True)
+    assert seq["sequence"] and 0 <= seq["in_order"] <= 1
+    assert "Hidden trajectories at test (recurrent network)" in (
+        folder / "report" / "report.md").read_text()
+    parts = pl.read_parquet(folder / "report" / "trajectory_parts.parquet")
+    assert parts.filter(pl.col("word_name") == "REACH_AND_TAKE")["step"].max() == 2 * STEPS - 1
+
     # the replay holds every step of it, the export every row
     steps_in_replay, _ = Rrd(outcome.replay).column("/signals/posture_error",
                                                  "Scalars:scalars")
