@@ -65,9 +65,7 @@ class NetworkStep(NamedTuple):
         o = row[COL_OUT:COL_OUT + n]
         forward(self.w_in_t, self.b_h, self.w_out, self.b_o, self.links, self.n_links,
                 self.unit, row[COL_HIDDEN:COL_HIDDEN + self.b_h.size], o)
-        if self.mode == IMITATE:
-            imitation_target(o, now[COL_X:COL_X + n], now[COL_Y:COL_Y + n], self.alpha,
-                             self.beta, self.clamp, row[COL_TARGET:COL_TARGET + n])
+        imitate_into(self.mode, o, now, row, self.alpha, self.beta, self.clamp)
         return o
 
     def learn(self, t) -> None:
@@ -92,6 +90,16 @@ def observe_into(row, x, y) -> None:
         row[COL_X + i] = x[i]
         row[COL_Y + i] = y[i]
     row[COL_PE] = rms(row[COL_X:COL_X + n], row[COL_Y:COL_Y + n])
+
+
+@jit
+def imitate_into(mode, o, now, row, alpha, beta, clamp) -> None:
+    """Under the imitation rule, step ``row``'s target for output ``o`` from the angles the
+    robots have ``now`` (trace rows t and t + 1)."""
+    if mode == IMITATE:
+        n = o.size
+        imitation_target(o, now[COL_X:COL_X + n], now[COL_Y:COL_Y + n], alpha, beta, clamp,
+                         row[COL_TARGET:COL_TARGET + n])
 
 
 def teaching_mode(trace: np.ndarray, n: int, teacher, word_input: bool) -> int:

@@ -27,16 +27,17 @@ import numpy as np
 
 from grounding.sim.compiled import compiled_methods
 
-from .action import COL_HIDDEN, COL_OUT, COL_TARGET, COL_X, COL_Y
+from .action import COL_HIDDEN, COL_OUT, COL_TARGET, COL_Y
 from .controller import (
     IMITATE,
     NO_TEACHER,
     RECORDED_INPUT,
     NetworkController,
+    imitate_into,
     observe_into,
     teaching_mode,
 )
-from .kernels import backward_recurrent, forward_recurrent, imitation_target, jit
+from .kernels import backward_recurrent, forward_recurrent, jit
 
 
 class RecurrentStep(NamedTuple):
@@ -72,9 +73,7 @@ class RecurrentStep(NamedTuple):
                           now[COL_HIDDEN:COL_HIDDEN + m],
                           now[COL_Y:COL_Y + self.w_proprio.shape[1]],
                           row[COL_HIDDEN:COL_HIDDEN + m], o)
-        if self.mode == IMITATE:
-            imitation_target(o, now[COL_X:COL_X + n], now[COL_Y:COL_Y + n], self.alpha,
-                             self.beta, self.clamp, row[COL_TARGET:COL_TARGET + n])
+        imitate_into(self.mode, o, now, row, self.alpha, self.beta, self.clamp)
         return o
 
     def learn(self, t) -> None:
