@@ -50,6 +50,8 @@ QUICK_ARGS = {
     "bench_scan.py": ["--replications", "2", "--repeat", "1"],
     "bench_logging.py": ["--trials", "50", "--repeat", "1"],
     "bench_export.py": ["--repeat", "1"],
+    "bench_recurrent.py": ["--set", "curriculum.bg_epochs=5", "--set", "curriculum.hg1_epochs=5",
+                           "--set", "curriculum.hg2_epochs=5"],
 }
 
 
