@@ -248,9 +248,10 @@ def check_buildable(config: ExperimentConfig) -> ExperimentConfig:
             raise ConfigError(f"network.module_size must divide network.output_units "
                               f"({n.output_units}) into whole modules, got {n.module_size}")
         if n.hidden_units != n.output_units:
+            full = ("recurrent_outputs" if n.architecture == "recurrent" else "architecture")
             raise ConfigError(f"a modular network pairs each module's hidden units with its "
                               f"outputs: network.hidden_units must be {n.output_units}, got "
-                              f"{n.hidden_units} (or full output connections)")
+                              f"{n.hidden_units} (or network.{full} = \"full\")")
     if config.sim.force_program == "steady" and config.sim.wheel_program != "push":
         raise ConfigError(f"sim.force_program = \"steady\" gives every joint one constant force, "
                           f"so the wheels push (sim.wheel_program = \"push\"), got "
