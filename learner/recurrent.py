@@ -130,5 +130,7 @@ class RecurrentController(NetworkController):
 
 
 def controller_for(network, imitation) -> NetworkController:
-    """The controller of ``network``: the paper's, or the recurrent one."""
-    return (RecurrentController if network.recurrent else NetworkController)(network, imitation)
+    """The controller of ``network``: the paper's, or the recurrent one (a session without
+    a network, which only asks for the demonstrator's programs, gets the paper's)."""
+    recurrent = network is not None and network.recurrent
+    return (RecurrentController if recurrent else NetworkController)(network, imitation)

@@ -26,10 +26,10 @@ def test_lexicon_levels_follow_the_descriptions():
     import tomllib
 
     words = parse_lexicon(tomllib.loads(paper_lexicon_toml()), "paper")
-    assert words["CLOSE_LEFT_ARM"] == (0, ())
-    assert words["GRAB"] == (1, ("CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"))
-    assert words["CARRY"] == (2, ("GRAB", "MOVE_FORWARD"))
-    assert sum(level == 2 for level, _ in words.values()) == 3
+    assert words["CLOSE_LEFT_ARM"] == (0, (), False)
+    assert words["GRAB"] == (1, ("CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM"), False)
+    assert words["CARRY"] == (2, ("GRAB", "MOVE_FORWARD"), False)
+    assert sum(level == 2 for level, _, _ in words.values()) == 3
 
 
 def test_run_meta_from_the_logs(fake_run):
