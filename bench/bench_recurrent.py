@@ -7,7 +7,7 @@ Two processes, each one replication of the same config (the paper's curriculum b
 ``--set`` to change it) as the runner runs it in a worker (``experiment.runner.replicate``:
 the world, the network, every step logged to MCAP, the checkpoints), one with the paper's
 modular network and one with the recurrent one, take turns of S seconds on the host
-(bench/sliced.py): each process's time is the sum of its turns, so a slow spell of the shared
+(tools/sliced.py): each process's time is the sum of its turns, so a slow spell of the shared
 host is shared between the two, and their ratio comes from one run.  Each stops itself after
 its imports and a warm-up action (the kernels compiled and cached) and before its replication.
 The target is a ratio of at most 1.5.
@@ -21,7 +21,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sliced import last_json, run_sliced, stop_here
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))  # sliced
+from sliced import last_json, run_sliced, stop_here  # noqa: E402
 
 TARGET = 1.5
 
