@@ -234,5 +234,7 @@ def test_fig3_records_each_recalled_step_and_trains_towards_that_sequence(propri
     assert np.abs(np.diff(recall["output"], axis=0)).max() > 1e-4  # a sequence, not a copy
     assert np.all(recall["imitator_angles"] == recall["imitator_angles"][:1])
     assert np.all(recall["learning_rate"] == 0)
-    np.testing.assert_array_equal(train["target"], recall["output"])
+    taught = np.isfinite(train["target"])  # the outputs this cycle teaches (cycle_teaches)
+    assert taught.any()
+    np.testing.assert_array_equal(train["target"][taught], recall["output"][taught])
     assert not np.array_equal(s.net.weights().w_context, before.w_context)
