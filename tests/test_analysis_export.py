@@ -53,7 +53,7 @@ def _nan_share(frame: pl.DataFrame, column: str) -> float:
 @pytest.mark.parametrize("phase, nan", [
     ("imitate", ()),
     ("recall", ("target", "error", "posture_error", "joint_error")),
-    ("transfer", ()),
+    ("transfer", ("target", "error")),  # in part: the outputs a cycle does not teach
     ("test", ("target", "error")),
 ])
 def test_the_nan_contract_of_each_phase(logged_smoke, phase, nan):
@@ -64,6 +64,10 @@ def test_the_nan_contract_of_each_phase(logged_smoke, phase, nan):
               if t in (pl.Float32, pl.Float64) or (isinstance(t, pl.Array)
                                                     and t.inner == pl.Float32)]
     for column in floats:
+        if phase == "transfer" and column in nan:  # the outputs the cycles share out
+            values = steps[column].to_numpy()
+            assert np.isfinite(values).any() and np.isnan(values).any(), column
+            continue
         assert _nan_share(steps, column) == (1.0 if column in nan else 0.0), (phase, column)
     if phase in ("recall", "test"):
         assert (steps["learning_rate"] == 0).all()

@@ -407,9 +407,12 @@ def test_the_logged_error_is_target_minus_output(log):
 
 def test_a_target_exists_exactly_where_a_step_is_taught(log):
     s = log.steps
-    taught = np.isin(s["phase"], [PHASE["imitate"], PHASE["transfer"]])
-    assert np.array_equal(np.isfinite(s["target"]).all(axis=1), taught)
-    assert np.all(np.isnan(s["target"][~taught]))
+    imitate, transfer = s["phase"] == PHASE["imitate"], s["phase"] == PHASE["transfer"]
+    assert np.isfinite(s["target"][imitate]).all()
+    # a Fig. 3 cycle teaches the outputs its own word drives (curriculum.cycle_teaches =
+    # "driven"), the others are NaN: a transfer trial's cycles share its outputs out
+    assert np.isnan(s["target"][transfer]).any() and np.isfinite(s["target"][transfer]).any()
+    assert np.all(np.isnan(s["target"][~(imitate | transfer)]))
 
 
 def test_imitation_targets_follow_the_rule_from_the_logged_angles(log):
@@ -453,21 +456,22 @@ def test_stage_phase_and_word_codes_mean_what_the_schema_record_says(log):
 
 
 def test_the_cycle_names_the_defining_word_a_recall_belongs_to(log):
-    """Merge transfer (the default): one recall per defining word, cycle k for the
-    k-th of the word's parts, then one training cycle, cycle 0; every other step cycle 0."""
+    """Fig. 3's transfer (the default): per defining word, in order, a recall and a training
+    action, both cycle k for the k-th of the word's parts; every other step cycle 0."""
     steps = log.steps
     names = {w.unit: n for n, w in LEXICON.words.items()}
     for row in log.trials[log.trials["phase"] == PHASE["transfer"]]:
         s = steps[row["first_step"]:row["first_step"] + row["n_steps"]]
         parts = LEXICON.words[names[row["word"]]].parts
-        assert len(s) == (len(parts) + 1) * N
+        assert len(s) == 2 * len(parts) * N
         for k, part in enumerate(parts):
-            recall = s[k * N:(k + 1) * N]
+            recall, train = s[2 * k * N:(2 * k + 1) * N], s[(2 * k + 1) * N:(2 * k + 2) * N]
             assert np.all(recall["phase"] == PHASE["recall"])
             assert np.all(recall["word"] == LEXICON.words[part].unit)
-            assert np.all(recall["cycle"] == k)
-        assert np.all(s[len(parts) * N:]["cycle"] == 0)
-    assert np.all(steps["cycle"][steps["phase"] != PHASE["recall"]] == 0)
+            assert np.all(recall["cycle"] == k) and np.all(train["cycle"] == k)
+            assert np.all(train["phase"] == PHASE["transfer"])
+    fig3 = np.isin(steps["phase"], [PHASE["recall"], PHASE["transfer"]])
+    assert np.all(steps["cycle"][~fig3] == 0)
 
 
 def test_epochs_and_trial_indexes_count_from_zero_in_order(log):
@@ -509,9 +513,9 @@ def trials_of(lexicon, cur):
 def test_the_papers_schedule():
     """Section 3 with the paper's lexicon (8 basic, 5 first-order, 3 second-order words):
     BG 50 epochs x 8 trials, HG1 100 x 13 (5 new + 8 rehearsed), HG2 150 x 16 (rehearse_in_hg2),
-    the test 16; 100 steps an action, a merge transfer 2 recalls + 1 training action.  So a
-    replication logs 751,600 steps and steps the physics 411,600 times (a recall
-    does not move)."""
+    the test 16; 100 steps an action, a transfer (Fig. 3) a recall and a training action per
+    defining word.  So a replication logs 921,600 steps and steps the physics 581,600 times
+    (a recall does not move)."""
     cfg = load_config()
     lexicon = Lexicon.load(None)
     cur = cfg.curriculum
@@ -523,9 +527,9 @@ def test_the_papers_schedule():
     assert kinds == {("BG", "imitate"): 400, ("HG1", "imitate"): 800, ("HG1", "transfer"): 500,
                      ("HG2", "imitate"): 1200, ("HG2", "transfer"): 1200, ("TEST", "test"): 16}
     logged = [steps_of(t, lexicon, cur) for t in planned]
-    assert sum(logged) == total_steps(lexicon, cur) == 751_600
+    assert sum(logged) == total_steps(lexicon, cur) == 921_600
     moving = sum(n - (len(lexicon.words[t.word].parts) * 100 if t.kind == "transfer" else 0)
                  for t, n in zip(planned, logged, strict=True))
-    assert moving == 411_600
-    assert [steps_through(s, lexicon, cur) for s in STAGES] == [40_000, 270_000, 750_000,
-                                                                751_600]
+    assert moving == 581_600
+    assert [steps_through(s, lexicon, cur) for s in STAGES] == [40_000, 320_000, 920_000,
+                                                                921_600]

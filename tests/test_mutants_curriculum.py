@@ -21,7 +21,8 @@ from grounding.learner.lexicon import Lexicon
 TINY = Lexicon.load("tiny")
 PAPER = Lexicon.load(None)
 BASIC = {"CLOSE_LEFT_ARM", "CLOSE_RIGHT_ARM", "MOVE_FORWARD"}
-CFG = CurriculumConfig(steps_per_action=10, bg_epochs=2, hg1_epochs=3, hg2_epochs=4)
+CFG = CurriculumConfig(steps_per_action=10, bg_epochs=2, hg1_epochs=3, hg2_epochs=4,
+                       transfer="merge")
 
 
 def test_stage_words_in_lexicon_order():

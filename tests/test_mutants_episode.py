@@ -167,8 +167,9 @@ def test_a_transfer_trial_recalls_then_trains_on_the_recalled_outputs(world, mod
         assert set(block["cycle"]) == {cycle if mode == "sequential" else 0}
         assert np.all(block["learning_rate"] == np.float32(0.03))
         if mode == "sequential":
-            np.testing.assert_array_equal(block["target"],
-                                          recalls[cycle]["output"][:1].repeat(STEPS, 0))
+            taught = np.isfinite(block["target"])  # NaN: the other cycle's outputs
+            np.testing.assert_array_equal(block["target"][taught], recalls[cycle]["output"][:1]
+                                          .repeat(STEPS, 0)[taught])
     if mode == "merge":
         left, right = (recalled[p][1] for p in parts)
         pick = np.where(np.abs(left) >= np.abs(right), left, right)

@@ -173,8 +173,11 @@ def test_sequential_transfer_runs_one_cycle_per_defining_word_in_order(sequentia
             assert np.all(recall["word"] == UNIT[part]) and np.all(recall["cycle"] == cycle)
             assert np.all(train["phase"] == PHASE["transfer"])
             assert np.all(train["word"] == UNIT[word]) and np.all(train["cycle"] == cycle)
-            # the cycle is taught the output recalled for its own defining word
-            assert np.array_equal(train["target"], np.repeat(recall["output"][:1], n, 0))
+            # the cycle is taught the outputs recalled for its own defining word, where it
+            # teaches them (NaN: an output the other word's cycle teaches)
+            recalled = np.repeat(recall["output"][:1], n, 0)
+            taught = np.isfinite(train["target"])
+            assert np.array_equal(train["target"][taught], recalled[taught])
 
 
 def test_grounding_transfer_never_learns_from_the_demonstrator(monkeypatch):

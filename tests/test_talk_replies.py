@@ -195,8 +195,8 @@ def test_teaching_a_new_word_logs_its_epochs_and_performs_the_others(op):
     assert [p.word for p in t.before] == [p.word for p in t.retained]
     assert len(t.before) == 9 and "WAVE" not in [p.word for p in t.before]
     assert op.is_taught("WAVE") and op.epochs_logged == {"HG1": 2, "HG2": 0}
-    # a transfer trial: two recalls and the transfer, 8 steps each
-    assert op.step == 1234 + 8 * (9 + 2 * 3 + 1 + 9)
+    # a transfer trial (Fig. 3): a recall and a training action per defining word, 8 steps each
+    assert op.step == 1234 + 8 * (9 + 2 * 4 + 1 + 9)
     again = op.teach("wave", 1)
     assert again.epochs_done == 1 and op.epochs_logged["HG1"] == 3
     deep = op.describe(op.parse("HELLO is WAVE and GRAB"), epochs=1)
