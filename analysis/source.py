@@ -147,8 +147,9 @@ def open_run(path: str | Path, *, verify: bool = True) -> Run:
         paths, manifest = [path], None
     else:
         raise AnalysisError(f"{path}: no such file or folder")
-    # each finished log's CRCs are checked over all its bytes, ~0.1 s a paper log: in threads
-    # (zlib releases the GIL), the first bad log in order raising as it would in a loop
+    # each finished log's CRCs are checked over all its bytes, a cost that grows with the
+    # log: in threads (zlib releases the GIL), the first bad log in order raising as it
+    # would in a loop
     with ThreadPoolExecutor(min(len(paths), os.cpu_count() or 1)) as pool:
         checked = list(pool.map(check_log, paths, [verify] * len(paths)))
     if runfolder.claims_complete(manifest):

@@ -2,7 +2,7 @@
 
 rerun's own file sink (``RecordingStream.save``) writes from a thread of its own: on a full
 disk it logs to stderr, and then ``flush`` either raises a bare RuntimeError or hangs for good
-(2 runs in 5 hung here, at 0 % CPU); an interrupted replay leaves a partial file under its
+(at no CPU); an interrupted replay leaves a partial file under its
 final name, which ``rerun rrd verify`` accepts.  So rerun encodes into memory instead (a
 binary stream), and the bytes go through grounding.core.files when the recording is done: a
 temporary name beside the target, fsync, and a move into place that never replaces a file.
