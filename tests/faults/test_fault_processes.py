@@ -31,9 +31,14 @@ import pytest
 from fault_support import INJECT, TIMEOUT_S, grounding
 from test_fault_cases import fault_sweep  # noqa: F401  (the shared sweep, a fixture)
 
+from grounding.config.experiment import load_config
+from grounding.learner.curriculum import total_steps
+from grounding.learner.lexicon import Lexicon
 from grounding.logging.reader import read_log
 
 QUIET = ("--preset", "smoke", "--quiet", "--no-report", "--no-replay")
+# a smoke replication's logged steps, whatever the default transfer
+SMOKE_STEPS = total_steps(Lexicon.load(None), load_config(preset="smoke").curriculum)
 SWEEP = ("sweep", "--preset", "smoke", "--quiet", "--grid", "imitation.alpha=0.5",
          "--seeds", "2", "--jobs", "2", "--log", "steps")
 BOUND_S = 60  # a process still there after this is one that would never go
@@ -147,7 +152,7 @@ def test_a_second_sweep_is_refused_and_sigterm_to_the_group_stops_the_first(tmp_
     combination = out / "imitation.alpha=0.5"
     assert json.loads((combination / "manifest.json").read_text())["status"] == "interrupted"
     assert json.loads((out / "sweep.json").read_text())["status"] == "interrupted"
-    assert all(n < 2840 for n in _logs_closed(out))  # stopped part-way, each log whole
+    assert all(n < SMOKE_STEPS for n in _logs_closed(out))  # stopped part-way, each log whole
     assert not (out / ".grounding.lock").exists()
 
 
@@ -164,7 +169,7 @@ def test_sigkill_of_a_sweep_leaves_no_worker_and_the_sweep_resumes(tmp_path):
     again = grounding(*SWEEP, "--out", str(out))
     assert again.code == 0, again.stderr
     assert "2 tasks run, 0 already finished" in again.stdout
-    assert _logs_closed(out) == [2840, 2840]
+    assert _logs_closed(out) == [SMOKE_STEPS, SMOKE_STEPS]
 
 
 def test_sigterm_to_a_run_closes_every_log_and_exits_143(tmp_path):
