@@ -38,7 +38,8 @@ so; the compiled code is cached, and later runs start at once."""
 
 
 def run(args: argparse.Namespace) -> int:
-    from grounding.experiment.runner import outcome_lines, run
+    from grounding.experiment.outcome_text import outcome_lines
+    from grounding.experiment.runner import run
 
     config = common.load(args, replications=args.replications,
                          **{"run.report": False if args.no_report else None,

@@ -28,7 +28,7 @@ from grounding.core import files, lock, runfolder
 from grounding.core.body import BODY_RECORD, body_record
 from grounding.core.errors import GroundingError
 from grounding.core.files import WriteError
-from grounding.core.names import PAPER_FINAL_RMS, STAGES
+from grounding.core.names import STAGES
 from grounding.core.runfolder import RunFolder
 from grounding.core.signals import sigint_deferred
 from grounding.learner.checkpoint import Checkpoint
@@ -362,43 +362,3 @@ def _progress_bar(total: int, show: bool, n: int, jobs: int) -> TrainingBar:
         ("s" if jobs > 1 else "")
     return TrainingBar(total, show, f"{n} replication{'s' if n > 1 else ''} on {jobs} process"
                                     f"{'es' if jobs > 1 else ''}", waiting)
-
-
-# ---------------------------------------------------------------------- what it says
-def outcome_lines(outcome: RunOutcome) -> list[str]:
-    """What `grounding run` prints of a run: the errors per level beside the paper's, where
-    the run folder is, and the report and replay."""
-    s = outcome.summary
-    lines = [levels_table(s),
-             f"run folder: {outcome.run_dir} ({outcome.status}; {s['elapsed_s']:.0f} s, "
-             f"{s['steps_per_s']} steps/s)"]
-    if outcome.report is not None:
-        lines.append(f"report: {outcome.report / 'report.html'}  (and report.md)")
-    if "report" in outcome.skipped:
-        lines.append(f"report: skipped ({outcome.skipped['report']}); try: grounding analyze "
-                     f"{outcome.run_dir}")
-    if outcome.replay is not None:
-        lines.append(f"replay: {outcome.replay}  (open with: rerun {outcome.replay})")
-    if "replay" in outcome.skipped:
-        lines.append(f"replay: skipped ({outcome.skipped['replay']})")
-    return lines
-
-
-def levels_table(summary: dict) -> str:
-    levels = summary.get("levels", {})
-    if not levels:
-        return "no replication finished"
-    one = summary.get("replications_completed", 2) == 1  # no spread to show
-    rows = ["level  final RMS (rad)   average RMS (rad)   paper final"]
-    for name, m in levels.items():
-        f, a = m["final_rms"], m["average_rms"]
-        paper = PAPER_FINAL_RMS.get(name, float("nan"))
-        cells = [f"{v['mean']:.3f}" if one else f"{v['mean']:.3f} ± {v['sd']:.3f}"
-                 for v in (f, a)]
-        rows.append(f"{name:5s}  {cells[0]:16s}  {cells[1]:18s}  {paper:.2f}")
-    words = summary.get("words", {})
-    failed = [w for w, r in words.items() if r["success_rate"] < 1]
-    rows.append(f"words executed successfully in every replication: "
-                f"{len(words) - len(failed)}/{len(words)}"
-                + (f" (not: {', '.join(failed)})" if failed else ""))
-    return "\n".join(rows)

@@ -23,7 +23,7 @@ import polars as pl
 
 from grounding.analysis.sweep_table import sweep_report
 from grounding.core.names import PAPER_FINAL_RMS
-from grounding.experiment.runner import levels_table
+from grounding.experiment.outcome_text import levels_table
 
 # section 3, as quoted in the module docstring (the test's own copy, not the product's)
 PAPER = {"BG": 0.08, "HG1": 0.05, "HG2": 0.09}
