@@ -116,7 +116,7 @@ def _tracked(*suffixes: str) -> list[Path]:
 
 def test_nothing_refers_to_a_design_file_outside_the_repository():
     """What the code needs of its design is docs/ARCHITECTURE.md's and the README's."""
-    banned = "DESIGN"  # the notes' name, in any form ("DESIGN.md", "../shared/DESIGN.md")
+    banned = "DESIGN"  # the notes' name, with or without its suffix or a path before it
     found = [f"{p.relative_to(ROOT)}:{i}" for p in _tracked(".py", ".md", ".toml")
              if p != Path(__file__).resolve()
              for i, line in enumerate(p.read_text().splitlines(), 1) if banned in line]
