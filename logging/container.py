@@ -60,8 +60,9 @@ from mcap.records import (
 from grounding.core import files, lock
 from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
+from grounding.logging.chunk_lane import Lane
 from grounding.logging.errors import LogExistsError, LogWriteError
-from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, Compressor
+from grounding.logging.mcap_layout import MAGIC, Compressor
 from grounding.logging.message_records import Gather, Part
 
 
@@ -76,7 +77,6 @@ def _in_worker() -> bool:
 
 
 WORKER = "mcap-chunks"  # the background thread's name
-_MESSAGE = int(Opcode.MESSAGE)  # a plain int: numba types an IntEnum member slowly
 
 
 class McapContainer:
@@ -123,7 +123,7 @@ class McapContainer:
         self._message_count = 0
         self._start_time: int | None = None
         self._end_time = 0
-        self._lanes: dict[int, _Lane] = {}  # the open chunks, by channel
+        self._lanes: dict[int, Lane] = {}  # the open chunks, by channel
         self._append(MAGIC + _record(Header(profile=profile, library=library)))
 
     # -- records outside chunks -------------------------------------------------------------
@@ -226,11 +226,11 @@ class McapContainer:
             raise
         self._inflight = None
 
-    def _write_chunks(self, lanes: list[_Lane]) -> None:
+    def _write_chunks(self, lanes: list[Lane]) -> None:
         for lane in lanes:
             self._write_chunk(lane)
 
-    def _write_chunk(self, lane: _Lane) -> None:
+    def _write_chunk(self, lane: Lane) -> None:
         data = b"".join(lane.pending)
         compressed = self._compress(data)
         chunk = _record(
@@ -337,10 +337,10 @@ class McapContainer:
         )
         return body + footer + MAGIC
 
-    def _lane(self, channel_id: int) -> _Lane:
+    def _lane(self, channel_id: int) -> Lane:
         lane = self._lanes.get(channel_id)
         if lane is None:
-            lane = self._lanes[channel_id] = _Lane(channel_id)
+            lane = self._lanes[channel_id] = Lane(channel_id)
         return lane
 
     def _append(self, data: bytes) -> None:
@@ -374,37 +374,3 @@ class McapContainer:
     def _error(self, what: str, exc: OSError) -> LogWriteError:
         reason = exc.strerror or str(exc)  # pragma: no mutate (message text)
         return LogWriteError(f"{what} log {self.path}: {reason}")
-
-
-class _Lane:
-    """The open chunk of one channel: its Message records (blocks of them, in order), and per
-    block their log times and offsets in the chunk, for its Message Index."""
-
-    def __init__(self, channel_id: int):
-        self.channel_id = channel_id
-        self.pending: list[np.ndarray] = []
-        self.index: list[tuple[np.ndarray, np.ndarray]] = []
-        self.size = 0
-        self.start = 0
-        self.end = 0
-
-    def add(self, parts: list[Part], first: int) -> None:
-        """This channel's parts of one call, sequence numbers from ``first``."""
-        sources = [message_records.as_bytes(p.rows) for p in parts]
-        gathers = [p.gather or message_records.whole(src.shape[1])
-                   for p, src in zip(parts, sources, strict=True)]
-        # copies: the Message Index is built from them later, and the caller may reuse its own
-        times = [np.array(p.log_time, np.uint64) for p in parts]
-        sizes = [MESSAGE_HEADER + g.size for g in gathers]
-        offsets, total = message_records.file_order(times, sizes)
-        recs = np.zeros(total, np.uint8)
-        for src, g, t, off, size in zip(sources, gathers, times, offsets, sizes, strict=True):
-            message_records.pack_at(recs, off, size, _MESSAGE, self.channel_id, first, t, src,
-                                    g.spans, g.prefix)
-            first += len(t)
-            self.index.append((t, off + np.uint64(self.size)))
-        if not self.pending:
-            self.start = min(int(t[0]) for t in times)
-        self.end = max([self.end] + [int(t[-1]) for t in times])
-        self.pending.append(recs)
-        self.size += total
