@@ -162,7 +162,12 @@ def pytest_sessionfinish(session):
 
 # ------------------------------------------------------------------ which tests, in which order
 def _selected(nodeid: str, patterns: list[str]) -> bool:
-    return any(fnmatch.fnmatch(nodeid.split("::")[0], p) for p in patterns)
+    """A test file's glob selects its tests; a glob that starts with ``!`` and names tests
+    (``file::name*``) takes those out again."""
+    file = nodeid.split("::")[0]
+    chosen = any(fnmatch.fnmatch(file, p) for p in patterns if not p.startswith("!"))
+    return chosen and not any(fnmatch.fnmatch(nodeid, p[1:]) for p in patterns
+                              if p.startswith("!"))
 
 
 @pytest.hookimpl(tryfirst=True)

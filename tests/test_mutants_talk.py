@@ -107,3 +107,26 @@ def test_a_word_whose_name_ends_in_x_is_performed_by_its_name(run):
     with Operator.open(run, stage="HG1", epochs=0, log=False) as op:
         op.describe(op.parse("WAX is LIFT_LEFT_ARM and MOVE_BACKWARD"))
         assert op.command("[WAX]").word == op.command("wax").word == "WAX"
+
+
+def test_a_talk_logs_live_view_is_drawn_from_the_same_head_as_its_file(tmp_path):
+    """The live view builds its scene from the metadata the file's head holds: a session run
+    with another object size shows that object, not the paper's (a view given no metadata, or
+    another record, would draw the default box)."""
+    from grounding.learner.lexicon import Lexicon
+    from grounding.logging.rerun.scene import Scene
+    from grounding.sim.urdf import robot_urdf
+    from grounding.talk.log import TalkLog
+
+    urdf = robot_urdf()
+    size = [0.31, 0.47, 0.29]
+    log = TalkLog(tmp_path, urdf=urdf, config_toml=f"[sim]\nobject_size = {size}\n", run={},
+                  talk={}, live=f"save={tmp_path / 'live.rrd'}")
+    try:
+        sink = log.open(Lexicon.load(), 0)
+        assert sink is log._live
+        assert list(log._live.scene.object_size) == size
+        assert Scene.from_metadata(urdf, {}).object_size != log._live.scene.object_size
+        assert log._live.words == log._words(Lexicon.load())
+    finally:
+        log.close()
