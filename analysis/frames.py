@@ -104,9 +104,19 @@ class ReplicationFrames:
     note: str | None = None  # what the report should say about an unfinished log
 
 
+def needed_fields(columns: Iterable[str]) -> list[str]:
+    """The logged fields ``step_frame`` reads for ``columns``: KEYS, the logged columns, and
+    both robots' angles for a DERIVED one."""
+    columns = list(columns)
+    angles = ["demonstrator_angles", "imitator_angles"] if set(columns) & set(DERIVED) else []
+    return list(dict.fromkeys([*KEYS, *(c for c in columns if c not in DERIVED), *angles]))
+
+
 def load(run: Run, ref: LogRef, columns: Iterable[str] = ()) -> ReplicationFrames:
-    """One replication's frames; the decoded log is released before this returns."""
-    log = run.read(ref)
+    """One replication's frames; only the fields they need are decoded, and the log is
+    released before this returns."""
+    columns = list(columns)
+    log = run.read(ref, needed_fields(c for c in columns if c in STEP_FIELDS or c in DERIVED))
     return ReplicationFrames(ref.replication, step_frame(log, run.meta, ref.replication, columns),
                              trial_frame(log, run.meta, ref.replication), log.complete,
                              unfinished_note(log))

@@ -21,7 +21,7 @@ from grounding.core.body import OutputMap
 from grounding.core.names import SEQUENCE, STAGES, TRAINING_STAGES, Word, level_name, segments
 from grounding.core.shapes import shape_error
 from grounding.logging import schema
-from grounding.logging.writer import schema_words
+from grounding.logging.log_names import schema_words
 
 from .errors import AnalysisError
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,8 +26,8 @@ from grounding.core.runfolder import MANIFEST
 from grounding.logging import schema
 from grounding.logging.errors import IncompleteLogWarning
 from grounding.logging.integrity import Head, log_head
+from grounding.logging.log_names import schema_words
 from grounding.logging.reader import LogData, read_log
-from grounding.logging.writer import schema_words
 
 from .errors import AnalysisError
 from .meta import RunMeta, run_meta
@@ -59,12 +60,13 @@ class Run:
     def status(self) -> str:
         return str((self.manifest or {}).get("status", "unknown"))
 
-    def read(self, ref: LogRef) -> LogData:
-        """Decode one replication's log; an unfinished file is not warned about (``LogData``
-        says so, and ``unfinished_note`` words it for the report)."""
+    def read(self, ref: LogRef, fields: Iterable[str] | None = None) -> LogData:
+        """Decode one replication's log (``fields``: only these /step fields, as
+        ``read_log``); an unfinished file is not warned about (``LogData`` says so, and
+        ``unfinished_note`` words it for the report)."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IncompleteLogWarning)
-            log = read_log(ref.path, verify=self.verify)
+            log = read_log(ref.path, verify=self.verify, fields=fields)
         for w in caught:
             if not issubclass(w.category, IncompleteLogWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)

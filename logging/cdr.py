@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.logging.errors import LogFormatError
-from grounding.logging.message_records import Gather
 from grounding.logging.schema import (
     N_HIDDEN,
     SCHEMA_NAME,
@@ -135,6 +134,17 @@ def copy_fields(dst: np.ndarray, src: np.ndarray, layout: CdrLayout) -> None:
         return
     for name in layout.names:
         dst[name] = src[name]
+
+
+@dataclass(frozen=True)
+class Gather:
+    """How each payload of a block is assembled from its source row (message_records.py):
+    ``size`` bytes, ``prefix`` first, then ``spans`` rows of (source offset, payload offset,
+    bytes)."""
+
+    size: int
+    prefix: np.ndarray  # uint8
+    spans: np.ndarray  # (k, 3) int64
 
 
 def gather(layout: CdrLayout) -> Gather | None:

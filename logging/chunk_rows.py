@@ -9,7 +9,9 @@ them) over the whole buffer *is* the chunk's rows.  That layout is detected, nev
 length and channel to them before it hands out the view; a chunk that is anything else (a
 foreign writer's, with channels mixed and Schema and Channel records among the messages, or a
 damaged one) is walked by ``records.walk_chunk`` and its rows gathered into the same dtype
-(``gathered``), so every reader sees one kind of rows whichever way they were found.
+(``gathered``), so every reader sees one kind of rows whichever way they were found.  A
+reader's rows are then packed (``packed``: the layout's rows) or, where it asked for a few
+fields, only those (``selected`` per chunk, ``joined`` at the end).
 """
 
 from __future__ import annotations
@@ -85,3 +87,39 @@ def gathered(data, starts: np.ndarray, layout: cdr.CdrLayout) -> np.ndarray:
 def headers_ok(rows: np.ndarray) -> bool:
     """Every row's payload starts with the CDR little-endian header 00 01 00 00."""
     return bool((rows[_CDR_FIELD] == _CDR).all())
+
+
+def selected(rows: np.ndarray, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(the fields ``names`` of ``rows`` packed, their log times), copied: a reader that needs a
+    few fields keeps those and lets the decompressed chunk go at once (a paper replication's
+    steps are 300 MB whole, a third of that in the fields a report reads)."""
+    dtype = np.dtype([(n, rows.dtype.fields[n][0]) for n in names])
+    out = np.empty(len(rows), dtype)
+    for name in names:
+        out[name] = rows[name]
+    return out, np.array(rows["log_time"], np.uint64)
+
+
+def packed(blocks: list[np.ndarray], layout: cdr.CdrLayout) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``record_dtype(layout)``, block after block, as one array of the
+    layout's packed rows (copied a run of fields at a time: cdr.copy_fields) and their log
+    times."""
+    total = sum(len(b) for b in blocks)
+    rows = np.empty(total, layout.rows)
+    times = np.empty(total, np.uint64)
+    a = 0
+    for block in blocks:
+        cdr.copy_fields(rows[a : a + len(block)], block, layout)
+        times[a : a + len(block)] = block["log_time"]
+        a += len(block)
+    return rows, times
+
+
+def joined(parts: list[tuple[np.ndarray, np.ndarray]], layout: cdr.CdrLayout,
+           fields: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``selected``'s pieces as one array of the fields and one of log times."""
+    if not parts:
+        empty = np.empty(0, [(n, layout.rows.fields[n][0]) for n in fields])
+        return empty, np.zeros(0, np.uint64)
+    return (np.concatenate([rows for rows, _ in parts]),
+            np.concatenate([times for _, times in parts]))

@@ -41,10 +41,10 @@ from grounding.core import inputs
 from grounding.logging import integrity
 from grounding.logging.errors import LogFormatError
 from grounding.logging.integrity import FOOTER_SIZE
+from grounding.logging.log_names import STEP_TOPIC, TRIAL_TOPIC
 from grounding.logging.mcap_layout import MAGIC, RECORD_PREFIX
 from grounding.logging.reader import _Walk
 from grounding.logging.records import Records
-from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 PROBE_STEP = 16 << 10  # bytes of a chunk read at a time while probing it
 SPAN = 1 << 20  # bytes of Message records outside chunks read as one span

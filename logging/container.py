@@ -60,10 +60,11 @@ from mcap.records import (
 from grounding.core import files, lock
 from grounding.core.signals import sigint_deferred
 from grounding.logging import message_records
+from grounding.logging.cdr import Gather
 from grounding.logging.chunk_lane import Lane
 from grounding.logging.errors import LogExistsError, LogWriteError
 from grounding.logging.mcap_layout import MAGIC, Compressor
-from grounding.logging.message_records import Gather, Part
+from grounding.logging.message_records import Part
 
 
 def _record(rec) -> bytes:

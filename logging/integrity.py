@@ -31,9 +31,9 @@ from mcap.opcode import Opcode
 
 from grounding.core import inputs
 from grounding.logging.errors import LogFormatError
+from grounding.logging.log_names import SCHEMA_RECORD
 from grounding.logging.mcap_layout import MAGIC, RECORD_PREFIX
 from grounding.logging.records import Records, cut_before_metadata, metadata, string
-from grounding.logging.writer import SCHEMA_RECORD
 
 FOOTER_SIZE = RECORD_PREFIX + 20
 DATA_END_SIZE = RECORD_PREFIX + 4

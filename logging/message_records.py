@@ -27,6 +27,7 @@ import numba
 import numpy as np
 from mcap.opcode import Opcode
 
+from grounding.logging.cdr import Gather
 from grounding.logging.mcap_layout import MESSAGE_HEADER, RECORD_PREFIX, message_record_dtype
 
 # Not nogil: the kernel takes a µs, and a thread that lets go of the GIL waits to get it back
@@ -116,17 +117,6 @@ def goes_back(times, last) -> bool:
             return True
         prev = times[i]
     return False
-
-
-@dataclass(frozen=True)
-class Gather:
-    """How each payload of a block is assembled from its source row (see the module's text):
-    ``size`` bytes, ``prefix`` first, then ``spans`` rows of (source offset, payload offset,
-    bytes)."""
-
-    size: int
-    prefix: np.ndarray  # uint8
-    spans: np.ndarray  # (k, 3) int64
 
 
 @dataclass(frozen=True)

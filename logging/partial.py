@@ -24,10 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from grounding.logging import cdr
+from grounding.logging.chunk_rows import packed
 from grounding.logging.chunks import LogChunks, ScanStats
-from grounding.logging.reader import LogData, check_order, packed
+from grounding.logging.log_names import SCHEMA_RECORD, STEP_TOPIC, schema_words
+from grounding.logging.reader import LogData, check_order
 from grounding.logging.selective import KEY_BITS, TRIALS, KeyFilter, LogScan, Stream, keys
-from grounding.logging.writer import SCHEMA_RECORD, STEP_TOPIC, schema_words
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ def read_trials(path: str | os.PathLike, *, verify: bool = True,
             raise
     try:
         scan = LogScan(log, TRIALS)
-        trials, times = packed(log.path, list(scan.blocks(scan.plan(None))), cdr.TRIAL_LAYOUT)
+        trials, times = packed(list(scan.blocks(scan.plan(None))), cdr.TRIAL_LAYOUT)
     except BaseException:
         log.close()
         raise
@@ -91,7 +92,7 @@ def read_keys(opened: Opened, wanted: KeyRanges) -> LogData:
     scan = LogScan(log, Stream(STEP_TOPIC, walker.step_layout, "step"))
     blocks = [block[wanted.mask(keys(block))] for block in
               scan.blocks(scan.plan(wanted.filter()))]
-    steps, times = packed(log.path, blocks, walker.step_layout)
+    steps, times = packed(blocks, walker.step_layout)
     check_order(log.path, steps["step"], STEP_TOPIC, "step")
     for ref in [ref for ref in log.chunks if ref.holds(walker.robot_channel)][:1]:
         walker.rows_of(log.read(ref))  # the URDF: in the writer's first chunk

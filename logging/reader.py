@@ -26,6 +26,7 @@ import struct
 import traceback
 import warnings
 import zlib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,15 +38,15 @@ from grounding.core import inputs
 from grounding.logging import cdr, chunk_rows, schema
 from grounding.logging.errors import IncompleteLogWarning, LogFormatError
 from grounding.logging.integrity import Ending, checked_ending
-from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
-from grounding.logging.records import Records, cut_before_metadata, metadata, string, walk_chunk
-from grounding.logging.writer import (
+from grounding.logging.log_names import (
     ROBOT_TOPIC,
     SCHEMA_RECORD,
     STEP_TOPIC,
     TRIAL_TOPIC,
     schema_words,
 )
+from grounding.logging.mcap_layout import MAGIC, MESSAGE_HEADER, RECORD_PREFIX
+from grounding.logging.records import Records, cut_before_metadata, metadata, string, walk_chunk
 
 # What damaged bytes make the decoders raise (zstd, lz4, struct and numpy have no common base)
 _DAMAGE = (struct.error, ValueError, IndexError, OverflowError, RuntimeError, zstandard.ZstdError)
@@ -56,7 +57,8 @@ _u64 = struct.Struct("<Q").unpack_from
 
 @dataclass
 class LogData:
-    """One replication's log.  ``steps``/``trials`` are STEP_DTYPE/TRIAL_DTYPE rows."""
+    """One replication's log.  ``steps``/``trials`` are STEP_DTYPE/TRIAL_DTYPE rows (``steps``:
+    only the fields asked for, if ``read_log`` was given ``fields``)."""
 
     path: Path
     steps: np.ndarray
@@ -85,7 +87,8 @@ class _Walk:
         self.robot_channel = -1
         self.metadata: dict[str, dict[str, str]] = {}
         # the /step and /trial rows of each chunk (chunk_rows.record_dtype)
-        self.step_rows: list[np.ndarray] = []
+        self.step_rows: list = []  # record rows, or (selected rows, log times): read_log's fields
+        self.step_fields: tuple[str, ...] | None = None
         self.trial_rows: list[np.ndarray] = []
         self.urdf: str | None = None
         self.chunks = 0
@@ -180,7 +183,12 @@ class _Walk:
         if not chunk_rows.headers_ok(rows):
             raise self.fail(f"a {self.topic(channel)} payload lacks the CDR little-endian "
                             "header 00 01 00 00")
-        (self.step_rows if channel == self.step_channel else self.trial_rows).append(rows)
+        if channel != self.step_channel:
+            self.trial_rows.append(rows)
+        elif self.step_fields is None:
+            self.step_rows.append(rows)
+        else:
+            self.step_rows.append(chunk_rows.selected(rows, self.step_fields))
 
     def early_version_check(self) -> None:
         """The version, as soon as the metadata that holds it has been seen (this project's
@@ -261,22 +269,6 @@ class _Walk:
         self.check_version("" if records.complete else ending.why or records.why)
 
 
-def packed(path, blocks: list[np.ndarray], layout: cdr.CdrLayout) -> tuple[np.ndarray,
-                                                                         np.ndarray]:
-    """Rows of ``chunk_rows.record_dtype(layout)``, block after block, as one array of the
-    layout's packed rows (copied a run of fields at a time: cdr.copy_fields) and their log
-    times."""
-    total = sum(len(b) for b in blocks)
-    rows = np.empty(total, layout.rows)
-    times = np.empty(total, np.uint64)
-    a = 0
-    for block in blocks:
-        cdr.copy_fields(rows[a : a + len(block)], block, layout)
-        times[a : a + len(block)] = block["log_time"]
-        a += len(block)
-    return rows, times
-
-
 def check_order(path, values: np.ndarray, topic: str, field: str, last: int = -1) -> int:
     """A log's step (or trial) numbers, which only go up through a file (a duplicated or
     moved chunk is damage, not data); LogFormatError where one does not.  ``last``: the
@@ -304,13 +296,21 @@ def unfinished_note(path, end: Ending, read: str) -> str:
     return f"{path}: log was never finished ({end.why}; a killed run?): {read} ({checked})"
 
 
-def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
+def read_log(path: str | os.PathLike, *, verify: bool = True,
+             fields: Iterable[str] | None = None) -> LogData:
     """Read one log into arrays.  Warns (IncompleteLogWarning) and sets ``complete=False`` for a
     file that was never finished; raises LogFormatError for anything that is not a log of this
     schema version, or is damaged.  ``verify`` checks the CRCs (see the module's docstring);
     without it, damage is still caught where zstd's frame checksum or the parse catches it.
+    ``fields``: the /step fields to keep (``step`` always), in a packed dtype of their own;
+    every chunk is still read and checked.
     """
     path = Path(path)
+    if fields is not None:
+        fields = ("step", *(f for f in dict.fromkeys(fields) if f != "step"))
+        unknown = sorted(set(fields) - {f.name for f in schema.STEP_FIELDS})
+        if unknown:
+            raise ValueError(f"unknown step fields {unknown}")
     try:
         f = open(inputs.open_regular(path, "log"), "rb")  # noqa: SIM115
     except inputs.InputError as e:
@@ -323,6 +323,7 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
             walker = _Walk(path, verify_chunks=verify)
+            walker.step_fields = fields
             error = None
             try:
                 end = checked_ending(view, path, verify=verify)
@@ -343,9 +344,12 @@ def read_log(path: str | os.PathLike, *, verify: bool = True) -> LogData:
     if error is not None:
         raise error
 
-    steps, step_times = packed(path, walker.step_rows, walker.step_layout)
+    if fields is None:
+        steps, step_times = chunk_rows.packed(walker.step_rows, walker.step_layout)
+    else:
+        steps, step_times = chunk_rows.joined(walker.step_rows, walker.step_layout, fields)
     check_order(path, steps["step"], STEP_TOPIC, "step")
-    trials, trial_times = packed(path, walker.trial_rows, cdr.TRIAL_LAYOUT)
+    trials, trial_times = chunk_rows.packed(walker.trial_rows, cdr.TRIAL_LAYOUT)
     check_order(path, trials["first_step"], TRIAL_TOPIC, "first_step")
 
     try:

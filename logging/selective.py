@@ -36,9 +36,9 @@ import numpy as np
 from grounding.logging import cdr, chunk_rows
 from grounding.logging.chunks import ChunkRef, LogChunks
 from grounding.logging.errors import LogFormatError
+from grounding.logging.log_names import STEP_TOPIC, TRIAL_TOPIC
 from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.reader import check_order
-from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC
 
 KEY_BITS = 16  # epoch is a uint16
 INF = math.inf  # the upper bound of the last chunk's keys: unknown without reading it

@@ -12,7 +12,6 @@ Nothing here reads a clock or the environment, so identical calls give an identi
 from __future__ import annotations
 
 import os
-import re
 import weakref
 from collections.abc import Mapping
 from importlib.metadata import PackageNotFoundError, version
@@ -23,15 +22,16 @@ from grounding.core.names import LOG_LEVELS
 from grounding.logging import cdr, message_records, schema
 from grounding.logging.container import McapContainer
 from grounding.logging.errors import LogWriteError
+from grounding.logging.log_names import (
+    ROBOT_TOPIC,
+    SCHEMA_RECORD,
+    STEP_TOPIC,
+    STRING_SCHEMA,
+    TRIAL_TOPIC,
+)
 from grounding.logging.mcap_layout import MESSAGE_HEADER
 from grounding.logging.message_records import Part
 from grounding.logging.sink import NullSink, StepSink
-
-STEP_TOPIC = "/step"
-TRIAL_TOPIC = "/trial"
-ROBOT_TOPIC = "/robot_description"
-SCHEMA_RECORD = "schema"  # the metadata record this module writes itself
-STRING_SCHEMA = "std_msgs/msg/String"
 
 # Uncompressed bytes per chunk (of one channel: /step and /trial have chunks of their own, and
 # when one is full both are closed).  A killed run loses the chunks being filled and, while
@@ -67,24 +67,6 @@ def schema_metadata(words: list[str], hidden_units: int = schema.N_HIDDEN) -> di
     record.update({f"stage.{i}": s for i, s in enumerate(schema.STAGES)})
     record.update({f"phase.{i}": p for i, p in enumerate(schema.PHASES)})
     return record
-
-
-_COUNT = re.compile(r"[0-9]{1,3}")
-
-
-def schema_words(record: Mapping[str, str]) -> list[str]:
-    """The words a ``schema`` record names, by input unit ("" for a free unit), checked before
-    a reader uses them: ValueError saying what is wrong (a count that is not a number up to
-    256, a word named for two units)."""
-    count = record.get("n_words", "0")
-    if not isinstance(count, str) or not _COUNT.fullmatch(count) or int(count) > 256:
-        raise ValueError(f"says n_words = {count!r}, not a whole number up to 256")
-    words = [record.get(f"word.{i}", "") for i in range(int(count))]
-    named = [w for w in words if w]
-    twice = sorted({w for w in named if named.count(w) > 1})
-    if twice:
-        raise ValueError(f"names {', '.join(twice)} for more than one input unit")
-    return words
 
 
 def _check_metadata(metadata: Mapping[str, Mapping[str, str]]) -> None:

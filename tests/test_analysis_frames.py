@@ -58,6 +58,21 @@ def test_steps_of_all_replications_with_context_columns(fake_run):
     assert acting["posture_rms"].is_not_nan().all()
 
 
+def test_a_frame_read_of_some_fields_is_the_whole_reads_columns(fake_run):
+    """The frames decode only the fields their columns need (KEYS, the columns, both robots'
+    angles for a derived one), and hold the same values as the frame of the whole log."""
+    from grounding.analysis.frames import KEYS, needed_fields, step_frame
+
+    assert needed_fields(["output"]) == [*KEYS, "output"]
+    assert needed_fields(["max_joint_error", "hidden"]) == [
+        *KEYS, "hidden", "demonstrator_angles", "imitator_angles"]
+    run = open_run(fake_run)
+    columns = ["hidden", "output", "posture_rms", "max_joint_error"]
+    read = frames.load(run, run.logs[1], columns).steps
+    whole = step_frame(run.read(run.logs[1]), run.meta, 1, columns)
+    assert read.equals(whole) and read.height
+
+
 def test_trials_frame_and_single_log(fake_run):
     trials = frames.trials(fake_run)
     assert trials.height == 2 * len(frames.trials(fake_run / "rep-000.mcap"))

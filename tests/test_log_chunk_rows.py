@@ -199,3 +199,35 @@ def test_a_record_dtype_is_the_record_header_then_the_payloads_fields():
     assert dtype.fields["log_time"][1] == 15
     assert dtype.fields["step"][1] == 31 + cdr.STEP_LAYOUT.wire.fields["step"][1]
     assert set(cdr.STEP_LAYOUT.wire.names) < set(dtype.names)
+
+
+@pytest.mark.parametrize("walk", ["fast", "general"])
+def test_a_read_of_some_fields_holds_exactly_those_fields_of_every_step(tmp_path, monkeypatch,
+                                                                        walk):
+    """read_log(fields=...) keeps the fields asked for (``step`` always, first; a name given
+    twice once) from every chunk, equal to the whole read's, through either walk; a name that
+    is no /step field is refused before the file is read."""
+    path = tmp_path / "log.mcap"
+    write_fake_log(path, 40, chunk_size=30_000, noise=True)
+    whole = read_log(path)
+    if walk == "general":
+        monkeypatch.setattr(chunk_rows, "strided", lambda data, layouts: None)
+    some = read_log(path, fields=["hidden", "word", "hidden", "imitator_angles"])
+    assert some.steps.dtype.names == ("step", "hidden", "word", "imitator_angles")
+    for name in some.steps.dtype.names:
+        assert some.steps[name].tobytes() == whole.steps[name].tobytes()
+    assert (some.step_log_time_ns == whole.step_log_time_ns).all()
+    assert some.trials.tobytes() == whole.trials.tobytes()
+    assert some.chunks == whole.chunks > 5
+    with pytest.raises(ValueError, match=r"unknown step fields \['hiden'\]"):
+        read_log(tmp_path / "not-even-there.mcap", fields=["hiden"])
+
+
+def test_a_read_of_some_fields_of_a_log_without_steps_is_empty_of_those_fields(tmp_path):
+    from grounding.logging.writer import McapLogWriter
+
+    path = tmp_path / "log.mcap"
+    with McapLogWriter(path, urdf=FAKE_URDF, words=["A"], metadata={}):
+        pass
+    log = read_log(path, fields=["output"])
+    assert log.steps.dtype.names == ("step", "output") and len(log.steps) == 0

@@ -23,8 +23,9 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, DataEnd, Footer, Message, MessageIndex
 from mcap.stream_reader import StreamReader
 
+from grounding.logging.log_names import STEP_TOPIC, TRIAL_TOPIC
 from grounding.logging.reader import read_log
-from grounding.logging.writer import STEP_TOPIC, TRIAL_TOPIC, McapLogWriter
+from grounding.logging.writer import McapLogWriter
 
 
 @pytest.fixture(scope="module")
