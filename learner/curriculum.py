@@ -47,6 +47,15 @@ def check_lexicon(lexicon: Lexicon) -> None:
         raise ConfigError("the lexicon has no basic words to ground by imitation")
 
 
+def action_length_error(what: str, steps: int) -> str | None:
+    """Why an action of ``steps`` control steps cannot be logged (the log's step within an
+    action is a uint16), or None: for a lexicon's sequence and for one taught at the prompt."""
+    if steps <= UINT16:
+        return None
+    return (f"{what} lasts {steps:,} control steps, more than the log's step within an action "
+            f"holds ({UINT16:,}, a uint16)")
+
+
 def load_lexicon(config: ExperimentConfig) -> Lexicon:
     """The lexicon a config names (the paper's by default), checked against its network and
     against the curriculum's stages."""
@@ -57,10 +66,9 @@ def load_lexicon(config: ExperimentConfig) -> Lexicon:
     check_lexicon(lexicon)
     longest = max((lexicon.action_steps(w, config.curriculum.steps_per_action)
                    for w in lexicon.words), default=0)
-    if longest > UINT16:
-        raise ConfigError(f"the lexicon's longest sequence lasts {longest:,} control steps, more "
-                          f"than the log's step within an action holds ({UINT16:,}, a uint16): "
-                          "fewer curriculum.steps_per_action")
+    too_long = action_length_error("the lexicon's longest sequence", longest)
+    if too_long:
+        raise ConfigError(f"{too_long}: fewer curriculum.steps_per_action")
     steps = total_steps(lexicon, config.curriculum)
     if steps > MAX_STEPS:
         raise ConfigError(f"the curriculum makes {steps:,} control steps a replication, more "

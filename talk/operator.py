@@ -34,7 +34,7 @@ from grounding.core.names import STAGES, TEST, Word
 from grounding.core.runfolder import RunFolder
 from grounding.learner.action import ActionScore, TrialContext
 from grounding.learner.checkpoint import TALK_STAGE, Checkpoint, CheckpointError
-from grounding.learner.curriculum import steps_through, taught_through
+from grounding.learner.curriculum import action_length_error, steps_through, taught_through
 from grounding.learner.episode import Session, TrainingError
 from grounding.learner.lexicon import Command, Description, LexiconError
 from grounding.learner.replication import open_world, robot_description
@@ -240,6 +240,12 @@ class Operator:
                 raise LexiconError(f"{word.name} has not been taught to this imitator yet "
                                    f"(checkpoint of stage {self.checkpoint.stage}), so it cannot "
                                    f"ground a new word; {how}")
+        if d.sequence:  # its parts in turn: their steps add up
+            spa = self.config.curriculum.steps_per_action
+            too_long = action_length_error(d.new, sum(self.lexicon.action_steps(p, spa)
+                                                      for p in d.parts))
+            if too_long:
+                raise LexiconError(f"{too_long}: it cannot be logged")
         existing = self.lexicon.words.get(d.new)
         if existing is not None and existing.name not in self.taught:
             same = (existing.parts == d.parts if d.sequence else

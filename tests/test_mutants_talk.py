@@ -130,3 +130,28 @@ def test_a_talk_logs_live_view_is_drawn_from_the_same_head_as_its_file(tmp_path)
         assert log._live.words == log._words(Lexicon.load())
     finally:
         log.close()
+
+
+def test_a_sequence_taught_at_the_prompt_that_the_log_cannot_hold_is_refused(run):
+    """A sequence's parts in turn add up: past the log's step within an action (a uint16) the
+    description is refused before anything is taught, as a lexicon with such a sequence is."""
+    from dataclasses import replace
+
+    import pytest
+
+    from grounding.learner.lexicon import LexiconError
+    from grounding.talk.operator import Operator
+
+    with Operator.open(run, stage="HG1", epochs=0, log=False) as op:
+        before = dict(op.lexicon.words)
+        spa = 32_768  # two actions of it are one step past 65,535
+        op.config = replace(op.config, curriculum=replace(op.config.curriculum,
+                                                          steps_per_action=spa))
+        with pytest.raises(LexiconError, match=r"^TWICE lasts 65,536 control steps, more than "
+                                               r"the log's step within an action holds "
+                                               r"\(65,535, a uint16\): it cannot be logged$"):
+            op.describe(op.parse("TWICE is CLOSE_LEFT_ARM then CLOSE_RIGHT_ARM"))
+        assert op.lexicon.words == before
+        op.config = replace(op.config, curriculum=replace(op.config.curriculum,
+                                                          steps_per_action=spa - 1))
+        op._check_description(op.parse("TWICE is CLOSE_LEFT_ARM then CLOSE_RIGHT_ARM"))
