@@ -169,7 +169,8 @@ def _staged(path: Path, names: list[str]) -> str | None:
 
 
 def build_stage(pyproject: dict) -> None:
-    """mutants/: the package under grounding/, tests/, and pyproject.toml for mutmut."""
+    """mutants/: the package under grounding/, tests/, the tools/ the tests import (the
+    fakes), and pyproject.toml for mutmut."""
     mapping = pyproject["tool"]["setuptools"]["package-dir"]
     not_mutated = pyproject["tool"]["grounding"]["mutation"].get("not_mutated", [])
     folders = sorted(set(mapping.values()))
@@ -180,6 +181,7 @@ def build_stage(pyproject: dict) -> None:
         _sync_tree(ROOT / folder, STAGE / "grounding" / sub,
                    lambda path: _staged(path, not_mutated))
     _sync_tree(ROOT / "tests", STAGE / "tests")
+    _sync_tree(ROOT / "tools", STAGE / "tools")
     _sync_file(ROOT / "pyproject.toml", STAGE / "pyproject.toml",
                _serial((ROOT / "pyproject.toml").read_text()))
 
