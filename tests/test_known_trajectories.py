@@ -55,3 +55,95 @@ def test_the_projection_keeps_the_plane_of_most_variance():
     points, explained = trajectories.projected(_states())
     assert points.height == 5 * N and {"pc1", "pc2"} <= set(points.columns)
     assert explained["explained"][0] > 0.99  # the states lie in units 0 and 1
+
+
+def _frame(states: dict[tuple[int, str], np.ndarray], words=WORDS) -> pl.DataFrame:
+    """Rows of (replication, word) -> its states, step by step, in the order given."""
+    units = {w.name: w.unit for w in words}
+    rows = []
+    for (rep, name), h in states.items():
+        rows += [{"replication": rep, "word": units[name], "word_name": name, "trial_step": i,
+                  "hidden": list(map(float, row))} for i, row in enumerate(h)]
+    return pl.DataFrame(rows, schema_overrides={"hidden": pl.Array(pl.Float32, 8)})
+
+
+def _unit(i: int, scale: float = 1.0) -> np.ndarray:
+    v = np.zeros(8)
+    v[i] = scale
+    return v
+
+
+def test_each_replication_is_projected_on_its_own_centred_components():
+    """Replication 0: states on a line far from the origin, so PC1 is the position along it
+    about the line's mean (an uncentred fit would take the offset for PC1) and explains all;
+    replication 1: three orthogonal spreads of 8, 2 and 0.04 (sums of squares), so the plane
+    is units 0 and 1 and explains 10/10.04; replication 2: one state, nothing to explain."""
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    line = np.array([np.full(8, 5.0) + x * _unit(0) for x in t])
+    x, y, z = [-2, 2, 0, 0], [0, 0, -1, 1], [0.1, 0.1, -0.1, -0.1]
+    spread = np.array([_unit(0, a) + _unit(1, b) + _unit(2, c) for a, b, c in zip(x, y, z,
+                                                                                 strict=True)])
+    points, explained = trajectories.projected(_frame({(0, "A"): line, (1, "B"): spread,
+                                                       (2, "A"): np.full((1, 8), 0.3)}))
+    assert "hidden" not in points.columns and points["replication"].to_list() == [0] * 4 + \
+        [1] * 4 + [2]
+    rep = {r: points.filter(pl.col("replication") == r) for r in (0, 1, 2)}
+    np.testing.assert_allclose(np.abs(rep[0]["pc1"]), np.abs(t - 1.5), atol=1e-5)
+    np.testing.assert_allclose(rep[0]["pc2"], 0, atol=1e-5)
+    np.testing.assert_allclose(np.abs(rep[1]["pc1"]), np.abs(x), atol=1e-5)
+    np.testing.assert_allclose(np.abs(rep[1]["pc2"]), np.abs(y), atol=1e-5)
+    assert rep[2]["pc1"].to_list() == rep[2]["pc2"].to_list() == [0.0]
+    share = dict(zip(explained["replication"], explained["explained"], strict=True))
+    assert abs(share[0] - 1.0) < 1e-6 and abs(share[1] - 10 / 10.04) < 1e-6
+    assert share[2] == 0.0
+
+
+WORDS2 = (*WORDS, Word("TIE", 4, 1, ("A", "B")), Word("A_AND_C", 5, 1, ("A", "C")),
+          Word("C", 6, 0))
+
+
+def _meta2(steps: int) -> RunMeta:
+    return RunMeta({}, "", "", WORDS2, {"BG": 1, "HG1": 1, "HG2": 0, "TEST": 1}, steps,
+                   "merge", "recurrent", 2, 8, 0.1, {}, OutputMap.from_metadata({}))
+
+
+def test_nearest_parts_are_measured_within_each_replication_by_hand():
+    """One step per basic word: A at the origin, B at 4 on unit 0.  AB at 1 is 1 from A and 3
+    from B; TIE at 2 is as near both (the first part wins a tie); A_THEN_B's two steps (3 on
+    unit 0, then 0.5 on unit 1) are 3 and 1, then 0.5 and sqrt(16.25) away; A_AND_C, whose
+    part C was never tested, is left out.  Replication 1 swaps A and B, so AB is nearer B."""
+    base = {"A": np.zeros((1, 8)), "B": _unit(0, 4)[None], "AB": _unit(0, 1)[None],
+            "TIE": _unit(0, 2)[None], "A_THEN_B": np.array([_unit(0, 3), _unit(1, 0.5)]),
+            "A_AND_C": np.zeros((1, 8))}
+    states = {(0, k): v for k, v in base.items()}
+    states |= {(1, "A"): base["B"], (1, "B"): base["A"], (1, "AB"): base["AB"]}
+    nearest = trajectories.nearest_parts(_frame(states, WORDS2), _meta2(1))
+    rows = {(r["replication"], r["word_name"], r["step"]): r for r in nearest.iter_rows(named=True)}
+    assert set(rows) == {(0, "AB", 0), (0, "TIE", 0), (0, "A_THEN_B", 0), (0, "A_THEN_B", 1),
+                         (1, "AB", 0)}
+    got = {k: (round(r["distance_1"], 5), round(r["distance_2"], 5), r["nearest"])
+           for k, r in rows.items()}
+    assert got == {(0, "AB", 0): (1.0, 3.0, 1), (0, "TIE", 0): (2.0, 2.0, 1),
+                   (0, "A_THEN_B", 0): (3.0, 1.0, 2),
+                   (0, "A_THEN_B", 1): (0.5, round(np.sqrt(16.25), 5), 1),
+                   (1, "AB", 0): (3.0, 1.0, 2)}
+    r = rows[(0, "A_THEN_B", 1)]
+    assert (r["part_1"], r["part_2"], r["sequence"]) == ("A", "B", True)
+    assert rows[(0, "AB", 0)]["sequence"] is False
+
+
+def test_the_order_table_is_the_mean_over_replications_of_each_ones_shares():
+    """A_THEN_B lasts 2 x 2 steps (its first part's action is 2 steps): replication 0 has
+    its steps nearest 1, 1, 2, 2 (all in order), replication 1 nearest 2, 1, 2, 1 (steps 1
+    and 2 in order: half), so in order 0.75, near the first part (0.5 + 0.5) / 2; its mean
+    distance to the nearer part is the mean of the two replications' means."""
+    rows = []
+    for rep, nearest in ((0, [1, 1, 2, 2]), (1, [2, 1, 2, 1])):
+        for step, n in enumerate(nearest):
+            rows.append({"replication": rep, "word_name": "A_THEN_B", "sequence": True,
+                         "step": step, "part_1": "A", "part_2": "B",
+                         "distance_1": 1.0 + rep, "distance_2": 3.0 + step, "nearest": n})
+    table = trajectories.order_table(pl.DataFrame(rows), _meta2(2))
+    (row,) = table.iter_rows(named=True)
+    assert row["in_order"] == 0.75 and row["near_1"] == 0.5
+    assert row["distance"] == (1.0 + 2.0) / 2 and row["n_replications"] == 2
