@@ -147,3 +147,72 @@ def test_the_order_table_is_the_mean_over_replications_of_each_ones_shares():
     (row,) = table.iter_rows(named=True)
     assert row["in_order"] == 0.75 and row["near_1"] == 0.5
     assert row["distance"] == (1.0 + 2.0) / 2 and row["n_replications"] == 2
+
+
+def _section(monkeypatch, tmp_path, states: pl.DataFrame, architecture: str = "recurrent"):
+    """The report's trajectory section over ``states`` (as the scan of a run would give)."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from grounding.analysis import studies
+    from grounding.analysis.sections import Context
+
+    meta = replace(_meta(), architecture=architecture)
+    monkeypatch.setattr(trajectories, "test_states", lambda run: states)
+    ctx = Context(SimpleNamespace(run=SimpleNamespace(meta=meta)), tmp_path)
+    return studies.hidden_trajectories(ctx), ctx
+
+
+def test_the_reports_trajectory_section_says_what_the_constructed_states_give(monkeypatch,
+                                                                              tmp_path):
+    """Two replications of the hand-made states: the section names the share the plane
+    explains (all of it, in each) and tabulates, per described word, the shares and the mean
+    distance worked out in test_each_step_of_a_described_word_finds_its_nearest_part (AB: no
+    step nearest A, no order; A_THEN_B: 11 of 20 steps nearest A, 19 of 20 in order), over
+    2 replications; its tables are the studies' own frames."""
+    from grounding.analysis.document import Figure, Heading, Para, Table
+
+    one = _states()
+    states = pl.concat([one, one.with_columns(replication=pl.lit(1, dtype=one["replication"]
+                                                                 .dtype))])
+    blocks, ctx = _section(monkeypatch, tmp_path, states)
+    assert blocks[0] == Heading("Hidden trajectories at test (recurrent network)", 3)
+    assert any(isinstance(b, Figure) and b.path == "trajectories.png" for b in blocks)
+    assert (tmp_path / "trajectories.png").stat().st_size > 0
+    paras = [b.text for b in blocks if isinstance(b, Para)]
+    assert ("The two components explain 100 % of the test states' variance (range 100–100 % "
+            "over 2 replications).") in paras
+    (table,) = [b for b in blocks if isinstance(b, Table)]
+    assert table.header == ["word", "definition", "steps nearest the first part",
+                            "steps in order (sequences)", "mean distance to the nearer part"]
+    ab, seq = table.rows
+    assert ab[:4] == ["AB", "A and B", "0 %", "–"]
+    assert seq[:4] == ["A_THEN_B", "A then B", "55 %", "95 %"]
+    nearest = trajectories.nearest_parts(states, ctx.meta)
+    expected = trajectories.order_table(nearest, ctx.meta)
+    assert [float(r[4]) for r in table.rows] == [round(d, 3) for d in expected["distance"]]
+    assert table.caption.startswith("Mean over 2 replications; a sequence is in order")
+    saved = {name: pl.read_parquet(tmp_path / name) for name in
+             ("trajectory_points.parquet", "trajectory_parts.parquet",
+              "trajectory_order.parquet")}
+    assert saved["trajectory_parts.parquet"].equals(nearest)
+    assert saved["trajectory_order.parquet"].equals(expected)
+    assert saved["trajectory_points.parquet"].equals(trajectories.projected(states)[0])
+    assert set(ctx.files) == {*saved, "trajectories.png"}
+
+
+def test_the_trajectory_section_is_for_a_recurrent_run_with_test_states(monkeypatch, tmp_path):
+    """No section for the paper's network (its test actions carry one pattern each); for a
+    recurrent run whose logs reached no test, the section says so; with only basic words,
+    no table (nothing is described), one replication."""
+    from grounding.analysis.document import Para, Table
+
+    assert _section(monkeypatch, tmp_path, _states(), "modular")[0] == []
+    empty, _ = _section(monkeypatch, tmp_path, _states().clear())
+    assert [b.text for b in empty if isinstance(b, Para)] == [
+        "Not available: no replication with logged steps reached the test stage."]
+    basic = _states().filter(pl.col("word_name").is_in(["A", "B"]))
+    blocks, ctx = _section(monkeypatch, tmp_path, basic)
+    assert not [b for b in blocks if isinstance(b, Table)]
+    assert "(one replication)." in [b.text for b in blocks if isinstance(b, Para)][-1]
+    assert "trajectory_order.parquet" not in ctx.files
