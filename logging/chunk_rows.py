@@ -89,12 +89,16 @@ def headers_ok(rows: np.ndarray) -> bool:
     return bool((rows[_CDR_FIELD] == _CDR).all())
 
 
+def selected_dtype(dtype: np.dtype, names: tuple[str, ...]) -> np.dtype:
+    """The fields ``names`` of ``dtype`` (a layout's rows, or its records), packed."""
+    return np.dtype([(n, dtype.fields[n][0]) for n in names])
+
+
 def selected(rows: np.ndarray, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """(the fields ``names`` of ``rows`` packed, their log times), copied: a reader that needs a
     few fields keeps those and lets the decompressed chunk go at once (a paper replication's
     steps are 300 MB whole, a third of that in the fields a report reads)."""
-    dtype = np.dtype([(n, rows.dtype.fields[n][0]) for n in names])
-    out = np.empty(len(rows), dtype)
+    out = np.empty(len(rows), selected_dtype(rows.dtype, names))
     for name in names:
         out[name] = rows[name]
     return out, np.array(rows["log_time"], np.uint64)
@@ -119,7 +123,6 @@ def joined(parts: list[tuple[np.ndarray, np.ndarray]], layout: cdr.CdrLayout,
            fields: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """``selected``'s pieces as one array of the fields and one of log times."""
     if not parts:
-        empty = np.empty(0, [(n, layout.rows.fields[n][0]) for n in fields])
-        return empty, np.zeros(0, np.uint64)
+        return np.empty(0, selected_dtype(layout.rows, fields)), np.zeros(0, np.uint64)
     return (np.concatenate([rows for rows, _ in parts]),
             np.concatenate([times for _, times in parts]))
