@@ -40,9 +40,11 @@ def word_epochs(steps: pl.DataFrame) -> pl.DataFrame:
     keys = [*EPOCH_KEYS, "word", "level"]
     train = steps.filter(pl.col("stage") < STAGE_CODE["TEST"]).select(
         *keys, *[pl.col("hidden").arr.get(i).cast(pl.Float64).alias(h) for i, h in enumerate(H)])
-    dist = pl.sum_horizontal([(pl.col(h) - pl.col(h).mean().over(keys)) ** 2 for h in H]).sqrt()
-    return (train.with_columns(dist=dist).group_by(keys)
-            .agg(*[pl.col(h).mean() for h in H], within=pl.col("dist").mean(), n=pl.len())
+    # each state's distance to its group's centroid inside the group's aggregation: one
+    # grouping serves the centroids and the distances (not a window, ``.over``, per unit)
+    dist = pl.sum_horizontal([(pl.col(h) - pl.col(h).mean()) ** 2 for h in H]).sqrt()
+    return (train.group_by(keys)
+            .agg(*[pl.col(h).mean() for h in H], within=dist.mean(), n=pl.len())
             .sort(keys))
 
 

@@ -12,10 +12,12 @@ exception is a bug, and shows as one (a traceback).  Ctrl-C ends in exit status 
 from __future__ import annotations
 
 import argparse
+import atexit
 import errno
 import importlib
 import os
 import sys
+import threading
 import warnings
 
 from grounding.core import signals
@@ -131,5 +133,24 @@ def _warnings_as_lines(command: str) -> None:
     warnings.showwarning = show
 
 
+def entry() -> None:
+    """The console script: ``main``, then an exit without the interpreter's teardown.  By
+    then every output is closed and renamed into place, and the teardown (freeing each of
+    the thousand modules polars, matplotlib and numba bring, and the memory a read held) costs
+    about half a second, a tenth of a report's time.  The exit handlers still run (rerun's
+    and multiprocessing's among them); with any thread still alive, or a stream that cannot
+    be flushed, the exit is the interpreter's own."""
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except OSError:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    if threading.active_count() == 1:
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -11,12 +11,13 @@ foreign writer's, with channels mixed and Schema and Channel records among the m
 damaged one) is walked by ``records.walk_chunk`` and its rows gathered into the same dtype
 (``gathered``), so every reader sees one kind of rows whichever way they were found.  A
 reader's rows are then packed (``packed``: the layout's rows) or, where it asked for a few
-fields, only those (``selected`` per chunk, ``joined`` at the end).
+fields, only those, written into one array as each chunk is read (``Selection``).
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import struct
 
 import numpy as np
@@ -30,6 +31,8 @@ _u16 = struct.Struct("<H").unpack_from
 _u64 = struct.Struct("<Q").unpack_from
 _CDR = np.frombuffer(cdr.ENCAPSULATION, np.uint8)
 _CDR_FIELD = cdr.HEADER_FIELD
+# A Selection never reserves more than the machine's memory: more rows could not be read anyway
+_MEMORY = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
 @functools.cache
@@ -94,14 +97,46 @@ def selected_dtype(dtype: np.dtype, names: tuple[str, ...]) -> np.dtype:
     return np.dtype([(n, dtype.fields[n][0]) for n in names])
 
 
-def selected(rows: np.ndarray, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(the fields ``names`` of ``rows`` packed, their log times), copied: a reader that needs a
-    few fields keeps those and lets the decompressed chunk go at once (a paper replication's
-    steps are 300 MB whole, a third of that in the fields a report reads)."""
-    out = np.empty(len(rows), selected_dtype(rows.dtype, names))
-    for name in names:
-        out[name] = rows[name]
-    return out, np.array(rows["log_time"], np.uint64)
+class Selection:
+    """The fields ``names`` of a file's /step rows, chunk after chunk, in one array, and their
+    log times.  The array is sized once, at the first rows, for ``room`` bytes of Message
+    records (what the file's chunks decompress to: no more rows can come from them), and
+    grows only for rows from elsewhere (messages outside chunks).  A paper replication's
+    fields are ~130 MB: written into place they are written once, where pieces kept per chunk
+    and joined at the end were written twice, and touching fresh memory is the larger part of
+    a read's time.  The rows of the room left over are never touched, so never paged in."""
+
+    def __init__(self, names: tuple[str, ...], room: int):
+        self.names = names
+        self.room = room
+        self.rows: np.ndarray | None = None
+        self.times = np.zeros(0, np.uint64)
+        self.n = 0
+
+    def add(self, rows: np.ndarray) -> None:
+        """Copy ``rows``' fields (record or layout rows) after those added before."""
+        if self.rows is None:
+            self.rows = np.empty(0, selected_dtype(rows.dtype, self.names))
+            self._reserve(min(self.room, _MEMORY) // rows.dtype.itemsize)
+        end = self.n + len(rows)
+        if end > len(self.rows):
+            self._reserve(max(end, 2 * len(self.rows)))
+        out = self.rows[self.n : end]
+        for name in self.names:
+            out[name] = rows[name]
+        self.times[self.n : end] = rows["log_time"]
+        self.n = end
+
+    def _reserve(self, capacity: int) -> None:
+        rows, times = np.empty(capacity, self.rows.dtype), np.empty(capacity, np.uint64)
+        rows[: self.n], times[: self.n] = self.rows[: self.n], self.times[: self.n]
+        self.rows, self.times = rows, times
+
+    def result(self, layout: cdr.CdrLayout) -> tuple[np.ndarray, np.ndarray]:
+        """The rows added (of ``layout``'s fields ``names`` when none was) and their times."""
+        if self.rows is None:
+            return np.empty(0, selected_dtype(layout.rows, self.names)), np.zeros(0, np.uint64)
+        return self.rows[: self.n], self.times[: self.n]
 
 
 def packed(blocks: list[np.ndarray], layout: cdr.CdrLayout) -> tuple[np.ndarray, np.ndarray]:
@@ -117,12 +152,3 @@ def packed(blocks: list[np.ndarray], layout: cdr.CdrLayout) -> tuple[np.ndarray,
         times[a : a + len(block)] = block["log_time"]
         a += len(block)
     return rows, times
-
-
-def joined(parts: list[tuple[np.ndarray, np.ndarray]], layout: cdr.CdrLayout,
-           fields: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """``selected``'s pieces as one array of the fields and one of log times."""
-    if not parts:
-        return np.empty(0, selected_dtype(layout.rows, fields)), np.zeros(0, np.uint64)
-    return (np.concatenate([rows for rows, _ in parts]),
-            np.concatenate([times for _, times in parts]))

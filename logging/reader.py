@@ -87,8 +87,8 @@ class _Walk:
         self.robot_channel = -1
         self.metadata: dict[str, dict[str, str]] = {}
         # the /step and /trial rows of each chunk (chunk_rows.record_dtype)
-        self.step_rows: list = []  # record rows, or (selected rows, log times): read_log's fields
-        self.step_fields: tuple[str, ...] | None = None
+        self.step_rows: list = []  # record rows (the whole read)
+        self.selection: chunk_rows.Selection | None = None  # or only read_log's fields
         self.trial_rows: list[np.ndarray] = []
         self.urdf: str | None = None
         self.chunks = 0
@@ -185,10 +185,10 @@ class _Walk:
                             "header 00 01 00 00")
         if channel != self.step_channel:
             self.trial_rows.append(rows)
-        elif self.step_fields is None:
+        elif self.selection is None:
             self.step_rows.append(rows)
         else:
-            self.step_rows.append(chunk_rows.selected(rows, self.step_fields))
+            self.selection.add(rows)
 
     def early_version_check(self) -> None:
         """The version, as soon as the metadata that holds it has been seen (this project's
@@ -269,6 +269,15 @@ class _Walk:
         self.check_version("" if records.complete else ending.why or records.why)
 
 
+def chunk_room(buf) -> int:
+    """The bytes a file's chunks say they decompress to: room for every row they can hold."""
+    room = 0
+    for op, body, _ in Records(buf):
+        if op == Opcode.CHUNK:
+            room += _u64(buf, body + 16)[0]
+    return room
+
+
 def check_order(path, values: np.ndarray, topic: str, field: str, last: int = -1) -> int:
     """A log's step (or trial) numbers, which only go up through a file (a duplicated or
     moved chunk is damage, not data); LogFormatError where one does not.  ``last``: the
@@ -323,7 +332,8 @@ def read_log(path: str | os.PathLike, *, verify: bool = True,
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
             walker = _Walk(path, verify_chunks=verify)
-            walker.step_fields = fields
+            if fields is not None:
+                walker.selection = chunk_rows.Selection(fields, chunk_room(view))
             error = None
             try:
                 end = checked_ending(view, path, verify=verify)
@@ -347,7 +357,7 @@ def read_log(path: str | os.PathLike, *, verify: bool = True,
     if fields is None:
         steps, step_times = chunk_rows.packed(walker.step_rows, walker.step_layout)
     else:
-        steps, step_times = chunk_rows.joined(walker.step_rows, walker.step_layout, fields)
+        steps, step_times = walker.selection.result(walker.step_layout)
     check_order(path, steps["step"], STEP_TOPIC, "step")
     trials, trial_times = chunk_rows.packed(walker.trial_rows, cdr.TRIAL_LAYOUT)
     check_order(path, trials["first_step"], TRIAL_TOPIC, "first_step")

@@ -231,3 +231,55 @@ def test_a_read_of_some_fields_of_a_log_without_steps_is_empty_of_those_fields(t
         pass
     log = read_log(path, fields=["output"])
     assert log.steps.dtype.names == ("step", "output") and len(log.steps) == 0
+
+
+@pytest.mark.parametrize("room_rows", [0, 1, 7, 100])
+def test_a_selection_holds_every_row_added_whatever_room_it_was_given(room_rows):
+    """``Selection`` is sized for ``room`` bytes of records and grows for rows past them (a
+    foreign log's messages outside chunks): the rows come out in order, fields and log times
+    equal to the records', and the room left over is not part of them."""
+    rng = np.random.default_rng(3)
+    dtype = chunk_rows.record_dtype(cdr.STEP_LAYOUT)
+    blocks = []
+    for n in (5, 3, 0, 9):
+        block = np.zeros(n, dtype)
+        block["step"] = rng.integers(0, 1 << 30, n)
+        block["hidden"] = rng.random((n, schema.N_HIDDEN))
+        block["log_time"] = rng.integers(0, 1 << 60, n, dtype=np.uint64)
+        blocks.append(block)
+    selection = chunk_rows.Selection(("step", "hidden"), room_rows * dtype.itemsize)
+    for block in blocks:
+        selection.add(block)
+    rows, times = selection.result(cdr.STEP_LAYOUT)
+    whole = np.concatenate(blocks)
+    assert len(rows) == len(times) == 17
+    assert rows.dtype.names == ("step", "hidden")
+    assert rows["step"].tobytes() == whole["step"].tobytes()
+    assert rows["hidden"].tobytes() == whole["hidden"].tobytes()
+    assert times.tobytes() == whole["log_time"].tobytes()
+
+
+def test_a_read_of_some_fields_is_sized_by_the_chunks_it_reads(tmp_path, monkeypatch):
+    """The room is what the file's chunks decompress to (the mcap library's chunk index says
+    the same): every /step row of a log fits in it, so the read writes them in place."""
+    from mcap.reader import make_reader
+
+    from grounding.logging.reader import chunk_room
+
+    path = tmp_path / "log.mcap"
+    steps, _ = write_fake_log(path, 40, chunk_size=30_000, noise=True)
+    with open(path, "rb") as f:
+        index = make_reader(f).get_summary().chunk_indexes
+    assert chunk_room(path.read_bytes()) == sum(c.uncompressed_size for c in index)
+    grown = []
+    original = chunk_rows.Selection._reserve
+
+    def reserve(self, capacity):
+        grown.append(capacity)
+        original(self, capacity)
+
+    monkeypatch.setattr(chunk_rows.Selection, "_reserve", reserve)
+    some = read_log(path, fields=["output"])
+    record = chunk_rows.record_dtype(cdr.STEP_LAYOUT).itemsize
+    assert grown == [chunk_room(path.read_bytes()) // record]
+    assert grown[0] >= len(steps) == len(some.steps)
