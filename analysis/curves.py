@@ -65,10 +65,12 @@ def check_trials(scored: pl.DataFrame, trials: pl.DataFrame) -> dict[str, float 
 
 
 def per_level(scored: pl.DataFrame) -> pl.DataFrame:
-    """Per replication, epoch and level: the mean over the level's words (Fig. 4's unit)."""
-    return (scored.group_by("replication", "stage", "global_epoch", "level")
+    """Per replication, epoch and level: the mean over the level's words (Fig. 4's unit), in
+    that order (a group_by's rows come in any, and Fig. 4 draws its dots in row order)."""
+    keys = ["replication", "stage", "global_epoch", "level"]
+    return (scored.group_by(keys)
             .agg(pl.col("final").mean(), pl.col("average").mean(),
-                 n_words=pl.col("word").n_unique()))
+                 n_words=pl.col("word").n_unique()).sort(keys))
 
 
 def level_curves(scored: pl.DataFrame) -> pl.DataFrame:

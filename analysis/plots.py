@@ -205,6 +205,23 @@ def save(fig, path: Path) -> Path:
     return path
 
 
+# ``save`` as this module defines it: a process whose ``save`` was replaced (the tests' undrawn
+# reports) keeps its figures to itself (analysis/parallel.py draws only with this one)
+DRAWING_SAVE = save
+
+
+def warm() -> None:
+    """Draw a small figure with text, and throw it away: the renderer and the fonts are loaded
+    before the first figure anyone waits for."""
+    import io
+
+    fig, ax = plt.subplots(figsize=(1, 1))
+    ax.set_title("warm")
+    ax.plot([0, 1])
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    plt.close(fig)
+
+
 def patch(colour: str, label: str):
     """A legend entry for bars whose drawn colours vary (pale, per level)."""
     from matplotlib.patches import Patch

@@ -13,6 +13,7 @@ and why.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,7 +22,7 @@ from grounding.core.files import check_new_folder, new_folder
 from grounding.core.names import TRAINING_STAGES
 from grounding.core.runfolder import REPORT
 
-from . import excess, model, sections, studies
+from . import excess, model, plots, sections, studies
 from .collect import collect
 from .document import (
     Block,
@@ -36,6 +37,7 @@ from .document import (
     to_markdown,
 )
 from .errors import AnalysisError
+from .parallel import Part, SecondProcess, run_part
 from .sections import Context
 from .source import Run, open_run
 
@@ -135,7 +137,7 @@ Progress = Callable[[int, int, str], None]  # (parts done, parts in all, what is
 
 def report_parts(run: Run) -> int:
     """How many parts ``write_report`` reports progress in: a log each, then each section."""
-    return len(run.logs) + len(SECTIONS) + len(STUDIES) + 1
+    return len(run.logs) + len(SECTIONS) + len(PARTS) + 1
 
 
 def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
@@ -145,7 +147,9 @@ def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
     folder, which must not exist (a report is never overwritten): it is written under a
     temporary name beside it and appears whole.  Raises AnalysisError for input that is not a
     readable run; ``verify`` checks the logs' CRCs.  ``progress(done, total, what)`` is called
-    as each log is read and each section drawn (``report_parts`` of them)."""
+    as each log is read and each section drawn (``report_parts`` of them).  ``workers``:
+    processes (default: one per core, at most 2) reading the logs and then writing the parts
+    (analysis/parallel.py); 1 = all in this process."""
     started = time.perf_counter()
     run = open_run(run_dir, verify=verify)
     out = Path(out_dir) if out_dir is not None else default_out(run)
@@ -157,21 +161,41 @@ def write_report(run_dir: str | Path, out_dir: str | Path | None = None, *,
         if progress is not None:
             progress(done[0], total, what)
 
-    if progress is not None:
-        progress(0, total, "reading the logs")
-    data = collect(run, workers=workers, on_log=lambda: step("reading the logs"))
-    if not any(p.scored.height or p.n_steps for p in data.partials):
-        raise AnalysisError(f"{run.path}: nothing to analyse, the logs hold no steps and no "
-                            "trials (killed before the first chunk was written?)")
-    with new_folder(out, "report") as tmp:
-        _write(run, data, tmp, started, step)
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1)
+    second = SecondProcess() if workers > 1 and plots.save is plots.DRAWING_SAVE else None
+    try:
+        if progress is not None:
+            progress(0, total, "reading the logs")
+        data = collect(run, workers=min(workers, len(run.logs)),
+                       on_log=lambda: step("reading the logs"))
+        if not any(p.scored.height or p.n_steps for p in data.partials):
+            raise AnalysisError(f"{run.path}: nothing to analyse, the logs hold no steps and "
+                                "no trials (killed before the first chunk was written?)")
+        with new_folder(out, "report") as tmp:
+            _write(run, data, tmp, started, step, second)
+    finally:
+        if second is not None:
+            second.close()
     return out
 
 
-SECTIONS = ("the verdict and Fig. 4", "each word", "the transfer excess", "the training curves")
+SECTIONS = ("the verdict and Fig. 4", "each word")
+# The parts after them, in the report's order: (what the progress says, the part)
+PARTS: tuple[tuple[str, Part], ...] = (
+    ("the transfer excess", excess.section),
+    ("the training curves", sections.training_curves),
+    *((study.__name__.replace("_", " "), study) for study in STUDIES),
+)
+# The parts a second process writes: about half of a paper replication's drawing
+SECOND = (sections.training_curves, studies.categorical_perception, studies.pca)
 
 
-def _write(run: Run, data, out: Path, started: float, step: Callable[[str], None]) -> None:
+def _write(run: Run, data, out: Path, started: float, step: Callable[[str], None],
+           second: SecondProcess | None) -> None:
+    theirs = SECOND if second is not None else ()
+    if second is not None:
+        second.start(list(theirs), data, out)
     ctx = Context(data, out)
     results = sections.test_results(ctx)
     lead: list[Block] = sections.verdict(ctx, results) + sections.paper(ctx, results)
@@ -179,14 +203,22 @@ def _write(run: Run, data, out: Path, started: float, step: Callable[[str], None
     body: list[Block] = [Heading("Contents"), Contents()]
     body += sections.word_errors(ctx, results)
     step(SECTIONS[1])
-    body += excess.section(ctx)
-    step(SECTIONS[2])
-    body += sections.training_curves(ctx)
-    step(SECTIONS[3])
-    body.append(Heading("Hidden-unit studies"))
-    for study in STUDIES:
-        body += study(ctx)
-        step(study.__name__.replace("_", " "))
+    written = {}
+    for what, part in PARTS:
+        if part not in theirs:
+            written[part] = run_part(part, data, out)
+            step(what)
+    if second is not None:
+        written.update(zip(theirs, second.results(), strict=True))
+        for what, part in PARTS:
+            if part in theirs:
+                step(what)
+    for _, part in PARTS:
+        if part is STUDIES[0]:
+            body.append(Heading("Hidden-unit studies"))
+        blocks, files = written[part]
+        body += blocks
+        ctx.files.update(files)
     ctx.files["report.md"] = "this report (Markdown)"
     ctx.files["report.html"] = "this report (HTML, same content)"
     ctx.seconds = time.perf_counter() - started

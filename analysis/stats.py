@@ -24,7 +24,9 @@ def spread(per_rep: pl.DataFrame, by: Sequence[str], values: Sequence[str]) -> p
         aggs += [x.mean().alias(f"{v}_mean"), x.std(ddof=1).alias(f"{v}_sd"),
                  x.min().alias(f"{v}_min"), x.max().alias(f"{v}_max")]
     aggs.append(pl.col(REP).n_unique().cast(pl.Int32).alias("n_replications"))
-    return per_rep.group_by(list(by)).agg(aggs).sort(list(by))
+    # each key's rows in replication order: a sum's last bits depend on the order of its terms,
+    # and ``per_rep`` often comes from a group_by, whose rows come in any order
+    return per_rep.sort([*by, REP]).group_by(list(by)).agg(aggs).sort(list(by))
 
 
 def fmt(mean: float | None, sd: float | None, digits: int = 3, style: str = "auto") -> str:

@@ -16,8 +16,9 @@ def add(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR",
                         help="report folder (default: RUN/report, or LOG-report beside a log)")
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
-                        help="processes reading logs in parallel (default: up to 2; each "
-                             "holds one log in memory)")
+                        help="processes reading the logs and then drawing the report's parts "
+                             "in parallel (default: up to 2, one per core; each reading process "
+                             "holds one log in memory; 1: all in one process)")
     common.add_verify(parser)
 
 

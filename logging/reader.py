@@ -272,8 +272,8 @@ class _Walk:
 def chunk_room(buf) -> int:
     """The bytes a file's chunks say they decompress to: room for every row they can hold."""
     room = 0
-    for op, body, _ in Records(buf):
-        if op == Opcode.CHUNK:
+    for op, body, end in Records(buf):
+        if op == Opcode.CHUNK and end - body >= 24:  # one too short to say is the walk's error
             room += _u64(buf, body + 16)[0]
     return room
 
@@ -332,15 +332,15 @@ def read_log(path: str | os.PathLike, *, verify: bool = True,
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
             view = memoryview(mapped)
             walker = _Walk(path, verify_chunks=verify)
-            if fields is not None:
-                walker.selection = chunk_rows.Selection(fields, chunk_room(view))
             error = None
             try:
+                if fields is not None:
+                    walker.selection = chunk_rows.Selection(fields, chunk_room(view))
                 end = checked_ending(view, path, verify=verify)
                 # a data section CRC covers every chunk; without one each chunk's is checked
                 walker.verify_chunks = verify and not (end.data_end >= 0 and end.data_crc)
                 walker.run(view, end)
-            except Exception as exc:
+            except BaseException as exc:  # a Ctrl-C too: raised below, once the map is closed
                 # the failing frames hold slices of the map, which could then not be closed
                 traceback.clear_frames(exc.__traceback__)
                 if isinstance(exc, LogFormatError):

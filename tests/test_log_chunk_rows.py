@@ -283,3 +283,25 @@ def test_a_read_of_some_fields_is_sized_by_the_chunks_it_reads(tmp_path, monkeyp
     record = chunk_rows.record_dtype(cdr.STEP_LAYOUT).itemsize
     assert grown == [chunk_room(path.read_bytes()) // record]
     assert grown[0] >= len(steps) == len(some.steps)
+
+
+@pytest.mark.parametrize("fields", [None, ["output"]])
+def test_a_ctrl_c_while_a_log_is_read_is_a_ctrl_c(tmp_path, monkeypatch, fields):
+    """A KeyboardInterrupt (a Ctrl-C, or SIGTERM's Terminated) that lands inside the walk
+    leaves it as it came, once the file's map is closed: not the BufferError of a map closed
+    while the walk's frames still hold slices of it."""
+    path = tmp_path / "log.mcap"
+    write_fake_log(path, 40, chunk_size=30_000)
+    calls = []
+    original = _Walk.chunk
+
+    def chunk(self, buf, pos, end):
+        calls.append(pos)
+        body = buf[pos:end]  # a slice of the map, held by this frame  # noqa: F841
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return original(self, buf, pos, end)
+
+    monkeypatch.setattr(_Walk, "chunk", chunk)
+    with pytest.raises(KeyboardInterrupt):
+        read_log(path, fields=fields)
