@@ -6,7 +6,8 @@ The golden text is the product's own output, read when it was written: the other
 tests recompute its numbers by other routes (tests/test_known_report.py); this one holds that
 nothing else changes unseen (a word of a sentence, a row of the configuration or the
 provenance, a file's description).  Only what depends on the machine and the hour is masked:
-the run's path, the manifest's date, commit, host and versions, and the report's own time.
+the run's path, the manifest's date, host and versions, its commit (recorded only in a git
+checkout), and the report's own time.
 After a deliberate change to the report's text: read the diff, then write the new text with
 ``GROUNDING_WRITE_GOLDEN=1 python -m pytest tests/test_known_report_text.py``.
 """
@@ -26,8 +27,9 @@ from grounding.analysis.report import report_parts, write_report
 from grounding.analysis.source import open_run
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "known_report.md"
-VARIES = re.compile(r"^(\| manifest (?:`created`|`commit`|`host`|version `[^`]+`) \|) .* \|$",
+VARIES = re.compile(r"^(\| manifest (?:`created`|`host`|version `[^`]+`) \|) .* \|$",
                     re.MULTILINE)
+COMMIT = re.compile(r"^\| manifest `commit` \| .* \|\n", re.MULTILINE)  # only from a checkout
 SECONDS = re.compile(r"written by `grounding\.analysis` in [0-9.]+ s\.")
 
 
@@ -44,14 +46,14 @@ def written(tmp_path_factory):
 
 def normalised(md: str, run: Path) -> str:
     md = md.replace(str(run), "<run>")
-    md = VARIES.sub(r"\1 <varies> |", md)
+    md = COMMIT.sub("", VARIES.sub(r"\1 <varies> |", md))
     return SECONDS.sub("written by `grounding.analysis` in <seconds> s.", md)
 
 
 def test_the_report_reads_word_for_word_as_its_known_text(written):
     run, md, _ = written
     text = normalised(md, run)
-    assert text.count("<varies>") == 10 and text.count("<seconds>") == 1
+    assert text.count("<varies>") == 9 and text.count("<seconds>") == 1
     if os.environ.get("GROUNDING_WRITE_GOLDEN"):
         GOLDEN.write_text(text)
     golden = GOLDEN.read_text()
