@@ -1,0 +1,103 @@
+"""What the constructed runs of tests/test_known_report.py cannot show: the verdict of a
+single replication (no "in every replication") and of a word learned in some replications
+only (its badge gives the share), the check sentence of runner rows and scored trials that do
+not pair up (an unfinished log's cut), and the per-word excess table's order (by level first,
+whatever the lexicon's order)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import polars as pl
+import pytest
+from known_support import REPLICATION_SCALE, Plan, known_act, unit, write_known_run
+from report_reading import section
+from report_support import undrawn_save
+
+from grounding.analysis import plots
+from grounding.analysis.report import write_report
+from grounding.analysis.sections import _check_sentence
+
+VERDICT = "Did the robot learn its words?"
+# CLOSE_LEFT_ARM's one joint 0.08 rad off at test in replication 0 (within the 0.1 rad
+# tolerance), x 1.5 = 0.12 in replication 1 (beyond): learned in 1 of 2 replications
+HALF = unit(0, 0.08)
+
+
+def half_learned_act(a, steps: int = 4) -> tuple:
+    demonstrator, imitator, hidden, output = known_act(a, steps)
+    if a.stage == "TEST" and a.word == "CLOSE_LEFT_ARM" and a.phase != "recall":
+        k = (np.arange(steps)[:, None] + 1) / steps
+        imitator = HALF * REPLICATION_SCALE[a.replication] * k
+    return demonstrator, imitator, hidden, output
+
+
+def _report(tmp_path, plan: Plan, act) -> Path:
+    run = write_known_run(tmp_path / "run", plan, act)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plots, "save", undrawn_save)
+        return write_report(run, workers=1)
+
+
+def _verdict(tmp_path, plan: Plan, act) -> str:
+    return section((_report(tmp_path, plan, act) / "report.md").read_text(), VERDICT)
+
+
+def test_one_replication_learns_its_words_without_in_every_replication(tmp_path):
+    text = _verdict(tmp_path, Plan(replications=1), known_act)
+    assert "**2 of 5 words learned**: BG 1 of 3, HG1 1 of 1 and HG2 0 of 1. A word" in text
+    assert "in every replication" not in text
+    assert "- ✓ **CLOSE_RIGHT_ARM** BG · 0.050 rad\n" in text + "\n"  # no share: one replication
+
+
+def test_a_word_learned_in_one_replication_of_two_shows_its_share(tmp_path):
+    """Its badge is not learned (learned means in every replication) and says 50 %; a word
+    learned in both, or in neither, says no share."""
+    text = _verdict(tmp_path, Plan(replications=2), half_learned_act)
+    lines = {line.split("**")[1]: line for line in text.splitlines() if line.startswith("- ")}
+    assert lines["CLOSE_LEFT_ARM"].startswith("- ✗ ") and lines["CLOSE_LEFT_ARM"].endswith(
+        " · 50 %")
+    assert lines["CLOSE_RIGHT_ARM"].startswith("- ✓ ") and "%" not in lines["CLOSE_RIGHT_ARM"]
+    assert lines["CARRY"].startswith("- ✗ ") and "%" not in lines["CARRY"]
+    assert "**2 of 5 words learned** in every replication" in text
+
+
+def _checked(matched: int, scored: int, trials: int) -> str:
+    check = {"matched": matched, "scored": scored, "trials": trials,
+             "max_final_diff": 1e-7, "max_average_diff": 2e-7}
+    return _check_sentence(SimpleNamespace(partials=[SimpleNamespace(check=check)]))
+
+
+@pytest.mark.parametrize(("scored", "trials", "unmatched"), [
+    (12, 12, None),
+    (12, 13, " (1 /trial rows and 0 scored trials unmatched, cut off by the end of an "
+             "unfinished log)"),
+    (13, 12, " (0 /trial rows and 1 scored trials unmatched, cut off by the end of an "
+             "unfinished log)"),
+])
+def test_the_check_sentence_counts_what_did_not_pair_up(scored, trials, unmatched):
+    """12 pairs; one more runner row, or one more scored trial, is said, each alone."""
+    text = _checked(12, scored, trials)
+    assert f"Of {scored} scored trials, 12 have a /trial row from the runner, and the two " \
+           "agree to within 2.0e-07 rad" in text
+    if unmatched is None:
+        assert text.endswith("rad.") and "unmatched" not in text
+    else:
+        assert text.endswith(f"2.0e-07 rad{unmatched}.")
+
+
+def test_the_per_word_excess_table_is_ordered_by_level_then_lexicon():
+    """Word names are an Enum in lexicon order, which need not follow the levels (an HG1 word
+    defined after an HG2 one): the table is by level, then the lexicon's order."""
+    from grounding.analysis.excess import _values, word_excess
+
+    names = pl.Enum(["GRAB", "CARRY", "TAKE"])  # HG1, HG2, HG1
+    per_rep = pl.DataFrame({
+        "replication": [0, 0, 0], "word_name": ["CARRY", "TAKE", "GRAB"],
+        "level": [2, 1, 1], "definition": ["GRAB + B", "A + B", "A + C"],
+        **{c: [0.3, 0.2, 0.1] for c in _values()}},
+        schema_overrides={"word_name": names, "replication": pl.Int16, "level": pl.Int8})
+    words = word_excess(per_rep)
+    assert words["word_name"].cast(pl.String).to_list() == ["GRAB", "TAKE", "CARRY"]
