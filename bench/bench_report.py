@@ -36,7 +36,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-GROUNDING = [sys.executable, "-m", "grounding.cli.main"]
+# the console script the install puts beside this interpreter: the command a user types (and
+# its exit, cli.main.entry); `python -m grounding.cli.main` where there is none
+_SCRIPT = Path(sys.executable).with_name("grounding")
+GROUNDING = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "grounding.cli.main"]
 
 
 def _load() -> str:

@@ -1,8 +1,10 @@
 """The trajectory order table (analysis/trajectories.order_table) where a sequence's first
 part is itself a sequence: its first part lasts longer than its second, and "in order" must
 count the first part's own length.  Beside it a word that is no sequence, which has no order,
-and distances where the second part is the nearer one."""
+and distances where the second part is the nearer one; and the projection of a replication
+of two states."""
 
+import numpy as np
 import polars as pl
 import pytest
 
@@ -55,3 +57,17 @@ def test_the_distance_is_to_the_nearer_part_at_every_step(table):
     """The mean over steps of min(distance_1, distance_2), whichever part is nearer."""
     assert table["AB_THEN_A"]["distance"] == pytest.approx((4 * 0.5 + 2 * 1.0) / 6)
     assert table["AB"]["distance"] == pytest.approx((2.0 + 1.0) / 2)
+
+
+def test_a_replication_of_two_states_is_projected_on_its_one_axis():
+    """Two states 2 apart along unit 3: centred at -1 and +1 along it; their plane's first
+    axis is that line (pc1 = -1, +1 up to sign), the second carries nothing."""
+    hidden = [[0.0] * 8, [0.0] * 8]
+    hidden[1][3] = 2.0
+    states = pl.DataFrame({"replication": [0, 0], "word": [0, 1], "word_name": ["A", "B"],
+                           "trial_step": [0, 0], "hidden": hidden},
+                          schema_overrides={"hidden": pl.Array(pl.Float32, 8)})
+    points, explained = trajectories.projected(states)
+    assert sorted(np.abs(points["pc1"]).to_list()) == [1.0, 1.0]
+    assert points["pc1"][0] == -points["pc1"][1]
+    assert np.abs(points["pc2"]).max() < 1e-12 and explained["explained"][0] == 1.0
