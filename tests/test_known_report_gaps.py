@@ -101,3 +101,45 @@ def test_the_per_word_excess_table_is_ordered_by_level_then_lexicon():
         schema_overrides={"word_name": names, "replication": pl.Int16, "level": pl.Int8})
     words = word_excess(per_rep)
     assert words["word_name"].cast(pl.String).to_list() == ["GRAB", "TAKE", "CARRY"]
+
+
+def test_a_modules_driver_is_the_one_most_replications_found():
+    """Three replications find CLOSE_RIGHT_ARM, CLOSE_RIGHT_ARM, CLOSE_LEFT_ARM driving GRAB's
+    module 0: the driver is CLOSE_RIGHT_ARM (2 of 3), though the other sorts first."""
+    from grounding.analysis.signature import module_table
+
+    per_rep = pl.DataFrame({
+        "replication": [0, 1, 2], "word_name": ["GRAB"] * 3, "level": [1] * 3,
+        "module": [0] * 3, "driver": ["CLOSE_RIGHT_ARM", "CLOSE_RIGHT_ARM", "CLOSE_LEFT_ARM"],
+        **{c: [0.5, 0.6, 0.7] for c in ("sim_driver", "sim_other", "sim_baseline", "drive",
+                                         "driver_rank")},
+        "driven": [True, True, False], "mixed": [False, False, False]},
+        schema_overrides={"replication": pl.Int16})
+    (row,) = module_table(per_rep).iter_rows(named=True)
+    assert row["driver"] == "CLOSE_RIGHT_ARM" and row["driver_share"] == 2 / 3
+    assert row["driven_share"] == 2 / 3 and row["n_replications"] == 3
+
+
+def test_a_replication_that_tested_one_word_only_is_left_out_of_the_test(tmp_path):
+    """Stopped after its first test word: 1 of 5 tested, a cut test like any other."""
+    run = write_known_run(tmp_path / "run", Plan(replications=2), known_act,
+                          stopped={1: ("TEST", 0, 0)})
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plots, "save", undrawn_save)
+        out = write_report(run, workers=1)
+    md = (out / "report.md").read_text()
+    assert ("Replication 1's test was cut short (1 of 5 words tested): it is left out of the "
+            "test-stage tables and studies, as summary.json leaves it out.") in md
+
+
+def test_the_collected_time_is_the_time_collect_took(tmp_path):
+    """Not a bound on speed: the time it reports lies within the time the call took."""
+    import time
+
+    from grounding.analysis.collect import collect
+    from grounding.analysis.source import open_run
+
+    run = open_run(write_known_run(tmp_path / "run", Plan(replications=1), known_act))
+    started = time.perf_counter()
+    collected = collect(run, workers=1)
+    assert 0 < collected.seconds <= time.perf_counter() - started
