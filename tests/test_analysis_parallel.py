@@ -12,23 +12,26 @@ from grounding.analysis import parallel
 from grounding.analysis.errors import AnalysisError
 
 
-def test_two_processes_write_the_report_one_process_writes(logged_smoke, tmp_path):
-    """Every file the same, byte for byte, but the line of report.md and report.html that
-    says how long the report took; and the progress counts every part once, in order."""
+def test_two_processes_write_the_report_one_process_writes(smoke_report, logged_smoke,
+                                                           tmp_path):
+    """Against conftest's one-process report of the same run (a copy elsewhere): every file
+    the same, byte for byte, but report.md and report.html, which differ only in the run's
+    path and the line that says how long the report took; and the progress counts every part
+    once, in order."""
     from grounding.analysis.report import report_parts, write_report
     from grounding.analysis.source import open_run
 
     run = shutil.copytree(logged_smoke, tmp_path / "run")
-    one = write_report(run, tmp_path / "one", workers=1)
     seen = []
-    two = write_report(run, tmp_path / "two", workers=2,
-                       progress=lambda d, t, w: seen.append((d, t, w)))
+    two = write_report(run, workers=2, progress=lambda d, t, w: seen.append((d, t, w)))
+    one = smoke_report.folder
     names = sorted(p.name for p in one.iterdir())
     assert sorted(p.name for p in two.iterdir()) == names and "pca.png" in names
     differ = [n for n in names if not filecmp.cmp(one / n, two / n, shallow=False)]
     assert differ == ["report.html", "report.md"]
     for name in differ:
-        a, b = ((f / name).read_text().splitlines() for f in (one, two))
+        a = (one / name).read_text().replace(str(one.parent), "RUN").splitlines()
+        b = (two / name).read_text().replace(str(run), "RUN").splitlines()
         changed = [x for x, y in zip(a, b, strict=True) if x != y]
         assert len(changed) == 1 and "This report was written by" in changed[0]
     total = report_parts(open_run(run))
