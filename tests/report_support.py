@@ -29,6 +29,19 @@ def undrawn_save(fig, path: Path) -> Path:
     return path
 
 
+def undrawn_report(run, **kwargs) -> Path:
+    """``write_report(run, workers=1, ...)`` in this process with its figures built but not
+    drawn (``undrawn_save``); ``plots.save`` is the product's again when it returns."""
+    import pytest
+
+    from grounding.analysis import plots
+    from grounding.analysis.report import write_report
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plots, "save", undrawn_save)
+        return write_report(run, workers=1, **kwargs)
+
+
 def undraw() -> None:
     """Make every report this process writes from now on leave its figures undrawn."""
     from grounding.analysis import plots

@@ -11,10 +11,7 @@ from dataclasses import dataclass
 import pytest
 from known_support import Plan, known_act, write_known_run
 from report_reading import table
-from report_support import undrawn_save
-
-from grounding.analysis import plots
-from grounding.analysis.report import write_report
+from report_support import undrawn_report
 
 
 @dataclass(frozen=True)
@@ -30,9 +27,7 @@ PLAN = FullPlan(replications=2, seed=7, rehearse_in_hg2=False)
 def settings(tmp_path_factory):
     """(the table's value per setting, the config the logs carry, parsed with tomllib)."""
     run = write_known_run(tmp_path_factory.mktemp("config-table") / "run", PLAN, known_act)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        out = write_report(run, workers=1)
+    out = undrawn_report(run)
     rows = table((out / "report.md").read_text(), "setting")
     return {k: r["value"] for k, r in rows.items()}, tomllib.loads(PLAN.config_toml())
 

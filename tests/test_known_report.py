@@ -34,10 +34,9 @@ from known_support import (
     write_known_run,
 )
 from report_reading import paragraph, section, shows, shows_mean_sd, table
-from report_support import undrawn_save
+from report_support import undrawn_report
 from report_text import EXPLANATIONS, FILES
 
-from grounding.analysis import plots
 from grounding.analysis.errors import AnalysisError
 from grounding.analysis.report import write_report
 from grounding.logging.reader import read_log
@@ -52,9 +51,7 @@ AVERAGE = (PLAN.steps + 1) / (2 * PLAN.steps)
 @pytest.fixture(scope="module")
 def known(tmp_path_factory):
     run = write_known_run(tmp_path_factory.mktemp("known-report") / "run", PLAN, known_act)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        out = write_report(run, workers=1)
+    out = undrawn_report(run)
     results = [json.loads((run / f"rep-00{i}.json").read_text()) for i in range(2)]
     return {"run": run, "md": (out / "report.md").read_text(), "results": results,
             "summary": json.loads((run / "summary.json").read_text()), "out": out}
@@ -434,9 +431,7 @@ def test_the_parquet_tables_hold_what_the_report_prints(known):
 # ------------------------------------------------------------------ the edge cases of real runs
 def _report(tmp_path, plan: Plan, **kw):
     run = write_known_run(tmp_path / "run", plan, known_act, **kw)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        out = write_report(run, workers=1)
+    out = undrawn_report(run)
     return run, (out / "report.md").read_text()
 
 

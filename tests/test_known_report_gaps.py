@@ -14,10 +14,8 @@ import polars as pl
 import pytest
 from known_support import REPLICATION_SCALE, Plan, known_act, unit, write_known_run
 from report_reading import section
-from report_support import undrawn_save
+from report_support import undrawn_report
 
-from grounding.analysis import plots
-from grounding.analysis.report import write_report
 from grounding.analysis.sections import _check_sentence
 
 VERDICT = "Did the robot learn its words?"
@@ -35,10 +33,7 @@ def half_learned_act(a, steps: int = 4) -> tuple:
 
 
 def _report(tmp_path, plan: Plan, act) -> Path:
-    run = write_known_run(tmp_path / "run", plan, act)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        return write_report(run, workers=1)
+    return undrawn_report(write_known_run(tmp_path / "run", plan, act))
 
 
 def _verdict(tmp_path, plan: Plan, act) -> str:
@@ -124,10 +119,7 @@ def test_a_replication_that_tested_one_word_only_is_left_out_of_the_test(tmp_pat
     """Stopped after its first test word: 1 of 5 tested, a cut test like any other."""
     run = write_known_run(tmp_path / "run", Plan(replications=2), known_act,
                           stopped={1: ("TEST", 0, 0)})
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        out = write_report(run, workers=1)
-    md = (out / "report.md").read_text()
+    md = (undrawn_report(run) / "report.md").read_text()
     assert ("Replication 1's test was cut short (1 of 5 words tested): it is left out of the "
             "test-stage tables and studies, as summary.json leaves it out.") in md
 

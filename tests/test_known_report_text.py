@@ -20,10 +20,9 @@ from pathlib import Path
 
 import pytest
 from known_support import Plan, known_act, write_known_run
-from report_support import undrawn_save
+from report_support import undrawn_report
 
-from grounding.analysis import plots
-from grounding.analysis.report import report_parts, write_report
+from grounding.analysis.report import report_parts
 from grounding.analysis.source import open_run
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "known_report.md"
@@ -38,9 +37,7 @@ def written(tmp_path_factory):
     run = write_known_run(tmp_path_factory.mktemp("known-text") / "run", Plan(replications=2),
                           known_act)
     seen = []
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plots, "save", undrawn_save)
-        out = write_report(run, workers=1, progress=lambda *a: seen.append(a))
+    out = undrawn_report(run, progress=lambda *a: seen.append(a))
     return run, (out / "report.md").read_text(), seen
 
 
